@@ -1,0 +1,1 @@
+"""Benchmark layer: data, methods, the matrix runner, results store, reports and the command line."""

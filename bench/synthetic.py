@@ -1,0 +1,116 @@
+"""Seeded synthetic data following the paper's simulation protocol (Sec. IV-A; spec §8).
+
+Noise model [choice, spec §8]: every noisy rotation is perturbed as ``R ← R exp([ω]×)`` with
+``ω ~ N(0, σ_r² I)`` (radians, in the moving frame), every noisy translation as ``t ← t + N(0, σ_t² I)``
+(metres). The paper puts noise of the same σ on the robot's "angle reading" and on the camera motions and
+does not state the translation unit; here σ_t is declared separately.
+
+Geometry (metres, radians): X has a uniformly random rotation and a translation of norm 0.1 m in a random
+direction; hand motions have uniformly random axes, angles uniform in [0.3, 2.5] rad, and translations
+with N(0, 0.3² I) m entries. All draws come from ``numpy.random.default_rng(seed)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from formulations.geometry import invert_transform, make_transform
+from formulations.motions import Motions
+
+T_X_NORM = 0.1  # m
+T_B_SCALE = 0.3  # m
+ANGLE_RANGE = (0.3, 2.5)  # rad
+
+
+@dataclass(frozen=True, eq=False)
+class SyntheticMotions:
+    """Noisy motions and the true X = C_T_E (A X = X B convention of :mod:`formulations.motions`)."""
+
+    motions: Motions
+    R_X: np.ndarray
+    t_X: np.ndarray
+    seed: int
+
+
+def _random_rotations(rng: np.random.Generator, n: int) -> np.ndarray:
+    return Rotation.random(n, random_state=rng).as_matrix()
+
+
+def _random_motion_rotations(rng: np.random.Generator, n: int) -> np.ndarray:
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = rng.uniform(*ANGLE_RANGE, size=n)
+    return Rotation.from_rotvec(axes * angles[:, None]).as_matrix()
+
+
+def perturb(rng: np.random.Generator, R: np.ndarray, t: np.ndarray, sigma_r: float, sigma_t: float
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Apply the noise model above to rotations (N, 3, 3) and translations (N, 3)."""
+    n = len(R)
+    omega = rng.normal(scale=sigma_r, size=(n, 3))
+    dt = rng.normal(scale=sigma_t, size=(n, 3))
+    return R @ Rotation.from_rotvec(omega).as_matrix(), t + dt
+
+
+def synthetic_motions(n_motions: int = 10, sigma_r: float = 0.0, sigma_t: float = 0.0, seed: int = 0
+                      ) -> SyntheticMotions:
+    """Paper protocol: draw X and hand motions B_i, set A_i = X B_i X⁻¹, add noise to both sets."""
+    if sigma_r < 0 or sigma_t < 0:
+        raise ValueError("noise levels must be >= 0")
+    rng = np.random.default_rng(seed)
+    R_X = _random_rotations(rng, 1)[0]
+    d = rng.normal(size=3)
+    t_X = T_X_NORM * d / np.linalg.norm(d)
+    RB = _random_motion_rotations(rng, n_motions)
+    tB = rng.normal(scale=T_B_SCALE, size=(n_motions, 3))
+    X = make_transform(R_X, t_X)
+    A = X @ make_transform(RB, tB) @ invert_transform(X)
+    RA, tA = A[:, :3, :3], A[:, :3, 3]
+    RB, tB = perturb(rng, RB, tB, sigma_r, sigma_t)
+    RA, tA = perturb(rng, RA, tA, sigma_r, sigma_t)
+    return SyntheticMotions(Motions(RA, tA, RB, tB), R_X, t_X, seed)
+
+
+@dataclass(frozen=True, eq=False)
+class SyntheticPoses:
+    """Absolute poses in OpenCV's meaning and the true user-facing answer.
+
+    ``hand`` = gripper2base, ``eye`` = target2cam (both (N, 4, 4)); ``X_true`` = cam2gripper (eye-in-hand)
+    or the camera pose in the base (eye-to-hand); ``target_in_hand`` (eye-to-hand only).
+    """
+
+    hand: np.ndarray
+    eye: np.ndarray
+    X_true: np.ndarray
+    setup: str
+    target_in_hand: np.ndarray | None
+    seed: int
+
+
+def synthetic_poses(n_poses: int = 11, sigma_r: float = 0.0, sigma_t: float = 0.0, seed: int = 0,
+                    setup: str = "eye-in-hand") -> SyntheticPoses:
+    """Absolute robot and camera poses of a calibration session, noise on each absolute pose."""
+    rng = np.random.default_rng(seed)
+    hand_R = _random_rotations(rng, n_poses)
+    hand_t = rng.normal(scale=T_B_SCALE, size=(n_poses, 3)) + np.array([0.5, 0.0, 0.4])
+    hand = make_transform(hand_R, hand_t)
+    d = rng.normal(size=3)
+    Y = make_transform(_random_rotations(rng, 1)[0], T_X_NORM * d / np.linalg.norm(d))
+    if setup == "eye-in-hand":
+        # Y = ee_T_cam, W = base_T_target fixed: eye_i = cam_T_target = Y⁻¹ hand_i⁻¹ W.
+        W = make_transform(_random_rotations(rng, 1)[0], np.array([0.6, 0.1, 0.0]))
+        eye = invert_transform(Y) @ invert_transform(hand) @ W
+        X_true, tih = Y, None
+    elif setup == "eye-to-hand":
+        # Z = base_T_cam fixed, Y = ee_T_target: eye_i = Z⁻¹ hand_i Y.
+        Z = make_transform(_random_rotations(rng, 1)[0], np.array([0.7, -0.3, 0.9]))
+        eye = invert_transform(Z) @ hand @ Y
+        X_true, tih = Z, Y
+    else:
+        raise ValueError(f"unknown setup {setup!r}")
+    hR, ht = perturb(rng, hand[:, :3, :3], hand[:, :3, 3], sigma_r, sigma_t)
+    eR, et = perturb(rng, eye[:, :3, :3], eye[:, :3, 3], sigma_r, sigma_t)
+    return SyntheticPoses(make_transform(hR, ht), make_transform(eR, et), X_true, setup, tih, seed)

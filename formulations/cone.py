@@ -1,0 +1,125 @@
+"""Abstract cone data ``min ½ zᵀPz + cᵀz  s.t.  A z + s = b,  s ∈ K`` derived from a formulation's blocks.
+
+K is a product of cones in a canonical order: ``zero`` rows (s = 0), then ``nonneg`` rows (s ≥ 0), then
+second-order cones ``SOC(k) = {(s0, s̄) : ‖s̄‖₂ ≤ s0}`` of the given sizes. This is Clarabel's and SCS's form;
+other backends map it once (spec §5). ``A`` is CSC and built directly in CSC layout, column by column,
+without a COO round trip and without the structural zeros of the blocks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+
+from .blocks import Blocks
+
+ProblemClass = Literal["LP", "SOCP", "QP"]
+
+
+@dataclass(frozen=True)
+class Cones:
+    """Cone sizes in canonical order: zero, nonnegative, then one SOC per entry of ``soc``."""
+
+    zero: int = 0
+    nonneg: int = 0
+    soc: tuple[int, ...] = ()
+
+    @property
+    def rows(self) -> int:
+        return self.zero + self.nonneg + int(sum(self.soc))
+
+
+@dataclass(frozen=True, eq=False)
+class ConeData:
+    """One conic problem; ``z = [x; extra]`` where x has ``n_x`` entries and extra is δ (L∞) or nothing.
+
+    ``recover`` maps z to (R_X, t_X); ``residuals`` maps z to per-motion residuals; ``offset`` is the
+    constant to add to the objective (Σ‖d_i‖² for L2) so that it equals the formulation's cost.
+    """
+
+    c: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    cones: Cones
+    n_x: int
+    recover: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+    residuals: Callable[[np.ndarray], np.ndarray]
+    P: sp.csc_matrix | None = None
+    offset: float = 0.0
+    label: str = ""
+
+    @property
+    def problem_class(self) -> ProblemClass:
+        if self.P is not None:
+            return "QP"
+        return "SOCP" if self.cones.soc else "LP"
+
+    @property
+    def n(self) -> int:
+        return len(self.c)
+
+    @property
+    def m(self) -> int:
+        return len(self.b)
+
+
+def _top_rows(blocks: Blocks) -> tuple[np.ndarray, np.ndarray]:
+    """Equality rows as ``D x + s = f`` (s = 0) and inequalities ``D x ≥ f`` as ``−D x + s = −f``."""
+    top = np.vstack([blocks.eq.D, -blocks.ineq.D])
+    btop = np.concatenate([blocks.eq.f, -blocks.ineq.f])
+    return top, btop
+
+
+def linf_socp(blocks: Blocks) -> ConeData:
+    """The L∞ problem ``min δ s.t. ‖C_i x − d_i‖ ≤ δ`` (paper eqs. 12 and 19) on z = [x; δ].
+
+    Rows: equalities (zero cone), inequalities (nonnegative), then per motion SOC(1 + r) with
+    ``s = (δ, d_i − C_i x)``.
+    """
+    N, r, n = blocks.C.shape
+    top, btop = _top_rows(blocks)
+    k = len(btop)
+    base = k + np.arange(N) * (r + 1)
+    cols_idx, cols_val = [], []
+    for j in range(n):
+        tr = np.flatnonzero(top[:, j])
+        lr = np.flatnonzero(blocks.pattern[:, j])
+        cols_idx.append(np.concatenate([tr, (base[:, None] + 1 + lr[None, :]).ravel()]))
+        cols_val.append(np.concatenate([top[tr, j], blocks.C[:, lr, j].ravel()]))
+    cols_idx.append(base)
+    cols_val.append(-np.ones(N))
+    A = _csc(cols_idx, cols_val, k + N * (r + 1))
+    b = np.concatenate([btop, np.concatenate([np.zeros((N, 1)), blocks.d], axis=1).ravel()])
+    c = np.zeros(n + 1)
+    c[n] = 1.0
+    cones = Cones(blocks.eq.k, blocks.ineq.k, (r + 1,) * N)
+    return ConeData(c, A, b, cones, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
+
+
+def l2_qp(blocks: Blocks) -> ConeData:
+    """The L2 analogue ``min Σ‖C_i x − d_i‖²`` under the same linear rows (spec §5), on z = x.
+
+    ``P = 2 Σ C_iᵀC_i`` (full symmetric CSC; backends take the triangle they need), ``c = −2 Σ C_iᵀ d_i``,
+    ``offset = Σ‖d_i‖²``.
+    """
+    C, d = blocks.C, blocks.d
+    n = blocks.n_vars
+    P = 2.0 * np.einsum("nji,njk->ik", C, C)
+    c = -2.0 * np.einsum("nji,nj->i", C, d)
+    top, btop = _top_rows(blocks)
+    A = sp.csc_matrix(top) if len(btop) else sp.csc_matrix((0, n))
+    cones = Cones(blocks.eq.k, blocks.ineq.k, ())
+    return ConeData(c, A, btop, cones, n, blocks.recover, blocks.residuals, P=sp.csc_matrix(P),
+                    offset=float(np.sum(d * d)), label=f"l2-{blocks.name}")
+
+
+def _csc(cols_idx: list[np.ndarray], cols_val: list[np.ndarray], m: int) -> sp.csc_matrix:
+    indptr = np.concatenate([[0], np.cumsum([len(i) for i in cols_idx])])
+    A = sp.csc_matrix((np.concatenate(cols_val), np.concatenate(cols_idx), indptr),
+                      shape=(m, len(cols_idx)))
+    A.has_sorted_indices = True
+    return A

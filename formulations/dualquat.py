@@ -1,0 +1,110 @@
+"""Formulation Q (dual quaternion; the paper's OUR2, eqs. 13–19; spec §3).
+
+Unknown ``x = [q; q'] ∈ R⁸`` (q first, scalar first). Per motion, with paired dual quaternions
+``a + ε a'`` of A_i and ``b + ε b'`` of B_i,
+
+    C_i = [[a⃗−b⃗, [a⃗+b⃗]×, 0, 0], [a⃗'−b⃗', [a⃗'+b⃗']×, a⃗−b⃗, [a⃗+b⃗]×]]   (6×8),   d_i = 0.
+
+Row 2, column 1 is ``a⃗' − b⃗'``; the paper's printed eq. 15 has ``a⃗ − b⃗'`` there, a typo (spec §3.1).
+Normalisation [choice, spec §3.4]: ``q̂ᵀ q = 1`` with q̂ the least-squares null vector of the stacked
+rotation rows of these same blocks (the quaternion part of Daniilidis' closed form); optionally
+``q̂ᵀ q' = 0`` (on by default), which removes the structural ray ``q' + βq`` of spec §3.3.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from .blocks import Blocks, LinearRows, quaternion_scale
+from .geometry import hamilton, qconj, rt_from_dq, skew
+from .motions import Motions
+
+NAME = "dq"
+Normalisation = Literal["equality", "halfspace"]
+
+PATTERN = np.ones((6, 8), dtype=bool)
+PATTERN[:3, 4:] = False
+for _r in range(3):
+    PATTERN[_r, 1 + _r] = PATTERN[3 + _r, 1 + _r] = PATTERN[3 + _r, 5 + _r] = False
+
+
+def screw_blocks(u: np.ndarray, ud: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
+    """The (N, 6, 8) block ``[[u−v, [u+v]×, 0, 0], [u'−v', [u'+v']×, u−v, [u+v]×]]`` shared by Q and S."""
+    n = len(u)
+    C = np.zeros((n, 6, 8))
+    C[:, :3, 0] = u - v
+    C[:, :3, 1:4] = skew(u + v)
+    C[:, 3:, 0] = ud - vd
+    C[:, 3:, 1:4] = skew(ud + vd)
+    C[:, 3:, 4] = u - v
+    C[:, 3:, 5:8] = skew(u + v)
+    return C
+
+
+def rotation_prior(C: np.ndarray) -> np.ndarray:
+    """Unit q̂ minimising Σ‖C_i[:3, :4] q‖²: the null vector of the stacked rotation rows (w ≥ 0)."""
+    Cr = C[:, :3, :4]
+    G = np.einsum("nji,njk->ik", Cr, Cr)
+    q = np.linalg.eigh(G)[1][:, 0]
+    return q if q[0] >= 0 else -q
+
+
+def normalisation_rows(q_hat: np.ndarray, normalisation: Normalisation, gauge: bool
+                       ) -> tuple[LinearRows, LinearRows]:
+    """(equality rows, inequality rows) for ``q̂ᵀq = 1`` (or ``≥ 1``) and optionally ``q̂ᵀq' = 0``."""
+    z = np.zeros(4)
+    eq_D, eq_f = [], []
+    ineq = LinearRows.empty(8)
+    if normalisation == "equality":
+        eq_D.append(np.concatenate([q_hat, z]))
+        eq_f.append(1.0)
+    elif normalisation == "halfspace":
+        ineq = LinearRows(np.concatenate([q_hat, z])[None, :], np.ones(1))
+    else:
+        raise ValueError(f"unknown normalisation {normalisation!r}")
+    if gauge:
+        eq_D.append(np.concatenate([z, q_hat]))
+        eq_f.append(0.0)
+    eq = LinearRows(np.array(eq_D).reshape(-1, 8), np.array(eq_f))
+    return eq, ineq
+
+
+def build(motions: Motions, normalisation: Normalisation = "equality", gauge: bool = True,
+          prior: np.ndarray | None = None) -> Blocks:
+    """Blocks of formulation Q on the sign-paired dual quaternions of ``motions``."""
+    a, ad, b, bd = motions.dual_quaternions
+    C = screw_blocks(a[:, 1:], ad[:, 1:], b[:, 1:], bd[:, 1:])
+    return finish(NAME, C, motions.n, np.arange(motions.n), normalisation, gauge, prior)
+
+
+def finish(name: str, C: np.ndarray, n_input: int, kept: np.ndarray, normalisation: Normalisation,
+           gauge: bool, prior: np.ndarray | None) -> Blocks:
+    """Common tail of Q and S: prior, normalisation rows, recovery."""
+    q_hat = rotation_prior(C) if prior is None else np.asarray(prior, dtype=float) / np.linalg.norm(prior)
+    eq, ineq = normalisation_rows(q_hat, normalisation, gauge)
+    return Blocks(name, C, np.zeros(C.shape[:2]), eq, ineq, PATTERN, "unit-dual-quaternion", kept,
+                  recover, quaternion_scale, q_hat)
+
+
+def encode(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """x = [q; q'] of a known X (w ≥ 0)."""
+    from .geometry import dq_from_rt
+
+    q, qd = dq_from_rt(np.asarray(R)[None], np.asarray(t)[None])
+    return np.concatenate([q[0], qd[0]])
+
+
+def recover(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Spec §3.5: scale to |q| = 1, project q' ⟂ q, then R = R(q), t = vec(2 q' q*)."""
+    n = np.linalg.norm(x[:4])
+    q, qd = x[:4] / n, x[4:8] / n
+    qd = qd - np.dot(q, qd) * q
+    R, t = rt_from_dq(q, qd)
+    return R, t
+
+
+def translation_of(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """t = vec(2 q' q*) for a unit q (helper for callers that work on dual quaternions directly)."""
+    return 2.0 * hamilton(qd, qconj(q))[..., 1:]

@@ -1,0 +1,216 @@
+"""Relative motions (A_i, B_i) with A_i X = X B_i, built from absolute poses (spec §1.1, §3.2, §9).
+
+Frames: ``hand`` poses are the end-effector in the robot base (OpenCV gripper2base), ``eye`` poses are the
+target in the camera (OpenCV target2cam). With ``A^abs = eye`` and ``B^abs = hand`` (eye-in-hand), or
+``B^abs = hand⁻¹`` (eye-to-hand, where the robot base plays the end-effector's role),
+
+    A_k = A^abs_j (A^abs_i)⁻¹,    B_k = (B^abs_j)⁻¹ B^abs_i,    A_k X = X B_k,
+
+and X = C_T_E maps end-effector (eye-to-hand: base) coordinates to camera coordinates. The user-facing
+answer is X⁻¹ (OpenCV's cam2gripper, or for eye-to-hand the camera pose in the base).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+
+from .errors import DegenerateMotionError, HandEyeError
+from .geometry import dq_from_rt, invert_transform, make_transform, project_so3, rotation_angle
+
+Setup = Literal["eye-in-hand", "eye-to-hand"]
+Pairs = Literal["consecutive", "all"]
+
+#: κ_t below this refuses the data (spec §9 [choice]); below WARN_KAPPA it warns.
+DEFAULT_MIN_KAPPA = 0.05
+WARN_KAPPA = 0.1
+#: Motions whose rotation angle exceeds π − NEAR_PI_MARGIN get the robust sign rule and a warning.
+NEAR_PI_MARGIN = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class Motions:
+    """N relative motions. ``RA, RB`` are (N, 3, 3), ``tA, tB`` (N, 3) in the data's length unit.
+
+    ``pairs`` (N, 2) holds the pose indices (i, j) each motion was built from (−1 when synthetic).
+    Dual quaternions are computed once, on first use, with consistent (a, b) sign pairing.
+    """
+
+    RA: np.ndarray
+    tA: np.ndarray
+    RB: np.ndarray
+    tB: np.ndarray
+    pairs: np.ndarray | None = None
+    notes: tuple[str, ...] = field(default=())
+    #: Absolute poses (A^abs, B^abs), each (P, 4, 4), when the motions were built from poses; see
+    #: :func:`absolute_poses` for motions that were not.
+    poses: tuple[np.ndarray, np.ndarray] | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.RA)
+        for name, arr, shape in (("RA", self.RA, (n, 3, 3)), ("tA", self.tA, (n, 3)),
+                                 ("RB", self.RB, (n, 3, 3)), ("tB", self.tB, (n, 3))):
+            if np.shape(arr) != shape:
+                raise HandEyeError(f"motion array {name} has shape {np.shape(arr)}, expected {shape}")
+            if not np.all(np.isfinite(arr)):
+                raise HandEyeError(f"motion array {name} contains NaN or Inf")
+
+    @property
+    def n(self) -> int:
+        return len(self.RA)
+
+    @classmethod
+    def from_transforms(cls, A: np.ndarray, B: np.ndarray, pairs: np.ndarray | None = None) -> Motions:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        return cls(A[:, :3, :3], A[:, :3, 3], B[:, :3, :3], B[:, :3, 3], pairs)
+
+    @property
+    def A(self) -> np.ndarray:
+        return make_transform(self.RA, self.tA)
+
+    @property
+    def B(self) -> np.ndarray:
+        return make_transform(self.RB, self.tB)
+
+    def subset(self, idx: np.ndarray) -> Motions:
+        """The motions at ``idx`` (indices or boolean mask), keeping their pose pairs."""
+        idx = np.asarray(idx)
+        pairs = None if self.pairs is None else self.pairs[idx]
+        return Motions(self.RA[idx], self.tA[idx], self.RB[idx], self.tB[idx], pairs, self.notes)
+
+    def absolute_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A^abs, B^abs), each (P, 4, 4): the recorded poses, or for motions not built from poses a chain
+        ``A^abs_0 = B^abs_0 = I``, ``A^abs_{k+1} = A_k A^abs_k``, ``B^abs_{k+1} = B^abs_k B_k⁻¹`` whose
+        consecutive motions are exactly these motions (for tools such as OpenCV that take poses)."""
+        if self.poses is not None:
+            return self.poses
+        A, Binv = self.A, invert_transform(self.B)
+        A_abs = np.empty((self.n + 1, 4, 4))
+        B_abs = np.empty((self.n + 1, 4, 4))
+        A_abs[0] = B_abs[0] = np.eye(4)
+        for k in range(self.n):  # a chain is sequential by nature; used only for external tools
+            A_abs[k + 1] = A[k] @ A_abs[k]
+            B_abs[k + 1] = B_abs[k] @ Binv[k]
+        return A_abs, B_abs
+
+    @cached_property
+    def angles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rotation angles (rad) of the A and B motions."""
+        return rotation_angle(self.RA), rotation_angle(self.RB)
+
+    @cached_property
+    def dual_quaternions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(a, a', b, b') as (N, 4) arrays, signs paired consistently (spec §3.2)."""
+        a, ad = dq_from_rt(self.RA, self.tA)
+        b, bd = dq_from_rt(self.RB, self.tB)
+        s = pairing_signs(a, ad, b, bd)
+        return a, ad, b * s[:, None], bd * s[:, None]
+
+    @cached_property
+    def kappa(self) -> float:
+        """min(κ_t(A), κ_t(B)) of spec §9: 0 iff all axes are parallel or all rotations vanish."""
+        return float(min(kappa_t(self.RA), kappa_t(self.RB)))
+
+    def check(self, min_kappa: float = DEFAULT_MIN_KAPPA, min_motions: int = 2) -> None:
+        """Refuse data that cannot determine X (spec §9); warn when close to degenerate."""
+        if self.n < min_motions:
+            raise DegenerateMotionError(
+                f"only {self.n} motion(s): at least {min_motions} with non-parallel rotation axes are needed",
+                n_motions=self.n)
+        k = self.kappa
+        if k < min_kappa:
+            raise DegenerateMotionError(
+                f"degenerate motions: kappa_t = {k:.3g} < {min_kappa:g} (rotation axes (nearly) parallel or "
+                f"rotations too small; the translation along the axis is unobservable) over {self.n} motions",
+                kappa=k, n_motions=self.n)
+        if k < WARN_KAPPA:
+            warnings.warn(f"nearly degenerate motions: kappa_t = {k:.3g} < {WARN_KAPPA:g}", stacklevel=2)
+
+
+def kappa_t(R: np.ndarray) -> float:
+    """κ_t = σ3/σ1 of the stacked (3N × 3) matrix of ``I − R_i`` (spec §9), via its 3×3 Gram matrix."""
+    M = np.eye(3) - np.asarray(R, dtype=float)
+    G = np.einsum("nji,njk->ik", M, M)
+    lam = np.clip(np.linalg.eigvalsh(G), 0.0, None)
+    if lam[-1] <= 0:
+        return 0.0
+    return float(np.sqrt(lam[0] / lam[-1]))
+
+
+def pairing_signs(a: np.ndarray, ad: np.ndarray, b: np.ndarray, bd: np.ndarray) -> np.ndarray:
+    """Sign s_i ∈ {±1} to multiply (b_i, b'_i) with so that (a_i, b_i) describe the same screw (spec §3.2).
+
+    Inputs have scalar parts ≥ 0 (angles in [0, π]); that default pairing fails only near θ = π, where
+    noise can push one of the two angles past π. For those motions the sign comes from a rotation prior R̂
+    (Kabsch fit of the rotation vectors of the other motions): ``s = sign(a⃗·R̂ b⃗ + a0 b0)``, or, without
+    enough other motions, from pitch congruence ``s = sign(a0 b0 + a'0 b'0)``.
+    """
+    n = len(a)
+    s = np.ones(n)
+    theta_a = 2.0 * np.arctan2(np.linalg.norm(a[:, 1:], axis=1), a[:, 0])
+    theta_b = 2.0 * np.arctan2(np.linalg.norm(b[:, 1:], axis=1), b[:, 0])
+    near = np.maximum(theta_a, theta_b) > np.pi - NEAR_PI_MARGIN
+    if not near.any():
+        return s
+    far = ~near
+    alpha = theta_a[:, None] * _unit(a[:, 1:])
+    beta = theta_b[:, None] * _unit(b[:, 1:])
+    if far.sum() >= 2 and kappa_t_of_vectors(beta[far]) > 1e-3:
+        R_hat = project_so3(alpha[far].T @ beta[far])
+        score = np.einsum("ni,ij,nj->n", a[near, 1:], R_hat, b[near, 1:]) + a[near, 0] * b[near, 0]
+    else:
+        score = a[near, 0] * b[near, 0] + ad[near, 0] * bd[near, 0]
+    s[near] = np.where(score < 0, -1.0, 1.0)
+    idx = np.flatnonzero(near)
+    warnings.warn(
+        f"{len(idx)} motion(s) rotate by more than pi - {NEAR_PI_MARGIN} rad (indices {idx.tolist()[:10]}): "
+        "quaternion sign pairing used the robust near-pi rule", stacklevel=3)
+    return s
+
+
+def kappa_t_of_vectors(v: np.ndarray) -> float:
+    """σ2/σ1 of stacked rotation vectors: how far their axes are from all being parallel."""
+    sv = np.linalg.svd(np.asarray(v), compute_uv=False)
+    return float(sv[1] / sv[0]) if len(sv) > 1 and sv[0] > 0 else 0.0
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def pose_pairs(n_poses: int, pairs: Pairs = "consecutive") -> np.ndarray:
+    """Pose index pairs (i, j): consecutive (i, i+1), or every i < j."""
+    if pairs == "consecutive":
+        i = np.arange(n_poses - 1)
+        return np.stack([i, i + 1], axis=1)
+    if pairs == "all":
+        i, j = np.triu_indices(n_poses, k=1)
+        return np.stack([i, j], axis=1)
+    raise HandEyeError(f"unknown pairing {pairs!r}: use 'consecutive' or 'all'")
+
+
+def motions_from_poses(hand: np.ndarray, eye: np.ndarray, setup: Setup = "eye-in-hand",
+                       pairs: Pairs = "consecutive") -> Motions:
+    """Relative motions from absolute poses (hand = gripper2base, eye = target2cam), vectorised."""
+    hand = np.asarray(hand, dtype=float)
+    eye = np.asarray(eye, dtype=float)
+    if hand.shape != eye.shape or hand.ndim != 3 or hand.shape[1:] != (4, 4):
+        raise HandEyeError(f"hand and eye poses must both be (N, 4, 4); got {hand.shape} and {eye.shape}")
+    if setup == "eye-in-hand":
+        b_abs = hand
+    elif setup == "eye-to-hand":
+        b_abs = invert_transform(hand)
+    else:
+        raise HandEyeError(f"unknown setup {setup!r}: use 'eye-in-hand' or 'eye-to-hand'")
+    ij = pose_pairs(len(hand), pairs)
+    i, j = ij[:, 0], ij[:, 1]
+    A = eye[j] @ invert_transform(eye[i])
+    B = invert_transform(b_abs[j]) @ b_abs[i]
+    return Motions(A[:, :3, :3], A[:, :3, 3], B[:, :3, :3], B[:, :3, 3], ij, poses=(eye, b_abs))
+

@@ -1,0 +1,117 @@
+"""The uniform backend interface: settings in, one normalised ``Solution`` out.
+
+Every backend module (one file per solver, in the spirit of qpsolvers) defines
+
+    NAME: str                     # registry name, e.g. "clarabel"
+    PROBLEM_CLASSES: frozenset    # of "LP", "SOCP", "QP"
+    def version() -> str | None   # None when not importable
+    def solve(data: ConeData, settings: Settings) -> Solution
+
+``solve`` never raises for solver trouble: a solver that raises, returns NaN or hits a limit gives a
+``Solution`` with a failure status. A backend never knows which formulation it solves.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+Status = Literal["optimal", "inaccurate", "infeasible", "max_iter", "time_limit", "error"]
+STATUSES: tuple[Status, ...] = ("optimal", "inaccurate", "infeasible", "max_iter", "time_limit", "error")
+ProfileName = Literal["default", "high", "low"]
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """Absolute and relative feasibility / gap tolerances of a settings profile."""
+
+    abs: float
+    rel: float
+
+
+#: Settings profiles (like qpbenchmark): ``default`` keeps each solver's own defaults; its tolerance is
+#: what the independent residual check uses for it.
+PROFILES: dict[str, Tolerance | None] = {
+    "default": None,
+    "high": Tolerance(1e-9, 0.0),
+    "low": Tolerance(1e-3, 1e-3),
+}
+#: Tolerance the independent check assumes for the ``default`` profile.
+DEFAULT_CHECK_TOL = Tolerance(1e-7, 1e-7)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Solver settings: a profile name, an optional time limit (s), and solver options passed through."""
+
+    profile: str = "default"
+    time_limit: float | None = None
+    options: Mapping[str, object] = field(default_factory=dict)
+    verbose: bool = False
+
+    def __post_init__(self) -> None:
+        if self.profile not in PROFILES:
+            raise ValueError(f"unknown settings profile {self.profile!r}: use one of {sorted(PROFILES)}")
+
+    @property
+    def tolerance(self) -> Tolerance | None:
+        return PROFILES[self.profile]
+
+    @property
+    def check_tolerance(self) -> Tolerance:
+        return self.tolerance or DEFAULT_CHECK_TOL
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """One backend's answer in one normalised record.
+
+    ``z`` is the primal vector, ``y`` the dual of ``A z + s = b`` in the canonical cone order (None where
+    the backend gives none), ``s`` the slack. Times are seconds: ``setup_s``/``solve_s`` as the solver
+    reports them (None where it reports nothing), ``wall_s`` measured around the whole backend call.
+    ``check`` is filled by :func:`solvers.verify.verify` with independently recomputed residuals.
+    """
+
+    solver: str
+    status: Status
+    raw_status: str
+    z: np.ndarray | None
+    objective: float
+    iterations: int | None
+    setup_s: float | None
+    solve_s: float | None
+    wall_s: float
+    y: np.ndarray | None = None
+    s: np.ndarray | None = None
+    message: str = ""
+    compile_s: float | None = None
+    check: object | None = None
+
+    @property
+    def ok(self) -> bool:
+        """A usable primal answer: solver says optimal or inaccurate and z is finite."""
+        return self.status in ("optimal", "inaccurate") and self.z is not None and bool(
+            np.all(np.isfinite(self.z)))
+
+
+def failure(solver: str, status: Status, message: str, wall_s: float, raw_status: str = "") -> Solution:
+    """A failure record (nothing usable came back)."""
+    return Solution(solver, status, raw_status or status, None, float("nan"), None, None, None, wall_s,
+                    message=message)
+
+
+def guarded(name: str, func, data, settings: Settings) -> Solution:
+    """Run ``func(data, settings)`` and turn any exception or non-finite answer into a failure record."""
+    t0 = time.perf_counter()
+    try:
+        sol = func(data, settings)
+    except Exception as exc:  # noqa: BLE001 — a backend failure must not stop the caller
+        return failure(name, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    if sol.z is not None and not np.all(np.isfinite(sol.z)) and sol.status in ("optimal", "inaccurate"):
+        return Solution(name, "error", sol.raw_status, None, float("nan"), sol.iterations, sol.setup_s,
+                        sol.solve_s, sol.wall_s, message="solver returned non-finite values")
+    return sol
