@@ -54,8 +54,22 @@ class Method:
 
 def solve_conic(motions: Motions, formulation: str, form: str, opts: MethodOptions,
                 method: str) -> Estimate:
-    """Formulation blocks → cone data (``form`` = "linf" or "l2") → backend → recovered X."""
-    solver = opts.solver or ("clarabel")
+    """Formulation blocks → cone data (``form`` = "linf" or "l2") → backend → recovered X.
+
+    ``opts.extra["select"]`` (``batch``/``support``, with ``threshold``) runs Algorithm 1 around the L∞
+    solve; ``opts.extra["strategy"] == "active-set"`` solves the L∞ problem by constraint generation.
+    """
+    if form == "linf" and opts.extra.get("select"):
+        from bench.selection import run_selected
+
+        return run_selected(motions, formulation, opts, method)
+    if form == "linf" and opts.extra.get("strategy", "monolithic") == "active-set":
+        from bench.strategies import run_active_set
+
+        return run_active_set(motions, formulation, opts, method)
+    if opts.extra.get("strategy", "monolithic") not in ("monolithic", "active-set"):
+        raise HandEyeError(f"unknown strategy {opts.extra['strategy']!r}: use 'monolithic' or 'active-set'")
+    solver = opts.solver or "clarabel"
     t0 = time.perf_counter()
     blocks = FORMULATIONS[formulation](motions, **dict(opts.formulation))
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
