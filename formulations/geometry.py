@@ -32,43 +32,85 @@ __all__ = [
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrices ``[v]×`` with ``[v]× u = v × u``; ``v`` is (..., 3), result (..., 3, 3)."""
     v = np.asarray(v, dtype=float)
-    z = np.zeros(v.shape[:-1])
+    S = np.zeros(v.shape[:-1] + (3, 3))
     x, y, w = v[..., 0], v[..., 1], v[..., 2]
-    return np.stack(
-        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2
-    )
+    S[..., 0, 1] = -w
+    S[..., 0, 2] = y
+    S[..., 1, 0] = w
+    S[..., 1, 2] = -x
+    S[..., 2, 0] = -y
+    S[..., 2, 1] = x
+    return S
 
 
 def hamilton(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product ``p q`` of scalar-first quaternions (..., 4); broadcasts."""
+    """Hamilton product ``p q`` of scalar-first quaternions (..., 4); broadcasts.
+
+    Written out component by component: ``np.cross`` and ``concatenate`` cost more than the arithmetic on
+    the small arrays of a single calibration, and this form is as fast on 10⁶ quaternions.
+    """
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
-    p0, pv = p[..., :1], p[..., 1:]
-    q0, qv = q[..., :1], q[..., 1:]
-    w = p0 * q0 - np.sum(pv * qv, axis=-1, keepdims=True)
-    v = p0 * qv + q0 * pv + np.cross(pv, qv)
-    return np.concatenate([w, v], axis=-1)
+    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(np.broadcast_shapes(p.shape, q.shape))
+    out[..., 0] = pw * qw - px * qx - py * qy - pz * qz
+    out[..., 1] = pw * qx + qw * px + py * qz - pz * qy
+    out[..., 2] = pw * qy + qw * py + pz * qx - px * qz
+    out[..., 3] = pw * qz + qw * pz + px * qy - py * qx
+    return out
 
 
 def qconj(q: np.ndarray) -> np.ndarray:
     """Quaternion conjugate ``q* = [w, -x, -y, -z]``."""
-    q = np.asarray(q, dtype=float)
-    return np.concatenate([q[..., :1], -q[..., 1:]], axis=-1)
+    q = np.array(q, dtype=float)
+    q[..., 1:] *= -1.0
+    return q
 
 
 def quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternions (scalar first, sign chosen with ``w ≥ 0``) of rotation matrices (..., 3, 3)."""
+    """Unit quaternions (scalar first, sign chosen with ``w ≥ 0``) of rotation matrices (..., 3, 3).
+
+    Inputs that are rotations to 1e-9 take scipy's ``assume_valid`` path (no orthogonalisation; 6× faster
+    on 10⁶ matrices); anything else goes through scipy's full path, which orthogonalises first.
+    """
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
-    q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(scalar_first=True)
+    flat = R.reshape(-1, 3, 3)
+    q = Rotation.from_matrix(flat, assume_valid=True).as_quat(scalar_first=True)
+    q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+    if len(flat) and np.max(np.abs(_matrix_of_unit_quat(q) - flat)) > _VALID_ROTATION_TOL:
+        q = Rotation.from_matrix(flat).as_quat(scalar_first=True)
     return canonical_quat(q).reshape(*shape, 4)
 
 
+#: Largest entrywise gap between a matrix and the rotation of its quaternion for the matrix to count as a
+#: rotation in :func:`quat_from_matrix`.
+_VALID_ROTATION_TOL = 1e-9
+
+
+def _matrix_of_unit_quat(q: np.ndarray) -> np.ndarray:
+    """R(q) of unit scalar-first quaternions (..., 4), written out (spec §1.2)."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    R = np.empty(q.shape[:-1] + (3, 3))
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    R[..., 0, 0] = 1.0 - 2.0 * (yy + zz)
+    R[..., 0, 1] = 2.0 * (xy - wz)
+    R[..., 0, 2] = 2.0 * (xz + wy)
+    R[..., 1, 0] = 2.0 * (xy + wz)
+    R[..., 1, 1] = 1.0 - 2.0 * (xx + zz)
+    R[..., 1, 2] = 2.0 * (yz - wx)
+    R[..., 2, 0] = 2.0 * (xz - wy)
+    R[..., 2, 1] = 2.0 * (yz + wx)
+    R[..., 2, 2] = 1.0 - 2.0 * (xx + yy)
+    return R
+
+
 def matrix_from_quat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices of (not necessarily unit) scalar-first quaternions (..., 4); scipy normalises."""
+    """Rotation matrices of (not necessarily unit) scalar-first quaternions (..., 4), normalised first."""
     q = np.asarray(q, dtype=float)
-    shape = q.shape[:-1]
-    return Rotation.from_quat(q.reshape(-1, 4), scalar_first=True).as_matrix().reshape(*shape, 3, 3)
+    return _matrix_of_unit_quat(q / np.linalg.norm(q, axis=-1, keepdims=True))
 
 
 def canonical_quat(q: np.ndarray) -> np.ndarray:
@@ -82,8 +124,14 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit dual quaternion ``q + ε q'`` of (R, t): ``q = quat(R)`` (w ≥ 0), ``q' = ½ (0, t) q`` (spec §1.3)."""
     q = quat_from_matrix(R)
     t = np.asarray(t, dtype=float)
-    tq = np.concatenate([np.zeros(t.shape[:-1] + (1,)), t], axis=-1)
-    return q, 0.5 * hamilton(tq, q)
+    tx, ty, tz = t[..., 0], t[..., 1], t[..., 2]
+    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    qd = np.empty(np.broadcast_shapes(q.shape, t.shape[:-1] + (4,)))
+    qd[..., 0] = -0.5 * (tx * qx + ty * qy + tz * qz)
+    qd[..., 1] = 0.5 * (qw * tx + ty * qz - tz * qy)
+    qd[..., 2] = 0.5 * (qw * ty + tz * qx - tx * qz)
+    qd[..., 3] = 0.5 * (qw * tz + tx * qy - ty * qx)
+    return q, qd
 
 
 def rt_from_dq(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -128,9 +176,8 @@ def invert_transform(T: np.ndarray) -> np.ndarray:
 
 def rotation_angle(R: np.ndarray) -> np.ndarray:
     """Rotation angle in radians, in [0, π], of rotation matrices (..., 3, 3)."""
-    R = np.asarray(R, dtype=float)
-    shape = R.shape[:-2]
-    return Rotation.from_matrix(R.reshape(-1, 3, 3)).magnitude().reshape(shape)
+    q = quat_from_matrix(R)
+    return 2.0 * np.arctan2(np.linalg.norm(q[..., 1:], axis=-1), np.abs(q[..., 0]))
 
 
 def geodesic_deg(R1: np.ndarray, R2: np.ndarray) -> np.ndarray:

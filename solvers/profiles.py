@@ -1,0 +1,99 @@
+"""Settings profiles mapped to each backend's own option names (like qpbenchmark's per-solver tables).
+
+A profile (:data:`solvers.base.PROFILES`) is an absolute and a relative tolerance. Each solver spells and
+scales its stopping rules differently, so ``OPTIONS`` says, per solver, which native options receive the
+absolute tolerance, the relative one, the time limit (s) and the iteration cap. ``native_options`` turns
+``Settings`` into that solver's keyword options; ``Settings.options`` are applied last, unchanged, so a
+caller can override anything. The ``default`` profile sets no tolerance at all (the solver's defaults).
+
+The same table serves the native backends (keys ``clarabel``, ``ecos``, ...) and the CVXPY path (keys
+``CLARABEL``, ``ECOS``, ... — CVXPY forwards these options to the solver under the same names).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .base import Settings
+
+
+@dataclass(frozen=True)
+class OptionNames:
+    """Native option names of one solver; empty tuple / None = the solver has no such option.
+
+    ``extra_high`` / ``extra_low`` are fixed extra options of the ``high`` / ``low`` profiles (e.g. the
+    ratio test of Clarabel, or an iteration budget a first-order method needs to reach 1e-9 at all).
+    """
+
+    abs: tuple[str, ...] = ()
+    rel: tuple[str, ...] = ()
+    time_limit: str | None = None
+    max_iter: str | None = None
+    extra_high: tuple[tuple[str, object], ...] = ()
+    extra_low: tuple[tuple[str, object], ...] = ()
+
+
+_CLARABEL = OptionNames(("tol_feas", "tol_gap_abs"), ("tol_gap_rel",), "time_limit", "max_iter",
+                        extra_high=(("tol_ktratio", 1e-9),))
+# ECOS: feastol is a (scaled) residual bound, abstol/reltol the gap bounds; no time limit.
+_ECOS = OptionNames(("feastol", "abstol"), ("reltol",), None, "max_iters")
+# SCS: eps_abs/eps_rel bound primal, dual residuals and gap (on the unscaled data). SCS is a first-order
+# method: 1e-9 needs far more than its default 1e5 iterations on some instances, and acceleration helps.
+_SCS = OptionNames(("eps_abs",), ("eps_rel",), "time_limit_secs", "max_iters",
+                   extra_high=(("max_iters", 200_000), ("eps_infeas", 1e-12)))
+# SeDuMi: ``eps`` is its one accuracy target (relative, on its own scaled measure); no time limit.
+_SEDUMI = OptionNames(("eps",), (), None, "maxiter")
+_PROXQP = OptionNames(("eps_abs",), ("eps_rel",), None, "max_iter")
+_OSQP = OptionNames(("eps_abs",), ("eps_rel",), "time_limit", "max_iter",
+                    extra_high=(("max_iter", 200_000), ("polishing", True)))
+_HIGHS = OptionNames(("primal_feasibility_tolerance", "dual_feasibility_tolerance"), (), "time_limit",
+                     None)
+
+OPTIONS: dict[str, OptionNames] = {
+    "clarabel": _CLARABEL,
+    "ecos": _ECOS,
+    "scs": _SCS,
+    "sedumi": _SEDUMI,
+    "proxsuite": _PROXQP,
+    # CVXPY solver names (options go through cvxpy's ``solve(**kwargs)`` to the solver unchanged)
+    "CLARABEL": _CLARABEL,
+    "ECOS": _ECOS,
+    "ECOS_BB": _ECOS,
+    "SCS": _SCS,
+    "OSQP": _OSQP,
+    "PROXQP": _PROXQP,
+    "HIGHS": _HIGHS,
+}
+
+#: Relative tolerances cannot be exactly 0 for some solvers (they divide by it or treat 0 as "unset");
+#: the ``high`` profile's rel = 0 is sent as this value there, which is negligible against abs = 1e-9.
+_MIN_REL = {"ecos": 1e-14, "ECOS": 1e-14, "ECOS_BB": 1e-14}
+
+
+def native_options(solver: str, settings: Settings) -> tuple[dict[str, object], list[str]]:
+    """(options, notes) for ``solver`` under ``settings``; notes list what the solver could not take."""
+    names = OPTIONS.get(solver, OptionNames())
+    opts: dict[str, object] = {}
+    notes: list[str] = []
+    tol = settings.tolerance
+    if tol is not None:
+        for key in names.abs:
+            opts[key] = tol.abs
+        for key in names.rel:
+            opts[key] = max(tol.rel, _MIN_REL.get(solver, 0.0))
+        extra = names.extra_high if settings.profile == "high" else names.extra_low
+        opts.update(dict(extra))
+        if not names.abs and not names.rel:
+            notes.append(f"{solver} has no tolerance options; profile {settings.profile!r} not applied")
+    if settings.time_limit is not None:
+        if names.time_limit:
+            opts[names.time_limit] = float(settings.time_limit)
+        else:
+            notes.append(f"{solver} has no time limit; time_limit ignored")
+    if settings.max_iter is not None:
+        if names.max_iter:
+            opts[names.max_iter] = int(settings.max_iter)
+        else:
+            notes.append(f"{solver} has no iteration cap; max_iter ignored")
+    opts.update(dict(settings.options))
+    return opts, notes

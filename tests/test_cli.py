@@ -1,0 +1,102 @@
+"""The calibrate command end to end: exact recovery through the CLI, the real dataset, clear errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from bench.cli import main
+from bench.synthetic import synthetic_poses
+from formulations.geometry import make_transform
+from tests.test_datasets import write_csv
+
+from .conftest import REPO
+
+MOVEIT_T = np.array([0.659, -0.249, 0.830])
+MOVEIT_R = Rotation.from_euler("XYZ", [0.230, -2.540, 1.950]).as_matrix()  # Eigen eulerAngles(0, 1, 2)
+
+
+def run_json(capsys, *argv):
+    rc = main(["calibrate", *argv, "--json"])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    return json.loads(out)
+
+
+@pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
+@pytest.mark.parametrize("method", ["linf-kron", "linf-dq", "linf-screw"])
+def test_noise_free_recovery_through_cli(tmp_path, capsys, setup, method):
+    p = synthetic_poses(10, 0.0, 0.0, seed=6, setup=setup)
+    f = write_csv(tmp_path / "poses.csv", p.hand, p.eye)
+    out = run_json(capsys, str(f), "--setup", setup, "--method", method, "--profile", "high")
+    X = np.asarray(out["X"])
+    assert np.linalg.norm(X[:3, :3] - p.X_true[:3, :3]) <= 1e-6
+    assert np.linalg.norm(X[:3, 3] - p.X_true[:3, 3]) / np.linalg.norm(p.X_true[:3, 3]) <= 1e-6
+    for key in ("method", "solver", "status", "n_motions", "objective", "residuals", "kappa", "setup", "timings"):
+        assert key in out
+    assert out["n_motions"] == 9 and len(out["residuals"]) == 9 and max(out["residuals"]) < 1e-7
+    assert set(out["timings"]) == {"build_s", "solve_s", "total_s"}
+    if setup == "eye-to-hand":
+        np.testing.assert_allclose(out["target_in_hand"], p.target_in_hand, atol=1e-6)
+    else:
+        assert "target_in_hand" not in out
+
+
+def test_demo_runs_without_input(capsys):
+    out = run_json(capsys, "--demo")
+    assert out["status"] == "optimal" and out["demo_error"]["rotation_deg"] < 1.0
+
+
+def test_moveit_linf_dq_matches_reference(capsys, moveit_file):
+    out = run_json(capsys, str(moveit_file), "--setup", "eye-to-hand", "--method", "linf-dq")
+    X = np.asarray(out["X"])
+    assert np.linalg.norm(X[:3, 3] - MOVEIT_T) / np.linalg.norm(MOVEIT_T) < 0.01
+    angle = np.degrees(Rotation.from_matrix(MOVEIT_R.T @ X[:3, :3]).magnitude())
+    assert angle < 1.0
+
+
+def _degenerate_poses():
+    """Every hand motion rotates about the base z axis: κ_t = 0."""
+    rng = np.random.default_rng(0)
+    p = synthetic_poses(2, 0, 0, seed=0)
+    Y = make_transform(Rotation.random(random_state=rng).as_matrix(), [0.05, 0.0, 0.1])
+    W = make_transform(np.eye(3), [0.6, 0.1, 0.0])
+    hand = make_transform(Rotation.from_rotvec(np.outer(rng.uniform(-2, 2, 6), [0, 0, 1])).as_matrix(),
+                          rng.normal(size=(6, 3)))
+    eye = np.linalg.inv(Y) @ np.linalg.inv(hand) @ W
+    return hand, eye, p
+
+
+def test_cli_errors_are_one_line_with_nonzero_exit(tmp_path, capsys):
+    hand, eye, _ = _degenerate_poses()
+    deg = write_csv(tmp_path / "deg.csv", hand, eye)
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    cases = [
+        ([str(tmp_path / "missing.csv")], "not found"),
+        ([str(empty)], "empty"),
+        ([str(deg)], "degenerate motions: kappa_t = "),
+        (["--demo", "--method", "nope"], "unknown method 'nope'"),
+        (["--demo", "--solver", "nope"], "unknown solver 'nope'"),
+        (["--demo", "--select", "support"], "--select needs --threshold"),
+    ]
+    for argv, pattern in cases:
+        rc = main(["calibrate", *argv])
+        out, err = capsys.readouterr()
+        assert rc != 0, argv
+        lines = [ln for ln in err.strip().splitlines() if "warning" not in ln]
+        assert len(lines) == 1 and pattern in lines[0], (argv, err)
+        assert "Traceback" not in err
+
+
+def test_console_entry_point_subprocess(tmp_path):
+    """The real process: exit code and a one-line message, no traceback."""
+    r = subprocess.run([sys.executable, "-m", "bench.cli", "calibrate", str(tmp_path / "x.yml")],
+                       capture_output=True, text=True, cwd=REPO)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "bench.cli", "calibrate", "--demo"], capture_output=True,
+                       text=True, cwd=REPO)
+    assert r.returncode == 0 and "demo: error vs the true X" in r.stdout
