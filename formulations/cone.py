@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -78,26 +79,73 @@ def linf_socp(blocks: Blocks) -> ConeData:
     """The L∞ problem ``min δ s.t. ‖C_i x − d_i‖ ≤ δ`` (paper eqs. 12 and 19) on z = [x; δ].
 
     Rows: equalities (zero cone), inequalities (nonnegative), then per motion SOC(1 + r) with
-    ``s = (δ, d_i − C_i x)``.
+    ``s = (δ, d_i − C_i x)``. The CSC structure (row indices, column pointers and where each value comes
+    from) depends only on N, the block pattern and the sparsity of the normalisation rows; it is computed
+    once per shape (:func:`_linf_structure`) and each call only gathers the values.
     """
     N, r, n = blocks.C.shape
     top, btop = _top_rows(blocks)
     k = len(btop)
-    base = k + np.arange(N) * (r + 1)
-    cols_idx, cols_val = [], []
-    for j in range(n):
-        tr = np.flatnonzero(top[:, j])
-        lr = np.flatnonzero(blocks.pattern[:, j])
-        cols_idx.append(np.concatenate([tr, (base[:, None] + 1 + lr[None, :]).ravel()]))
-        cols_val.append(np.concatenate([top[tr, j], blocks.C[:, lr, j].ravel()]))
-    cols_idx.append(base)
-    cols_val.append(-np.ones(N))
-    A = _csc(cols_idx, cols_val, k + N * (r + 1))
-    b = np.concatenate([btop, np.concatenate([np.zeros((N, 1)), blocks.d], axis=1).ravel()])
+    st = _linf_structure(N, r, n, k, blocks.pattern.tobytes(), (top != 0).tobytes())
+    vals = np.empty(st.nnz)
+    vals[st.top_pos] = top.reshape(-1)[st.top_src]
+    vals[st.c_pos] = blocks.C.reshape(-1)[st.c_src]
+    vals[st.indptr[n]:] = -1.0
+    A = sp.csc_matrix((vals, st.indices.copy(), st.indptr.copy()), shape=(k + N * (r + 1), n + 1))
+    A.has_sorted_indices = True
+    b = np.zeros(k + N * (r + 1))
+    b[:k] = btop
+    if blocks.d.any():
+        b[k:].reshape(N, r + 1)[:, 1:] = blocks.d
     c = np.zeros(n + 1)
     c[n] = 1.0
     cones = Cones(blocks.eq.k, blocks.ineq.k, (r + 1,) * N)
     return ConeData(c, A, b, cones, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
+
+
+@dataclass(frozen=True, eq=False)
+class _Structure:
+    indices: np.ndarray
+    indptr: np.ndarray
+    top_pos: np.ndarray
+    top_src: np.ndarray
+    c_pos: np.ndarray
+    c_src: np.ndarray
+
+    @property
+    def nnz(self) -> int:
+        return int(self.indptr[-1])
+
+
+@lru_cache(maxsize=32)
+def _linf_structure(N: int, r: int, n: int, k: int, pattern: bytes, top_mask: bytes) -> _Structure:
+    """CSC layout of :func:`linf_socp`'s A for one shape: column j holds the non-zero normalisation rows,
+    then for each motion i the rows ``base_i + 1 + ℓ`` of the pattern's non-zeros ℓ in column j; the last
+    column (δ) holds −1 at each cone head ``base_i``. Values are gathered from ``top`` and ``C``."""
+    pat = np.frombuffer(pattern, dtype=bool).reshape(r, n)
+    tmask = np.frombuffer(top_mask, dtype=bool).reshape(k, n)
+    base = k + np.arange(N, dtype=np.int64) * (r + 1)
+    motion = np.arange(N, dtype=np.int64)[:, None]
+    idx, tpos, tsrc, cpos, csrc = [], [], [], [], []
+    ptr = [0]
+    for j in range(n):
+        tr = np.flatnonzero(tmask[:, j])
+        lr = np.flatnonzero(pat[:, j])
+        start = ptr[-1]
+        idx += [tr, (base[:, None] + 1 + lr[None, :]).ravel()]
+        tpos.append(start + np.arange(len(tr)))
+        tsrc.append(tr * n + j)
+        cpos.append(start + len(tr) + np.arange(N * len(lr)))
+        csrc.append((motion * (r * n) + lr[None, :] * n + j).ravel())
+        ptr.append(start + len(tr) + N * len(lr))
+    idx.append(base)
+    ptr.append(ptr[-1] + N)
+    itype = np.int32 if max(ptr[-1], k + N * (r + 1)) < 2**31 - 1 else np.int64
+    st = _Structure(np.concatenate(idx).astype(itype), np.asarray(ptr, dtype=itype),
+                    np.concatenate(tpos), np.concatenate(tsrc), np.concatenate(cpos), np.concatenate(csrc))
+    for arr in (st.indices, st.indptr, st.top_pos, st.top_src, st.c_pos, st.c_src):
+        arr.flags.writeable = False
+    return st
 
 
 def l2_qp(blocks: Blocks) -> ConeData:

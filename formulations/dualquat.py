@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from .blocks import Blocks, LinearRows, quaternion_scale
-from .geometry import hamilton, qconj, rt_from_dq, skew
+from .geometry import hamilton, matrix_from_quat, qconj, skew
 from .motions import Motions
 
 NAME = "dq"
@@ -45,8 +45,8 @@ def screw_blocks(u: np.ndarray, ud: np.ndarray, v: np.ndarray, vd: np.ndarray) -
 
 def rotation_prior(C: np.ndarray) -> np.ndarray:
     """Unit q̂ minimising Σ‖C_i[:3, :4] q‖²: the null vector of the stacked rotation rows (w ≥ 0)."""
-    Cr = C[:, :3, :4]
-    G = np.einsum("nji,njk->ik", Cr, Cr)
+    Cr = C[:, :3, :4].reshape(-1, 4)
+    G = Cr.T @ Cr
     q = np.linalg.eigh(G)[1][:, 0]
     return q if q[0] >= 0 else -q
 
@@ -98,11 +98,11 @@ def encode(R: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def recover(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Spec §3.5: scale to |q| = 1, project q' ⟂ q, then R = R(q), t = vec(2 q' q*)."""
-    n = np.linalg.norm(x[:4])
+    x = np.asarray(x, dtype=float)
+    n = np.sqrt(x[:4] @ x[:4])
     q, qd = x[:4] / n, x[4:8] / n
-    qd = qd - np.dot(q, qd) * q
-    R, t = rt_from_dq(q, qd)
-    return R, t
+    qd = qd - (q @ qd) * q
+    return matrix_from_quat(q), translation_of(q, qd)
 
 
 def translation_of(q: np.ndarray, qd: np.ndarray) -> np.ndarray:

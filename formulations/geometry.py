@@ -77,16 +77,38 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
     flat = R.reshape(-1, 3, 3)
+    if len(flat) > CHUNK:
+        q = np.empty((len(flat), 4))
+        for lo in range(0, len(flat), CHUNK):
+            q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
+        return q.reshape(*shape, 4)
     q = Rotation.from_matrix(flat, assume_valid=True).as_quat(scalar_first=True)
-    q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
-    if len(flat) and np.max(np.abs(_matrix_of_unit_quat(q) - flat)) > _VALID_ROTATION_TOL:
+    if len(flat) and _rotation_error(flat) > _VALID_ROTATION_TOL:
         q = Rotation.from_matrix(flat).as_quat(scalar_first=True)
     return canonical_quat(q).reshape(*shape, 4)
 
 
-#: Largest entrywise gap between a matrix and the rotation of its quaternion for the matrix to count as a
-#: rotation in :func:`quat_from_matrix`.
+#: Largest deviation of R Rᵀ from I for a matrix to count as a rotation in :func:`quat_from_matrix`.
 _VALID_ROTATION_TOL = 1e-9
+_EYE3 = np.eye(3)
+
+
+def _rotation_error(R: np.ndarray) -> float:
+    """max |R Rᵀ − I| over a stack (N, 3, 3), or ∞ when some det ≤ 0 (small stacks: batched matmul; large
+    ones: on contiguous component rows, which is 2× faster there)."""
+    if len(R) < 2048:
+        err = float(np.max(np.abs(R @ np.swapaxes(R, 1, 2) - _EYE3)))
+        return err if float(np.min(np.linalg.det(R))) > 0 else float("inf")
+    a = np.ascontiguousarray(R.reshape(-1, 9).T)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = a
+    err = max(float(np.max(np.abs(r00 * r00 + r01 * r01 + r02 * r02 - 1.0))),
+              float(np.max(np.abs(r10 * r10 + r11 * r11 + r12 * r12 - 1.0))),
+              float(np.max(np.abs(r20 * r20 + r21 * r21 + r22 * r22 - 1.0))),
+              float(np.max(np.abs(r00 * r10 + r01 * r11 + r02 * r12))),
+              float(np.max(np.abs(r00 * r20 + r01 * r21 + r02 * r22))),
+              float(np.max(np.abs(r10 * r20 + r11 * r21 + r12 * r22))))
+    det = r20 * (r01 * r12 - r02 * r11) + r21 * (r02 * r10 - r00 * r12) + r22 * (r00 * r11 - r01 * r10)
+    return err if float(np.min(det)) > 0 else float("inf")
 
 
 def _matrix_of_unit_quat(q: np.ndarray) -> np.ndarray:
@@ -120,10 +142,21 @@ def canonical_quat(q: np.ndarray) -> np.ndarray:
     return q * s
 
 
+#: Row-block size for the element-wise kernels on large stacks: temporaries of this many rows stay in cache
+#: (on 10⁶ motions this is 3–4× faster than whole-array numpy, whose temporaries go to fresh memory).
+CHUNK = 8192
+
+
 def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit dual quaternion ``q + ε q'`` of (R, t): ``q = quat(R)`` (w ≥ 0), ``q' = ½ (0, t) q`` (spec §1.3)."""
-    q = quat_from_matrix(R)
+    R = np.asarray(R, dtype=float)
     t = np.asarray(t, dtype=float)
+    if R.ndim == 3 and t.shape == R.shape[:2] and len(R) > CHUNK:
+        q, qd = np.empty((len(R), 4)), np.empty((len(R), 4))
+        for lo in range(0, len(R), CHUNK):
+            q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK])
+        return q, qd
+    q = quat_from_matrix(R)
     tx, ty, tz = t[..., 0], t[..., 1], t[..., 2]
     qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     qd = np.empty(np.broadcast_shapes(q.shape, t.shape[:-1] + (4,)))

@@ -30,6 +30,7 @@ DEFAULT_MIN_KAPPA = 0.05
 WARN_KAPPA = 0.1
 #: Motions whose rotation angle exceeds π − NEAR_PI_MARGIN get the robust sign rule and a warning.
 NEAR_PI_MARGIN = 0.1
+_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,6 +110,8 @@ class Motions:
         a, ad = dq_from_rt(self.RA, self.tA)
         b, bd = dq_from_rt(self.RB, self.tB)
         s = pairing_signs(a, ad, b, bd)
+        if np.all(s == 1.0):  # the usual case: no copies of 10⁶-row arrays
+            return a, ad, b, bd
         return a, ad, b * s[:, None], bd * s[:, None]
 
     @cached_property
@@ -134,8 +137,8 @@ class Motions:
 
 def kappa_t(R: np.ndarray) -> float:
     """κ_t = σ3/σ1 of the stacked (3N × 3) matrix of ``I − R_i`` (spec §9), via its 3×3 Gram matrix."""
-    M = np.eye(3) - np.asarray(R, dtype=float)
-    G = np.einsum("nji,njk->ik", M, M)
+    M = (_EYE3 - np.asarray(R, dtype=float)).reshape(-1, 3)
+    G = M.T @ M  # BLAS; einsum over (N, 3, 3) is 3× slower on 10⁶ motions
     lam = np.clip(np.linalg.eigvalsh(G), 0.0, None)
     if lam[-1] <= 0:
         return 0.0
@@ -152,6 +155,12 @@ def pairing_signs(a: np.ndarray, ad: np.ndarray, b: np.ndarray, bd: np.ndarray) 
     """
     n = len(a)
     s = np.ones(n)
+    # θ = 2 atan2(|v|, w) > π − margin ⟺ w < cos((π − margin)/2)·|q|: a cheap screen (with slack) over
+    # all motions; the exact test below runs only when some motion may be near π.
+    w_cut = np.cos((np.pi - NEAR_PI_MARGIN) / 2) * (1 + 1e-9)
+    if not (np.any(a[:, 0] < w_cut * np.sqrt(np.einsum("ij,ij->i", a, a)))
+            or np.any(b[:, 0] < w_cut * np.sqrt(np.einsum("ij,ij->i", b, b)))):
+        return s
     theta_a = 2.0 * np.arctan2(np.linalg.norm(a[:, 1:], axis=1), a[:, 0])
     theta_b = 2.0 * np.arctan2(np.linalg.norm(b[:, 1:], axis=1), b[:, 0])
     near = np.maximum(theta_a, theta_b) > np.pi - NEAR_PI_MARGIN

@@ -16,9 +16,12 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .verify import Check
 
 Status = Literal["optimal", "inaccurate", "infeasible", "max_iter", "time_limit", "error"]
 STATUSES: tuple[Status, ...] = ("optimal", "inaccurate", "infeasible", "max_iter", "time_limit", "error")
@@ -46,12 +49,18 @@ DEFAULT_CHECK_TOL = Tolerance(1e-7, 1e-7)
 
 @dataclass(frozen=True)
 class Settings:
-    """Solver settings: a profile name, an optional time limit (s), and solver options passed through."""
+    """Solver settings: a profile name, an optional time limit (s) and iteration cap, and solver options.
+
+    ``options`` are passed to the backend unchanged under its own names, after the profile's options, so
+    they override them. ``time_limit`` and ``max_iter`` are mapped to each backend's own option where it
+    has one (:mod:`solvers.profiles`); where it has none the solve notes that in ``Solution.message``.
+    """
 
     profile: str = "default"
     time_limit: float | None = None
     options: Mapping[str, object] = field(default_factory=dict)
     verbose: bool = False
+    max_iter: int | None = None
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
@@ -89,7 +98,12 @@ class Solution:
     s: np.ndarray | None = None
     message: str = ""
     compile_s: float | None = None
-    check: object | None = None
+    check: Check | None = None
+
+    @property
+    def verified(self) -> bool:
+        """The independent check (:mod:`solvers.verify`) passed: residuals within profile tolerance ×10."""
+        return self.check is not None and self.check.success
 
     @property
     def ok(self) -> bool:
@@ -111,7 +125,9 @@ def guarded(name: str, func, data, settings: Settings) -> Solution:
         sol = func(data, settings)
     except Exception as exc:  # noqa: BLE001 — a backend failure must not stop the caller
         return failure(name, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
-    if sol.z is not None and not np.all(np.isfinite(sol.z)) and sol.status in ("optimal", "inaccurate"):
+    bad_z = sol.z is not None and not np.all(np.isfinite(sol.z))
+    if sol.status in ("optimal", "inaccurate") and (sol.z is None or bad_z):
         return Solution(name, "error", sol.raw_status, None, float("nan"), sol.iterations, sol.setup_s,
-                        sol.solve_s, sol.wall_s, message="solver returned non-finite values")
+                        sol.solve_s, sol.wall_s, message="solver returned no or non-finite values",
+                        compile_s=sol.compile_s)
     return sol

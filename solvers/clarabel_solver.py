@@ -12,6 +12,7 @@ import scipy.sparse as sp
 from formulations.cone import ConeData
 
 from .base import Settings, Solution
+from .profiles import native_options
 
 NAME = "clarabel"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
@@ -38,19 +39,15 @@ def version() -> str | None:
 
 
 def make_settings(settings: Settings):
+    """Clarabel settings for a profile (names from :mod:`solvers.profiles`; options override them)."""
     import clarabel
 
     s = clarabel.DefaultSettings()
     s.verbose = settings.verbose
-    tol = settings.tolerance
-    if tol is not None:
-        s.tol_feas = tol.abs
-        s.tol_gap_abs = tol.abs
-        s.tol_gap_rel = tol.rel
-        s.tol_ktratio = max(tol.abs, 1e-10) if tol.abs < 1e-6 else 1e-6
-    if settings.time_limit is not None:
-        s.time_limit = float(settings.time_limit)
-    for key, value in settings.options.items():
+    opts, _ = native_options(NAME, settings)
+    for key, value in opts.items():
+        if not hasattr(s, key):
+            raise ValueError(f"unknown Clarabel setting {key!r}")
         setattr(s, key, value)
     return s
 

@@ -22,32 +22,37 @@ class OptionNames:
     """Native option names of one solver; empty tuple / None = the solver has no such option.
 
     ``extra_high`` / ``extra_low`` are fixed extra options of the ``high`` / ``low`` profiles (e.g. the
-    ratio test of Clarabel, or an iteration budget a first-order method needs to reach 1e-9 at all).
+    ratio test of Clarabel); ``quiet`` options are set unless ``Settings.verbose`` (solvers that print
+    even when CVXPY's ``verbose`` is off, which would corrupt ``--json`` output).
     """
 
     abs: tuple[str, ...] = ()
     rel: tuple[str, ...] = ()
     time_limit: str | None = None
-    max_iter: str | None = None
+    max_iter: tuple[str, ...] = ()
     extra_high: tuple[tuple[str, object], ...] = ()
     extra_low: tuple[tuple[str, object], ...] = ()
+    quiet: tuple[tuple[str, object], ...] = ()
 
 
-_CLARABEL = OptionNames(("tol_feas", "tol_gap_abs"), ("tol_gap_rel",), "time_limit", "max_iter",
+_CLARABEL = OptionNames(("tol_feas", "tol_gap_abs"), ("tol_gap_rel",), "time_limit", ("max_iter",),
                         extra_high=(("tol_ktratio", 1e-9),))
 # ECOS: feastol is a (scaled) residual bound, abstol/reltol the gap bounds; no time limit.
-_ECOS = OptionNames(("feastol", "abstol"), ("reltol",), None, "max_iters")
-# SCS: eps_abs/eps_rel bound primal, dual residuals and gap (on the unscaled data). SCS is a first-order
-# method: 1e-9 needs far more than its default 1e5 iterations on some instances, and acceleration helps.
-_SCS = OptionNames(("eps_abs",), ("eps_rel",), "time_limit_secs", "max_iters",
-                   extra_high=(("max_iters", 200_000), ("eps_infeas", 1e-12)))
+_ECOS = OptionNames(("feastol", "abstol"), ("reltol",), None, ("max_iters",))
+# SCS: eps_abs/eps_rel bound primal, dual residuals and gap (on the unscaled data); its default iteration
+# cap (1e5) is kept. The infeasibility tolerance is tightened with the others at ``high``.
+_SCS = OptionNames(("eps_abs",), ("eps_rel",), "time_limit_secs", ("max_iters",),
+                   extra_high=(("eps_infeas", 1e-12),))
 # SeDuMi: ``eps`` is its one accuracy target (relative, on its own scaled measure); no time limit.
-_SEDUMI = OptionNames(("eps",), (), None, "maxiter")
-_PROXQP = OptionNames(("eps_abs",), ("eps_rel",), None, "max_iter")
-_OSQP = OptionNames(("eps_abs",), ("eps_rel",), "time_limit", "max_iter",
-                    extra_high=(("max_iter", 200_000), ("polishing", True)))
+_SEDUMI = OptionNames(("eps",), (), None, ("maxiter",))
+_PROXQP = OptionNames(("eps_abs",), ("eps_rel",), None, ("max_iter",))
+_OSQP = OptionNames(("eps_abs",), ("eps_rel",), "time_limit", ("max_iter",),
+                    extra_high=(("polishing", True),))
+# HiGHS: its QP solver regularises the Hessian by 1e-7 by default, which alone left dual residuals of
+# 1e-7 on the L2 problems (measured); ``high`` turns the regularisation off.
 _HIGHS = OptionNames(("primal_feasibility_tolerance", "dual_feasibility_tolerance"), (), "time_limit",
-                     None)
+                     ("simplex_iteration_limit", "ipm_iteration_limit", "qp_iteration_limit"),
+                     extra_high=(("qp_regularization_value", 0.0),), quiet=(("output_flag", False),))
 
 OPTIONS: dict[str, OptionNames] = {
     "clarabel": _CLARABEL,
@@ -70,6 +75,12 @@ OPTIONS: dict[str, OptionNames] = {
 _MIN_REL = {"ecos": 1e-14, "ECOS": 1e-14, "ECOS_BB": 1e-14}
 
 
+def names_for(backend: str) -> OptionNames:
+    """The option names of a registered backend (``cvxpy-<x>`` uses CVXPY solver ``X``'s names)."""
+    key = backend[len("cvxpy-"):].upper() if backend.startswith("cvxpy-") else backend
+    return OPTIONS.get(key, OptionNames())
+
+
 def native_options(solver: str, settings: Settings) -> tuple[dict[str, object], list[str]]:
     """(options, notes) for ``solver`` under ``settings``; notes list what the solver could not take."""
     names = OPTIONS.get(solver, OptionNames())
@@ -85,6 +96,8 @@ def native_options(solver: str, settings: Settings) -> tuple[dict[str, object], 
         opts.update(dict(extra))
         if not names.abs and not names.rel:
             notes.append(f"{solver} has no tolerance options; profile {settings.profile!r} not applied")
+    if not settings.verbose:
+        opts.update(dict(names.quiet))
     if settings.time_limit is not None:
         if names.time_limit:
             opts[names.time_limit] = float(settings.time_limit)
@@ -92,7 +105,7 @@ def native_options(solver: str, settings: Settings) -> tuple[dict[str, object], 
             notes.append(f"{solver} has no time limit; time_limit ignored")
     if settings.max_iter is not None:
         if names.max_iter:
-            opts[names.max_iter] = int(settings.max_iter)
+            opts.update({key: int(settings.max_iter) for key in names.max_iter})
         else:
             notes.append(f"{solver} has no iteration cap; max_iter ignored")
     opts.update(dict(settings.options))

@@ -1,0 +1,26 @@
+"""``handeye-bench export STORE --csv FILE | --parquet FILE``: the task table, one row per task."""
+
+from __future__ import annotations
+
+import argparse
+
+from formulations.errors import HandEyeError
+
+NAME = "export"
+HELP = "export a results store's task table (one row per task, sorted by task id) to CSV or Parquet"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("store", help="SQLite results store written by 'handeye-bench run'")
+    p.add_argument("--csv", default=None, metavar="FILE")
+    p.add_argument("--parquet", default=None, metavar="FILE")
+
+
+def run(args: argparse.Namespace) -> int:
+    from bench.store import export
+
+    if not args.csv and not args.parquet:
+        raise HandEyeError("export needs --csv FILE and/or --parquet FILE")
+    n = export(args.store, csv=args.csv, parquet=args.parquet)
+    print(f"{n} tasks -> {', '.join(f for f in (args.csv, args.parquet) if f)}")
+    return 0

@@ -1,0 +1,107 @@
+"""The environment record of a run: Python, every solver's version, CPU, cores, BLAS, git commit, config.
+
+:func:`environment` returns a JSON-able dict; the runner stores it in ``runs.env`` and the report prints it.
+Nothing here fails: a piece that cannot be determined is ``None``.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as dist_version
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+#: Distributions whose versions matter for results or timings.
+PACKAGES = ("numpy", "scipy", "clarabel", "ecos", "scs", "cvxpy", "cvxpy-base", "proxsuite", "casadi",
+            "sedumipy", "opencv-python", "opencv-python-headless", "pandas", "pyarrow", "dask", "distributed",
+            "threadpoolctl", "rich")
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+               "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return dist_version(dist)
+    except PackageNotFoundError:
+        return None
+
+
+def solver_versions() -> dict[str, str | None]:
+    """Every registered backend → its version (None when not installed)."""
+    import solvers
+
+    out = {}
+    for name in solvers.BACKENDS:
+        try:
+            out[name] = solvers.backend(name).version()
+        except Exception:  # noqa: BLE001 — a broken backend is reported as missing
+            out[name] = None
+    return out
+
+
+def cpu_model() -> str | None:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
+def physical_cores() -> int | None:
+    try:
+        import psutil
+
+        return psutil.cpu_count(logical=False)
+    except Exception:  # noqa: BLE001
+        return None
+
+
+def blas_info() -> list[dict]:
+    """threadpoolctl's view of the loaded BLAS/OpenMP libraries (after importing numpy and scipy)."""
+    try:
+        import numpy  # noqa: F401
+        import scipy.linalg  # noqa: F401
+        from threadpoolctl import threadpool_info
+
+        keep = ("user_api", "internal_api", "version", "num_threads", "threading_layer", "architecture")
+        return [{k: d.get(k) for k in keep} for d in threadpool_info()]
+    except Exception:  # noqa: BLE001
+        return []
+
+
+def git_info() -> dict:
+    def git(*args: str) -> str | None:
+        try:
+            r = subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True, timeout=5)
+            return r.stdout.strip() if r.returncode == 0 else None
+        except (OSError, subprocess.SubprocessError):
+            return None
+
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": git("rev-parse", "HEAD"), "dirty": None if status is None else bool(status)}
+
+
+def environment(config_hash: str | None = None, seed: int | None = None) -> dict:
+    return {
+        "python": sys.version.split()[0],
+        "implementation": platform.python_implementation(),
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "hostname": platform.node(),
+        "cpu_model": cpu_model(),
+        "logical_cores": os.cpu_count(),
+        "physical_cores": physical_cores(),
+        "solvers": solver_versions(),
+        "packages": {p: _version(p) for p in PACKAGES},
+        "blas": blas_info(),
+        "thread_env": {k: os.environ.get(k) for k in THREAD_VARS},
+        "git": git_info(),
+        "config_hash": config_hash,
+        "seed": seed,
+    }

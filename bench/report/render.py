@@ -1,0 +1,202 @@
+"""Render a results store as ``report.md`` plus PNG figures. Every number comes from the store.
+
+Rendering is deterministic: the same store gives the same text and the same PNG bytes (no render-time
+timestamps; figures are written with fixed metadata).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bench.store import load_runs, load_tasks
+
+from . import claims, figures, summary
+from .markdown import fmt, table
+from .paper import TABLE_I_S, label
+from .scaling_store import load_scaling
+
+FIG2_ORDER = ["linf-kron", "linf-dq", "linf-screw", "hd", "zs"]
+
+
+def render(store: str | Path, out: str | Path) -> Path:
+    """Write ``out/report.md`` and its figures for ``store``; returns the Markdown path."""
+    store, out = Path(store), Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = load_tasks(store)
+    runs = load_runs(store)
+    md: list[str] = []
+    curves = summary.fig2_curves(tasks)
+    times = summary.timing_table(tasks)
+    backends = summary.backend_table(tasks)
+    real = summary.real_table(tasks)
+    starts = summary.starts_table(tasks)
+    scaling = load_scaling(store)
+
+    real_plain = real[real["select"] == ""] if not real.empty else real
+    sel = real[real["method"] == "linf-dq"] if not real.empty else real
+    ledger = [claims.c1(curves), claims.c2(curves), claims.c3(curves), claims.c4(times),
+              claims.c5(real_plain), claims.c6(starts), claims.c7(sel)]
+
+    cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
+    n_fail = int((tasks["ok"] != 1).sum())
+    md += [f"# handeye-bench report — `{cfg_name}`", "",
+           f"Rendered from `{store.name}`: {len(tasks)} tasks ({n_fail} without an answer), "
+           f"{len(runs)} run(s). Method names: OUR1 = `linf-kron`, OUR2 = `linf-dq`, S = `linf-screw`, "
+           "HD = `hd`, ZS = `zs` (see the README).", ""]
+
+    md += ["## Claims ledger", "",
+           "Each verdict is computed by a rule in `bench/report/claims.py` from the tables below.", "",
+           table(["claim", "statement", "verdict", "evidence"],
+                 [(v.claim, v.statement, f"**{v.verdict}**", v.evidence) for v in ledger]), ""]
+
+    md += _fig2_section(curves, out)
+    md += _timing_section(times, summary.timing_table(tasks, all_solvers=True))
+    md += _backend_section(backends, summary.performance_ratios(tasks), out)
+    md += _real_section(real, out)
+    md += _starts_section(starts)
+    md += _scaling_section(scaling, out)
+    md += _env_section(runs, tasks)
+    path = out / "report.md"
+    path.write_text("\n".join(md) + "\n", encoding="utf-8")
+    return path
+
+
+def _fig2_section(curves: dict[str, pd.DataFrame], out: Path) -> list[str]:
+    md = ["## 1. Fig. 2: accuracy versus noise", ""]
+    if not curves:
+        return md + ["No `fig2` study in this store.", ""]
+    order = [m for m in FIG2_ORDER if m in curves["e_R"].columns] + sorted(
+        m for m in curves["e_R"].columns if m not in FIG2_ORDER)
+    curves = {k: v[order] for k, v in curves.items()}
+    name = figures.fig2(curves, out / "fig2_accuracy.png")
+    trials = int(curves["trials"].max().max())
+    md += [f"![Fig. 2 reproduction]({name})", "",
+           f"Paper eqs. 20–21 over {trials} trials per noise level (10 motions; noise model in "
+           "`bench/synthetic.py`: rotations perturbed by exp([ω]×), ω ~ N(0, σ²I) rad; translations by "
+           "N(0, σ_t²I) m). Conic methods on Clarabel with default settings. The `opencv-*` methods take "
+           "absolute poses and use every pair of them: on these motion-level data they get a chain of poses "
+           "whose noise accumulates, so their curves are not like-for-like (compare them on the real data).", ""]
+    for key, title in (("e_R", "e_R (rotation, Frobenius)"), ("e_t", "e_t (translation, relative)")):
+        c = curves[key]
+        md += [f"**{title}**", "",
+               table(["σ"] + [label(m) for m in c.columns],
+                     [(float(s), *[float(v) for v in row]) for s, row in zip(c.index, c.to_numpy(), strict=True)],
+                     digits=3), ""]
+    fails = curves["failures"].fillna(0).to_numpy().sum()
+    md += [f"Trials without an answer (excluded from the means): {int(fails)}.", ""]
+    return md
+
+
+def _timing_section(times: pd.DataFrame, by_solver: pd.DataFrame) -> list[str]:
+    md = ["## 2. Table I: running time", ""]
+    if times.empty:
+        return md + ["No timing rows in this store.", ""]
+    rows = []
+    for (m, solver), r in by_solver.iterrows():
+        rows.append((label(m), solver, r.total_s * 1e3, r.build_s * 1e3, r.solve_s * 1e3, r.max_build_s * 1e3,
+                     TABLE_I_S.get(m), int(r.trials)))
+    md += ["Median per trial on this machine (ms; data → X = build + solve + recovery) beside the paper's "
+           "average (s; MATLAB 7.6 + SeDuMi, Pentium 4). CasADi builds its NLP once per problem shape, so the "
+           "median build of `hd`/`zs` is the cached cost; the first build is in the 'max build' column.", "",
+           table(["method", "solver", "total (ms)", "build (ms)", "solve (ms)", "max build (ms)", "paper (s)",
+                  "trials"], rows), ""]
+    ratios = []
+    for ours in ("linf-kron", "linf-dq"):
+        for other in ("zs", "hd"):
+            if ours in times.index and other in times.index:
+                a, b = times.loc[ours], times.loc[other]
+                paper = (TABLE_I_S[other] / TABLE_I_S[ours]) if ours in TABLE_I_S else np.nan
+                ratios.append((f"{other} / {ours}", b.total_s / a.total_s, b.solve_s / a.solve_s,
+                               a.total_s / b.total_s, float(paper)))
+    if ratios:
+        md += ["Speed ratios with the default backend (Clarabel) (> 1: ours faster), both ways:", "",
+               table(["ratio", "data→X (build+solve)", "solve only", "inverse (data→X)", "paper"], ratios,
+                     digits=3), ""]
+    return md
+
+
+def _backend_section(bt: pd.DataFrame, ratios: pd.DataFrame, out: Path) -> list[str]:
+    md = ["## 3. Backend comparison", ""]
+    if bt.empty:
+        return md + ["No `backends` study in this store.", ""]
+    md += ["Success = an answer whose independently recomputed residuals (`solvers/verify.py`) are within "
+           "the profile's tolerance ×10. Shifted geometric mean of wall time (shift 10 ms; failures charged "
+           "the time limit), normalised to the best backend of the same formulation and profile.", "",
+           table(["method", "profile", "solver", "runs", "success", "sgm (ms)", "sgm / best",
+                  "median primal residual", "median ‖ΔR‖_F"],
+                 [(r.method, r.profile, r.solver, int(r.runs), r.success_rate, r.sgm_s * 1e3, r.sgm_ratio,
+                   r.median_primal_residual, r.median_e_R_fro) for r in bt.itertuples()], digits=3), ""]
+    if not ratios.empty:
+        md += [f"![performance profile]({figures.performance_profile(ratios, out / 'performance_profile.png')})",
+               ""]
+    md += [f"![accuracy vs time]({figures.accuracy_vs_time(bt, out / 'accuracy_vs_time.png')})", ""]
+    return md
+
+
+def _real_section(real: pd.DataFrame, out: Path) -> list[str]:
+    md = ["## 4. Real data", ""]
+    if real.empty:
+        return md + ["No `real` study in this store (datasets absent?).", ""]
+    md += ["Paper protocol: fit on consecutive motions 1..n_fit, predict Â_i = X B_i X⁻¹ for the following "
+           "motions; errors are the geodesic rotation angle and the translation distance per predicted motion "
+           "(mean and max). `+support` / `+batch` = with Algorithm 1.", "",
+           table(["dataset", "method", "select", "kept/fit", "max residual", "rot mean (deg)", "rot max (deg)",
+                  "trans mean (mm)", "trans max (mm)", "note"],
+                 [(r.dataset, r.method, r.select or "–", f"{_i(r.n_kept)}/{_i(r.n_fit)}", r.residual_max,
+                   r.pred_rot_deg_mean, r.pred_rot_deg_max, r.pred_trans_mm_mean, r.pred_trans_mm_max,
+                   "" if r.ok == 1 else str(r.message)[:90]) for r in real.itertuples()], digits=3), ""]
+    if (real["ok"] == 1).any():
+        md += [f"![real data]({figures.real_data(real, out / 'real_data.png')})", ""]
+    return md
+
+
+def _i(v: object) -> str:
+    return "–" if v is None or (isinstance(v, float) and np.isnan(v)) else str(int(v))
+
+
+def _starts_section(starts: pd.DataFrame) -> list[str]:
+    md = ["## 5. Starting values", ""]
+    if starts.empty:
+        return md + ["No `starts` study in this store.", ""]
+    g = starts.groupby(["method", "start"])
+    rows = [(m, s or "(none needed)", int(len(x)), int((x["ok"] != 1).sum()), float(x["e_R_deg"].median()),
+             float(x["e_R_deg"].max()), int((x["e_R_deg"] > 90).sum())) for (m, s), x in g]
+    md += ["Rotation error of every trial of the `fig2` noise levels, by method and starting point "
+           f"(C6 counts a poor-start fit as failed {claims.WRONG_BASIN_DEG:g}° beyond HD from Daniilidis).", "",
+           table(["method", "start", "trials", "no answer", "median e_R (deg)", "max e_R (deg)",
+                  "trials > 90 deg"], rows, digits=3), ""]
+    return md
+
+
+def _scaling_section(df: pd.DataFrame | None, out: Path) -> list[str]:
+    md = ["## 6. Scaling with the number of motions", ""]
+    if df is None or df.empty:
+        return md + ["No scaling rows in this store.", ""]
+    name = figures.scaling(df, out / "scaling.png")
+    cols = [c for c in ("solver", "strategy", "motions", "wall_median_s", "solver_median_s", "peak_mem_mib",
+                        "rounds", "working_set_size") if c in df]
+    md += [f"![scaling]({name})", "",
+           table(cols, [tuple(r) for r in df[cols].itertuples(index=False)], digits=3), ""]
+    return md
+
+
+def _env_section(runs: pd.DataFrame, tasks: pd.DataFrame) -> list[str]:
+    md = ["## 7. Environment and provenance", ""]
+    if runs.empty:
+        return md + ["No run rows."]
+    last = runs.iloc[-1]
+    env = last["env_info"] or {}
+    flat = []
+    for k, v in sorted(env.items()):
+        flat.append((k, json.dumps(v, sort_keys=True) if isinstance(v, (dict, list)) else v))
+    md += [table(["key", "value"], flat), "",
+           f"Runs: {len(runs)}; config `{last['config_name']}` (hash `{last['config_hash']}`), seed "
+           f"{fmt(last['seed'])}; tasks {len(tasks)}.", "",
+           f"Results checksum (sha256 of the accuracy columns of every task, by task id): "
+           f"`{summary.results_checksum(tasks)}`", "",
+           "Config:", "", "```toml", str(last["config_text"]).strip(), "```"]
+    return md

@@ -1,0 +1,163 @@
+"""Summary tables of a results store, one function per report section (all numbers come from the store).
+
+Studies are found by name: ``fig2`` (accuracy vs σ), ``table1`` (timings), ``backends`` (backend
+comparison), ``start-*`` (nonlinear methods from poor starts, compared with the ``fig2`` rows), ``real``
+and ``real-select*`` (datasets without and with Algorithm 1). The built-in configs
+(``bench/configs/paper.toml``, ``quick.toml``) use these names.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+import pandas as pd
+
+from bench.store import ACCURACY_COLUMNS
+
+#: Shift of the shifted geometric mean (s), as in qpbenchmark-style solver comparisons.
+SGM_SHIFT_S = 0.010
+
+
+def study(tasks: pd.DataFrame, name: str) -> pd.DataFrame:
+    return tasks[tasks["study"] == name]
+
+
+def _default_solver_rows(df: pd.DataFrame) -> pd.DataFrame:
+    """For conic methods keep one backend (clarabel if present) and the default profile."""
+    conic = df["family"].isin(["linf", "l2"])
+    keep = ~conic | ((df["solver"] == "clarabel") & (df["profile"] == "default"))
+    if conic.any() and not keep[conic].any():  # no clarabel rows: take the first backend listed
+        first = df.loc[conic, "solver"].iloc[0]
+        keep = ~conic | ((df["solver"] == first) & (df["profile"] == "default"))
+    return df[keep]
+
+
+def fig2_curves(tasks: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """Paper eqs. 20–21 per (σ, method): e_R = sqrt(mean ‖R_X − R̃_X‖_F²), e_t = sqrt(mean ‖Δt‖²)/‖t_X‖.
+
+    Failed trials are excluded from the means and counted in ``failures``.
+    """
+    df = _default_solver_rows(study(tasks, "fig2"))
+    if df.empty:
+        return {}
+    df = df.assign(sq_R=df["e_R_fro"] ** 2, sq_t=df["e_t_rel"] ** 2)
+    g = df[df["ok"] == 1].groupby(["sigma", "method"])
+    e_R = np.sqrt(g["sq_R"].mean()).unstack("method")
+    e_t = np.sqrt(g["sq_t"].mean()).unstack("method")
+    failures = df.assign(fail=df["ok"] != 1).groupby(["sigma", "method"])["fail"].sum().unstack("method")
+    trials = df.groupby(["sigma", "method"]).size().unstack("method")
+    return {"e_R": e_R, "e_t": e_t, "failures": failures, "trials": trials}
+
+
+def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
+    """Median time per trial (s) per method: data → X (total), build, solve; and the largest build.
+
+    Index: method (default backend only), or with ``all_solvers`` ``(method, solver)`` for every backend
+    of the ``table1`` study (e.g. SeDuMi beside Clarabel and ECOS).
+    """
+    df = study(tasks, "table1")
+    if df.empty:
+        df = study(tasks, "fig2")
+    if not all_solvers:
+        df = _default_solver_rows(df)
+    df = df[df["ok"] == 1]
+    if df.empty:
+        return pd.DataFrame()
+    g = df.groupby(["method", "solver"] if all_solvers else "method")
+    return pd.DataFrame({
+        "total_s": g["total_s"].median(),
+        "build_s": g["build_s"].median(),
+        "solve_s": g["solve_s"].median(),
+        "max_build_s": g["build_s"].max(),
+        "trials": g.size(),
+    })
+
+
+def backend_table(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Per (formulation method, profile, solver): success rate, shifted geometric mean of wall time
+    (failures charged the time limit) normalised to the best, median independent primal residual."""
+    df = study(tasks, "backends")
+    if df.empty:
+        return pd.DataFrame()
+    success = (df["ok"] == 1) & (df["check_ok"].fillna(1) == 1)
+    t = np.where(success, df["total_s"], df["time_limit"])
+    df = df.assign(success=success, t_charged=t, primal=[_check_field(c, "primal_res") for c in df["check"]])
+    rows = []
+    for (method, profile, solver), g in df.groupby(["method", "profile", "solver"]):
+        sgm = float(np.exp(np.mean(np.log(g["t_charged"] + SGM_SHIFT_S))) - SGM_SHIFT_S)
+        rows.append({"method": method, "profile": profile, "solver": solver, "runs": len(g),
+                     "success_rate": float(g["success"].mean()), "sgm_s": sgm,
+                     "median_total_s": float(g["total_s"].median()),
+                     "median_primal_residual": float(np.nanmedian(g["primal"])) if g["primal"].notna().any()
+                     else np.nan,
+                     "median_e_R_fro": float(g["e_R_fro"].median())})
+    out = pd.DataFrame(rows)
+    out["sgm_ratio"] = out["sgm_s"] / out.groupby(["method", "profile"])["sgm_s"].transform("min")
+    return out.sort_values(["method", "profile", "sgm_ratio"]).reset_index(drop=True)
+
+
+def performance_ratios(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Dolan–Moré ratios: per problem instance (method, profile, σ, trial) time / best time; ∞ on failure."""
+    df = study(tasks, "backends")
+    if df.empty:
+        return pd.DataFrame()
+    success = (df["ok"] == 1) & (df["check_ok"].fillna(1) == 1)
+    df = df.assign(t=np.where(success, df["total_s"], np.inf))
+    key = ["method", "profile", "scenario", "sigma", "trial"]
+    best = df.groupby(key)["t"].transform("min")
+    return df.assign(ratio=df["t"] / best)[["solver", "method", "profile", "ratio"]]
+
+
+def _check_field(check: object, key: str) -> float:
+    if not isinstance(check, str):
+        return np.nan
+    try:
+        v = json.loads(check).get(key)
+    except (ValueError, AttributeError):
+        return np.nan
+    return float(v) if v is not None else np.nan
+
+
+def real_table(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Real-data protocol per (dataset, method, select): prediction errors of motions after the fit."""
+    df = tasks[(tasks["study"] == "real") | tasks["study"].str.startswith("real-select")]
+    if df.empty:
+        return pd.DataFrame()
+    df = _default_solver_rows(df).copy()
+    df["select"] = df["select"].fillna("")
+    df["dataset"] = df["scenario"]
+    cols = ["dataset", "method", "select", "ok", "n_fit", "n_pred", "n_kept", "residual_max",
+            "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean", "pred_trans_mm_max", "message",
+            "total_s"]
+    return df[cols].sort_values(["dataset", "select", "method"]).reset_index(drop=True)
+
+
+def starts_table(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Per trial: HD/ZS from the ``start-*`` studies, with the L∞ rows of ``fig2`` on the same scenario and
+    σ levels (which need no start) and HD/ZS from their default starts for comparison."""
+    poor = tasks[tasks["study"].str.startswith("start-")]
+    if poor.empty:
+        return pd.DataFrame()
+    fig2 = _default_solver_rows(study(tasks, "fig2"))
+    same = fig2["scenario"].isin(poor["scenario"].unique()) & fig2["sigma"].isin(poor["sigma"].unique())
+    ref = fig2[same & (fig2["family"].eq("linf") | fig2["method"].isin(poor["method"].unique()))]
+    df = pd.concat([ref, _default_solver_rows(poor)]).copy()
+    default_start = {"hd": "daniilidis", "zs": "identity"}
+    df["start"] = [s if isinstance(s, str) and s else default_start.get(m, "") for m, s in
+                   zip(df["method"], df["start"], strict=True)]
+    df.loc[df["study"] == "fig2", "start"] = [default_start.get(m, "") + (" (default)" if m in default_start
+                                                                          else "")
+                                              for m in df.loc[df["study"] == "fig2", "method"]]
+    return df[["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"]].reset_index(drop=True)
+
+
+def results_checksum(tasks: pd.DataFrame) -> str:
+    """sha256 over the accuracy columns of every task (sorted by task id, exact float repr)."""
+    cols = [c for c in ACCURACY_COLUMNS if c in tasks]
+    df = tasks.sort_values("task_id")[cols]
+    h = hashlib.sha256()
+    for row in df.itertuples(index=False):
+        h.update(repr(tuple(row)).encode())
+    return h.hexdigest()

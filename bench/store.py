@@ -1,0 +1,235 @@
+"""The results store: one SQLite file (WAL journal), one row per task and one row per run.
+
+Only the runner's parent process writes; every finished task is committed in a transaction as soon as
+its result arrives, so a killed run loses at most the tasks that were still running. Rows are keyed by
+the task id (``INSERT ... ON CONFLICT DO UPDATE``), so no task is ever stored twice; a retried task
+(``--rerun-failed``) replaces its row and counts ``attempt``. The schema is documented in
+``docs/store-schema.md`` and defined here by :data:`TASK_COLUMNS` and :data:`RUN_COLUMNS`.
+
+Readers: :func:`load_tasks` and :func:`load_runs` return pandas DataFrames; :func:`export` writes one row
+per task, sorted by task id, to CSV or Parquet.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sqlite3
+from pathlib import Path
+
+from formulations.errors import HandEyeError
+
+SCHEMA_VERSION = 1
+
+#: name → (SQLite type, meaning). Order = column order of the table and of exports.
+TASK_COLUMNS: dict[str, tuple[str, str]] = {
+    "task_id": ("TEXT PRIMARY KEY", "sha256[:20] of the canonical JSON of `inputs`"),
+    "run_id": ("TEXT", "run (runs.run_id) that stored this row"),
+    "study": ("TEXT", "study name of the config"),
+    "scenario": ("TEXT", "scenario name of the config"),
+    "kind": ("TEXT", "'synthetic' or 'dataset'"),
+    "method": ("TEXT", "method name (bench.methods.METHODS)"),
+    "family": ("TEXT", "linf | l2 | nlp | nonlinear | closed-form | opencv"),
+    "solver": ("TEXT", "backend (conic methods), else the method's own solver (ipopt, closed-form, opencv)"),
+    "profile": ("TEXT", "settings profile: default | high | low"),
+    "sigma": ("REAL", "rotation noise σ (rad); NULL for datasets"),
+    "sigma_t": ("REAL", "translation noise σ_t (m); NULL for datasets"),
+    "n_motions": ("INTEGER", "motions per trial (synthetic) or motions in the recording (dataset)"),
+    "trial": ("INTEGER", "trial index 0..trials-1"),
+    "dataset": ("TEXT", "pose file name (dataset scenarios)"),
+    "dataset_sha256": ("TEXT", "sha256 of the pose file"),
+    "setup": ("TEXT", "eye-in-hand | eye-to-hand (datasets)"),
+    "n_fit": ("INTEGER", "motions fitted (datasets: motions 1..n_fit)"),
+    "n_pred": ("INTEGER", "motions predicted (datasets)"),
+    "options": ("TEXT", "JSON of the method options (start, select, threshold, strategy, ...)"),
+    "select": ("TEXT", "options.select (Algorithm 1: batch | support) or NULL"),
+    "start": ("TEXT", "options.start (nonlinear methods) or NULL"),
+    "strategy": ("TEXT", "options.strategy: monolithic | active-set"),
+    "formulation": ("TEXT", "JSON of the formulation build options"),
+    "repeats": ("INTEGER", "timed estimates in this task"),
+    "time_limit": ("REAL", "seconds per estimate (solver limit; kill after time_limit*repeats + grace)"),
+    "data_seed": ("INTEGER", "seed of the synthetic data (config seed, n_motions, trial)"),
+    "method_seed": ("INTEGER", "seed passed to the method (random starts), from the task id"),
+    "status": ("TEXT", "optimal | inaccurate | infeasible | max_iter | time_limit | error"),
+    "ok": ("INTEGER", "1 when status is optimal/inaccurate and X is finite"),
+    "message": ("TEXT", "reason of a failure (exception, signal, time limit), else NULL"),
+    "e_R_fro": ("REAL", "‖R_X − R̃_X‖_F against the truth (synthetic)"),
+    "e_R_deg": ("REAL", "geodesic angle of R_Xᵀ R̃_X in degrees (synthetic)"),
+    "e_t_abs": ("REAL", "‖t_X − t̃_X‖ in metres (synthetic)"),
+    "e_t_rel": ("REAL", "e_t_abs / ‖t_X‖ (synthetic)"),
+    "pred_rot_deg_mean": ("REAL", "datasets: mean geodesic error (deg) of Â_i = X B_i X⁻¹ on the predicted motions"),
+    "pred_rot_deg_median": ("REAL", "datasets: median of the same"),
+    "pred_rot_deg_max": ("REAL", "datasets: max of the same"),
+    "pred_rot_fro_mean": ("REAL", "datasets: mean ‖R_Ai − R̂_Ai‖_F"),
+    "pred_trans_mm_mean": ("REAL", "datasets: mean ‖t_Ai − t̂_Ai‖ in mm"),
+    "pred_trans_mm_median": ("REAL", "datasets: median of the same"),
+    "pred_trans_mm_max": ("REAL", "datasets: max of the same"),
+    "pred_trans_rel_mean": ("REAL", "datasets: mean ‖t_Ai − t̂_Ai‖ / ‖t_Ai‖"),
+    "X": ("TEXT", "JSON 4×4 X = C_T_E of A X = X B (exact float repr), NULL without an answer"),
+    "objective": ("REAL", "solver objective (L∞: δ; L2: sum of squares), NULL when none"),
+    "iterations": ("INTEGER", "solver iterations"),
+    "residual_max": ("REAL", "max per-motion residual of the method's own formulation"),
+    "residual_rms": ("REAL", "rms of the same"),
+    "n_kept": ("INTEGER", "motions the method kept (Algorithm 1, screw drops θ≈0)"),
+    "kappa": ("REAL", "κ_t of the fitted motions (spec §9)"),
+    "check_ok": ("INTEGER", "independent residual check (solvers.verify) passed: 1/0; NULL if none"),
+    "check": ("TEXT", "JSON of the independent residual check"),
+    "build_s": ("REAL", "median over repeats: problem construction (s)"),
+    "solve_s": ("REAL", "median over repeats: solver-reported solve time (s)"),
+    "total_s": ("REAL", "median over repeats: wall time data → X (s)"),
+    "wall_s": ("REAL", "wall time of the whole task in the worker (data, warm-up, repeats, metrics)"),
+    "times": ("TEXT", "JSON: per-repeat build_s, solve_s, total_s and call_s lists"),
+    "warmed": ("INTEGER", "1 when this task also ran the worker's untimed warm-up call"),
+    "warnings": ("TEXT", "JSON list of warning messages raised by the timed calls"),
+    "detail": ("TEXT", "JSON: per-motion prediction errors, kept motions, bounds (active-set)"),
+    "worker": ("TEXT", "host:pid of the worker process"),
+    "started_at": ("TEXT", "ISO-8601 UTC"),
+    "finished_at": ("TEXT", "ISO-8601 UTC"),
+    "attempt": ("INTEGER", "1, +1 per rerun (--rerun-failed)"),
+    "inputs": ("TEXT", "canonical JSON of the hashed inputs"),
+}
+
+#: Columns that must be identical between runs of the same task (resume, executors, worker counts).
+ACCURACY_COLUMNS = ("task_id", "status", "ok", "e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel", "pred_rot_deg_mean",
+                    "pred_rot_deg_max", "pred_trans_mm_mean", "pred_trans_mm_max", "X", "objective", "iterations",
+                    "residual_max", "n_kept", "kappa")
+
+RUN_COLUMNS: dict[str, tuple[str, str]] = {
+    "run_id": ("TEXT PRIMARY KEY", "UTC timestamp + random suffix"),
+    "started_at": ("TEXT", "ISO-8601 UTC"),
+    "finished_at": ("TEXT", "ISO-8601 UTC; NULL while running or when the run was killed"),
+    "config_name": ("TEXT", "[run].name"),
+    "config_path": ("TEXT", "config file"),
+    "config_hash": ("TEXT", "sha256 of the normalised config"),
+    "config_text": ("TEXT", "the config file's text"),
+    "seed": ("INTEGER", "[run].seed"),
+    "executor": ("TEXT", "process | dask"),
+    "workers": ("INTEGER", "worker processes (dask: workers of the cluster)"),
+    "scheduler": ("TEXT", "dask scheduler address, NULL for a local cluster / process pool"),
+    "command": ("TEXT", "command line"),
+    "n_tasks": ("INTEGER", "tasks in the matrix"),
+    "n_skipped": ("INTEGER", "tasks already stored (skipped by resume)"),
+    "n_done": ("INTEGER", "tasks run and stored by this run"),
+    "n_failed": ("INTEGER", "of those, status not optimal/inaccurate"),
+    "wall_s": ("REAL", "wall time of the run (s)"),
+    "env": ("TEXT", "JSON environment record (bench.env_info): Python, solver versions, CPU, BLAS, git, ..."),
+    "notes": ("TEXT", "JSON list: skipped scenarios/methods, warnings"),
+}
+
+
+def _create_sql(table: str, cols: dict[str, tuple[str, str]]) -> str:
+    return f"CREATE TABLE IF NOT EXISTS {table} (" + ", ".join(f'"{k}" {t}' for k, (t, _) in cols.items()) + ")"
+
+
+class Store:
+    """A results store opened for writing (runner parent process only)."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise HandEyeError(f"{self.path}: is a directory, not a store file")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=NORMAL")
+            with self.db:
+                self.db.execute("BEGIN")
+                self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+                self.db.execute(_create_sql("tasks", TASK_COLUMNS))
+                self.db.execute(_create_sql("runs", RUN_COLUMNS))
+                self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+        except sqlite3.DatabaseError as exc:
+            raise HandEyeError(f"{self.path}: not a results store ({exc})") from exc
+        v = self.db.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()[0]
+        if int(v) != SCHEMA_VERSION:
+            raise HandEyeError(f"{self.path}: store schema version {v}, this version writes {SCHEMA_VERSION}")
+        cols = [r[1] for r in self.db.execute("PRAGMA table_info(tasks)")]
+        missing = [c for c in TASK_COLUMNS if c not in cols]
+        if missing:
+            raise HandEyeError(f"{self.path}: tasks table lacks columns {missing}: not a store of this version")
+        names = list(TASK_COLUMNS)
+        quoted = ", ".join(f'"{c}"' for c in names)
+        updates = ", ".join(f'"{c}"=excluded."{c}"' for c in names if c not in ("task_id", "attempt"))
+        self._upsert = (f"INSERT INTO tasks ({quoted}) VALUES ({', '.join('?' * len(names))}) "
+                        f"ON CONFLICT(task_id) DO UPDATE SET {updates}, attempt=tasks.attempt+1")
+        self._names = names
+
+    def close(self) -> None:
+        self.db.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def stored(self) -> dict[str, int]:
+        """task_id → ok (1/0) of every stored task."""
+        return dict(self.db.execute("SELECT task_id, ok FROM tasks"))
+
+    def put(self, records: list[dict], run_id: str) -> None:
+        """Store finished tasks in one transaction."""
+        if not records:
+            return
+        rows = []
+        for r in records:
+            r = dict(r, run_id=run_id)
+            rows.append(tuple(r.get(c) for c in self._names))
+        with self.db:
+            self.db.execute("BEGIN")
+            self.db.executemany(self._upsert, rows)
+
+    def begin_run(self, row: dict) -> None:
+        names = [c for c in RUN_COLUMNS if c in row]
+        with self.db:
+            self.db.execute("BEGIN")
+            self.db.execute(f"INSERT INTO runs ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})",
+                            [row[c] for c in names])
+
+    def update_run(self, run_id: str, **values) -> None:
+        with self.db:
+            self.db.execute("BEGIN")
+            self.db.execute(f"UPDATE runs SET {', '.join(f'{k}=?' for k in values)} WHERE run_id=?",
+                            [*values.values(), run_id])
+
+
+def _read(path: str | os.PathLike, sql: str):
+    import pandas as pd
+
+    p = Path(path)
+    if not p.is_file():
+        raise HandEyeError(f"{p}: results store not found")
+    try:
+        with sqlite3.connect(f"file:{p}?mode=ro", uri=True) as db:
+            return pd.read_sql_query(sql, db)
+    except (sqlite3.DatabaseError, pd.errors.DatabaseError) as exc:
+        raise HandEyeError(f"{p}: not a results store ({exc})") from exc
+
+
+def load_tasks(path: str | os.PathLike):
+    """Every task row of a store as a pandas DataFrame, sorted by task id (columns: TASK_COLUMNS)."""
+    cols = ", ".join(f'"{c}"' for c in TASK_COLUMNS)
+    return _read(path, f"SELECT {cols} FROM tasks ORDER BY task_id").reset_index(drop=True)
+
+
+def load_runs(path: str | os.PathLike):
+    """Every run row of a store (oldest first), with the parsed environment in column ``env_info``."""
+    df = _read(path, "SELECT * FROM runs ORDER BY started_at, run_id")
+    df["env_info"] = [json.loads(e) if isinstance(e, str) else None for e in df["env"]]
+    return df
+
+
+def export(path: str | os.PathLike, csv: str | os.PathLike | None = None,
+           parquet: str | os.PathLike | None = None) -> int:
+    """Write the task table (one row per task, sorted by task id) to CSV and/or Parquet; returns rows."""
+    df = load_tasks(path)
+    if csv is not None:
+        df.to_csv(csv, index=False)
+    if parquet is not None:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError as exc:
+            raise HandEyeError("--parquet needs pyarrow (pip install 'handeye-bench[parquet]')") from exc
+        df.to_parquet(parquet, index=False)
+    return len(df)

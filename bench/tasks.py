@@ -1,0 +1,436 @@
+"""Tasks of a benchmark matrix: expansion from a config, stable ids, seeds, and executing one task.
+
+One task = one estimate of X: (study, scenario, noise level σ, trial, method, solver, profile, options),
+timed ``repeats`` times. Its id is the first 20 hex digits of the sha256 of the canonical JSON of those
+inputs (plus the config seed, the data's content hash and the time limit), so it does not depend on the
+config's layout, the worker count or the execution order.
+
+Seeds [choice]: the data seed of a synthetic trial is derived from (config seed, number of motions, trial
+index) only, so every method, backend, profile and noise level of trial k sees the same geometry and the
+same standard-normal noise draws scaled by σ (common random numbers: paired comparisons, smooth curves in
+σ). The method seed (random starts) is derived from the task id. Both are 63-bit integers.
+
+:func:`execute` runs one task in the current process and returns its store record (a flat dict whose keys
+are :data:`bench.store.TASK_COLUMNS`); :func:`failure_record` is the record the runner writes when it had
+to kill a worker (time limit) or the worker died (crash).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+import signal
+import socket
+import statistics
+import time
+import traceback
+import warnings
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from bench.config import DEBUG_METHODS, Config
+
+SCHEMA_VERSION = 1
+FAILED_STATUSES = ("infeasible", "max_iter", "time_limit", "error")
+OK_STATUSES = ("optimal", "inaccurate")
+#: Backends much slower per solve than the native ones (scheduled first, for balance at the end).
+_HEAVY_SOLVER_PREFIXES = ("sedumi",)
+
+
+@dataclass(frozen=True)
+class Task:
+    """Everything a worker needs to run one task (plain data: pickles cheaply for processes and Dask)."""
+
+    task_id: str
+    inputs: dict[str, Any]  # the hashed inputs (canonical)
+    labels: dict[str, Any]  # study, scenario, family, dataset path/name (not hashed)
+    data_seed: int | None
+    method_seed: int
+    repeats: int
+    time_limit: float
+    kill_grace: float
+    warmup: bool
+    cost: float = 1.0
+    debug: bool = False
+    warmup_key: tuple = field(default=(), compare=False)
+
+    @property
+    def kill_after(self) -> float:
+        """Seconds after which the runner kills the worker running this task (timed part)."""
+        return self.time_limit * self.repeats + self.kill_grace
+
+
+def canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def task_id_of(inputs: dict) -> str:
+    return hashlib.sha256(canonical(inputs).encode()).hexdigest()[:20]
+
+
+def seed_of(*parts: Any) -> int:
+    return int.from_bytes(hashlib.sha256(canonical(list(parts)).encode()).digest()[:8], "big") >> 1
+
+
+def _method_info(name: str):
+    if name in DEBUG_METHODS:
+        return "debug", None
+    from bench.methods import METHODS
+
+    m = METHODS[name]
+    return m.family, m
+
+
+def _solver_ok(solver: str, problem_class: str) -> bool:
+    import solvers
+
+    try:
+        return problem_class in solvers.backend(solver).PROBLEM_CLASSES
+    except ImportError:
+        return False
+
+
+def expand(cfg: Config) -> list[Task]:
+    """All tasks of a config, in a deterministic order (study, scenario, σ, trial, method, solver, profile;
+    consecutive tasks share their data, which workers then generate once).
+
+    Conic methods (SOCP/QP) run once per listed solver that takes their problem class (incompatible
+    pairs such as a QP-only backend with an SOCP are skipped) and once per profile; other methods run
+    once, with their own solver and the ``default`` profile. Duplicate ids (the same inputs twice in one
+    study) are dropped.
+    """
+    tasks: list[Task] = []
+    seen: set[str] = set()
+    for study in cfg.studies:
+        combos = []  # (method, family, solver, profile)
+        for mname in study.methods:
+            family, m = _method_info(mname)
+            if m is not None and m.problem_class is not None:
+                solver_list = study.solvers if study.solvers is not None else (m.default_solver,)
+                for solver in (s for s in solver_list if _solver_ok(s, m.problem_class)):
+                    combos.extend((mname, family, solver, p) for p in study.profiles)
+            else:
+                combos.append((mname, family, m.default_solver if m is not None else "debug", "default"))
+        for sname in study.scenarios:
+            sc = cfg.scenarios[sname]
+            for point in _points(sc):
+                for trial in range(sc.trials):
+                    for mname, family, solver, profile in combos:
+                        t = _task(cfg, study, sc, point, mname, family, solver, profile, trial)
+                        if t.task_id not in seen:
+                            seen.add(t.task_id)
+                            tasks.append(t)
+    return tasks
+
+
+def _points(sc) -> list[dict]:
+    if sc.kind == "synthetic":
+        return [{"kind": "synthetic", "n_motions": sc.n_motions, "sigma": s, "sigma_t": sc.sigma_t(s)}
+                for s in sc.sigmas]
+    n_poses, n_motions = _dataset_size(sc.path, sc.format, sc.n_poses)
+    if n_motions - sc.fit_motions < 1:
+        from formulations.errors import HandEyeError
+
+        raise HandEyeError(f"scenario {sc.name!r}: {sc.path} gives {n_motions} consecutive motions; "
+                           f"fit_motions = {sc.fit_motions} leaves none to predict")
+    return [{"kind": "dataset", "sha256": sc.sha256, "format": sc.format, "setup": sc.setup,
+             "n_poses": n_poses, "fit_motions": sc.fit_motions}]
+
+
+def _dataset_size(path: str, fmt: str, n_poses: int | None) -> tuple[int, int]:
+    ps = _load_poses(path, fmt)
+    n = ps.n if n_poses is None else min(n_poses, ps.n)
+    return n, n - 1
+
+
+def _task(cfg: Config, study, sc, point: dict, method: str, family: str, solver: str, profile: str,
+          trial: int) -> Task:
+    inputs = {"v": SCHEMA_VERSION, "seed": cfg.seed, "study": study.name, "scenario": sc.name, "data": point,
+              "trial": trial, "method": method, "solver": solver, "profile": profile,
+              "options": study.options, "formulation": study.formulation, "min_kappa": study.min_kappa,
+              "repeats": study.repeats, "time_limit": study.time_limit}
+    tid = task_id_of(inputs)
+    data_seed = seed_of("data", cfg.seed, point["n_motions"], trial) if point["kind"] == "synthetic" else None
+    labels = {"study": study.name, "scenario": sc.name, "family": family,
+              "path": sc.path, "dataset": os.path.basename(sc.path) if sc.path else None}
+    heavy = solver.startswith(_HEAVY_SOLVER_PREFIXES)
+    key = (method, solver, profile, canonical(study.options), canonical(study.formulation), point["kind"],
+           point.get("n_motions", point.get("n_poses")))
+    return Task(tid, inputs, labels, data_seed, seed_of("method", tid), study.repeats, study.time_limit,
+                cfg.kill_grace, cfg.warmup, 10.0 if heavy else 1.0, cfg.debug, key)
+
+
+# --- execution ---------------------------------------------------------------------------------------
+
+#: Warm-up keys already run in this process.
+WARMED: set[tuple] = set()
+
+
+def worker_name() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def needs_warmup(task: Task) -> bool:
+    return task.warmup and task.warmup_key not in WARMED
+
+
+def utcnow() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="microseconds")
+
+
+@lru_cache(maxsize=16)
+def _load_poses(path: str, fmt: str):
+    from bench.datasets import load_poses
+
+    return load_poses(path, fmt)
+
+
+@dataclass
+class _Data:
+    fit: Any  # Motions
+    test: Any = None  # Motions (dataset) or None
+    R_X: np.ndarray | None = None
+    t_X: np.ndarray | None = None
+
+
+@lru_cache(maxsize=4)
+def _synthetic_arrays(n_motions: int, sigma: float, sigma_t: float, seed: int):
+    from bench.synthetic import synthetic_motions
+
+    s = synthetic_motions(n_motions, sigma, sigma_t, seed)
+    m = s.motions
+    return m.RA, m.tA, m.RB, m.tB, s.R_X, s.t_X
+
+
+def make_data(task: Task) -> _Data:
+    """The task's motions (fresh objects; the arrays of the last few trials are cached per process)."""
+    p = task.inputs["data"]
+    if p["kind"] == "synthetic":
+        from formulations.motions import Motions
+
+        RA, tA, RB, tB, R_X, t_X = _synthetic_arrays(p["n_motions"], p["sigma"], p["sigma_t"], task.data_seed)
+        return _Data(Motions(RA.copy(), tA.copy(), RB.copy(), tB.copy()), None, R_X, t_X)
+    from formulations.motions import motions_from_poses
+
+    ps = _load_poses(task.labels["path"], p["format"])
+    n = p["n_poses"]
+    motions = motions_from_poses(ps.hand[:n], ps.eye[:n], p["setup"], "consecutive")
+    k = p["fit_motions"]
+    return _Data(motions.subset(np.arange(k)), motions.subset(np.arange(k, motions.n)))
+
+
+def _options(task: Task):
+    from bench.methods import MethodOptions
+    from solvers.base import Settings
+
+    inp = task.inputs
+    settings = Settings(profile=inp["profile"], time_limit=inp["time_limit"])
+    # conic methods get the task's backend; baselines use their own solver
+    solver = inp["solver"] if task.labels["family"] in ("linf", "l2") else None
+    return MethodOptions(solver=solver, settings=settings, formulation=dict(inp["formulation"]),
+                         extra={**inp["options"], "seed": task.method_seed})
+
+
+def _run_debug(task: Task, data: _Data):
+    from formulations.result import Estimate
+
+    m = task.inputs["method"]
+    if not task.debug:
+        raise RuntimeError(f"{m} is a test hook, enabled only by [debug] enabled = true")
+    if m == "debug-hang":
+        time.sleep(1e9)
+    if m == "debug-crash":
+        os.kill(os.getpid(), signal.SIGSEGV)
+        time.sleep(10)
+    if m == "debug-raise":
+        raise RuntimeError("debug-raise: deliberate failure")
+    time.sleep(float(task.inputs["options"].get("seconds", 0.0)))
+    R = data.R_X if data.R_X is not None else np.eye(3)
+    t = data.t_X if data.t_X is not None else np.zeros(3)
+    return Estimate(R, t, m, "debug", "optimal", objective=0.0, iterations=0)
+
+
+def _estimate_once(task: Task, data: _Data, opts):
+    if task.inputs["method"] in DEBUG_METHODS:
+        return _run_debug(task, data)
+    from bench.methods import estimate
+
+    return estimate(data.fit, task.inputs["method"], opts, min_kappa=task.inputs["min_kappa"])
+
+
+def execute(task: Task, worker: str | None = None) -> dict:
+    """Run one task here; never raises for a failing method (the record carries status and reason)."""
+    started = utcnow()
+    t0 = time.perf_counter()
+    rec = base_record(task)
+    rec["worker"] = worker or worker_name()
+    rec["started_at"] = started
+    caught: list[str] = []
+    try:
+        with warnings.catch_warnings(record=True) as wlist:
+            warnings.simplefilter("always")
+            data = make_data(task)
+            opts = _options(task)
+            if needs_warmup(task):
+                rec["warmed"] = 1
+                try:
+                    _estimate_once(task, data, opts)
+                except Exception:  # noqa: BLE001 — the timed call below reports the failure
+                    pass
+                WARMED.add(task.warmup_key)
+                wlist.clear()
+            ests = []
+            for _ in range(task.repeats):
+                w0 = time.perf_counter()
+                est = _estimate_once(task, data, opts)
+                ests.append((est, time.perf_counter() - w0))
+            caught = sorted({str(w.message) for w in wlist})
+        _fill_estimate(rec, task, data, ests)
+    except Exception as exc:  # noqa: BLE001 — a failing task is a record, not a crash
+        from formulations.errors import HandEyeError
+
+        rec["status"] = "error"
+        rec["ok"] = 0
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        prefix = "refused: " if isinstance(exc, HandEyeError) else ""
+        rec["message"] = (f"{prefix}{type(exc).__name__}: {exc}"
+                          f" (at {os.path.basename(where.filename)}:{where.lineno})")
+    rec["warnings"] = canonical(caught) if caught else None
+    rec["wall_s"] = time.perf_counter() - t0
+    rec["finished_at"] = utcnow()
+    return rec
+
+
+def _fill_estimate(rec: dict, task: Task, data: _Data, ests: list) -> None:
+    from bench import metrics
+
+    est = ests[0][0]
+    rec["status"] = est.status
+    rec["ok"] = int(bool(est.ok))
+    rec["solver"] = est.solver or rec["solver"]
+    msg = est.info.get("message") if isinstance(est.info, dict) else None
+    rec["message"] = str(msg) if msg else None
+    rec["objective"] = _f(est.objective)
+    rec["iterations"] = None if est.iterations is None else int(est.iterations)
+    rec["X"] = canonical([[_f(v) for v in row] for row in est.X.tolist()]) if est.ok else None
+    times = {"build_s": [_f(e.build_s) for e, _ in ests], "solve_s": [_f(e.solve_s) for e, _ in ests],
+             "total_s": [_f(e.total_s) for e, _ in ests], "call_s": [w for _, w in ests]}
+    for k in ("build_s", "solve_s", "total_s"):
+        rec[k] = _median(times[k])
+    rec["times"] = canonical(times)
+    if est.residuals is not None and len(est.residuals):
+        r = np.asarray(est.residuals, dtype=float)
+        rec["residual_max"] = _f(np.max(r))
+        rec["residual_rms"] = _f(np.sqrt(np.mean(r * r)))
+    kept = est.info.get("kept") if isinstance(est.info, dict) else None
+    rec["n_kept"] = len(kept) if kept is not None else None
+    try:
+        rec["kappa"] = _f(data.fit.kappa)
+    except Exception:  # noqa: BLE001
+        pass
+    chk = est.info.get("check") if isinstance(est.info, dict) else None
+    if chk is not None:
+        rec["check"] = canonical(_jsonable(chk))
+        ok = getattr(chk, "success", getattr(chk, "ok", None))
+        rec["check_ok"] = None if ok is None else int(bool(ok))
+    detail: dict[str, Any] = {}
+    if kept is not None and (task.inputs["data"]["kind"] == "dataset" or task.inputs["options"].get("select")):
+        detail["kept"] = list(kept) if kept is not None else None
+    for k in ("lower_bound", "upper_bound", "removed", "rounds"):
+        if isinstance(est.info, dict) and k in est.info:
+            detail[k] = _jsonable(est.info[k])
+    if data.R_X is not None:
+        rec.update(metrics.truth_errors(est.R, est.t, data.R_X, data.t_X))
+        for k in ("e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel"):
+            rec[k] = _f(rec[k])
+    elif data.test is not None:
+        rec["n_fit"] = data.fit.n
+        rec["n_pred"] = data.test.n
+        if est.ok:
+            pe = metrics.prediction_errors(est.R, est.t, data.test)
+            rec["pred_rot_deg_mean"] = _f(np.mean(pe["rot_deg"]))
+            rec["pred_rot_deg_median"] = _f(np.median(pe["rot_deg"]))
+            rec["pred_rot_deg_max"] = _f(np.max(pe["rot_deg"]))
+            rec["pred_rot_fro_mean"] = _f(np.mean(pe["rot_fro"]))
+            rec["pred_trans_mm_mean"] = _f(np.mean(pe["trans_mm"]))
+            rec["pred_trans_mm_median"] = _f(np.median(pe["trans_mm"]))
+            rec["pred_trans_mm_max"] = _f(np.max(pe["trans_mm"]))
+            rec["pred_trans_rel_mean"] = _f(np.nanmean(pe["trans_rel"]))
+            detail["pred_rot_deg"] = [_f(v) for v in pe["rot_deg"]]
+            detail["pred_trans_mm"] = [_f(v) for v in pe["trans_mm"]]
+    rec["detail"] = canonical(detail) if detail else None
+
+
+def base_record(task: Task) -> dict:
+    """The input columns of a task's record (every other column None)."""
+    from bench.store import TASK_COLUMNS
+
+    rec = dict.fromkeys(TASK_COLUMNS)
+    inp = task.inputs
+    d = inp["data"]
+    opts = inp["options"]
+    rec.update(task_id=task.task_id, study=inp["study"], scenario=inp["scenario"], kind=d["kind"],
+               method=inp["method"], family=task.labels["family"], solver=inp["solver"], profile=inp["profile"],
+               sigma=d.get("sigma"), sigma_t=d.get("sigma_t"), n_motions=d.get("n_motions"), trial=inp["trial"],
+               dataset=task.labels.get("dataset"), dataset_sha256=d.get("sha256"), setup=d.get("setup"),
+               options=canonical(opts), select=opts.get("select"), start=opts.get("start"),
+               strategy=opts.get("strategy", "monolithic"), formulation=canonical(inp["formulation"]),
+               repeats=task.repeats, time_limit=task.time_limit, data_seed=task.data_seed,
+               method_seed=task.method_seed, inputs=canonical(inp), warmed=0, attempt=1)
+    if d["kind"] == "dataset":
+        rec["n_motions"] = d["n_poses"] - 1
+    return rec
+
+
+def failure_record(task: Task, status: str, message: str, worker: str, started_at: str | None = None,
+                   wall_s: float | None = None) -> dict:
+    """Record of a task the runner had to abandon (killed at its time limit, or its worker died)."""
+    rec = base_record(task)
+    rec.update(status=status, ok=0, message=message, worker=worker, started_at=started_at or utcnow(),
+               finished_at=utcnow(), wall_s=wall_s)
+    return rec
+
+
+def execute_batch(tasks: list[Task]) -> list[dict]:
+    """Run tasks in order in this process (the Dask path without isolation)."""
+    return [execute(t) for t in tasks]
+
+
+def _median(values: list) -> float | None:
+    v = [x for x in values if x is not None]
+    return statistics.median(v) if v else None
+
+
+def _f(v) -> float | None:
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _jsonable(obj: Any) -> Any:
+    import dataclasses
+
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if obj is None or isinstance(obj, bool | int | str):
+        return obj
+    if hasattr(obj, "__dict__"):
+        return {k: _jsonable(v) for k, v in vars(obj).items() if not k.startswith("_")}
+    return str(obj)

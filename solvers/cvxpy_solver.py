@@ -1,0 +1,318 @@
+"""The CVXPY path: the same canonical cone data, modelled in CVXPY with parameters (DPP), any installed
+CVXPY solver behind it (registry names ``cvxpy-<solver>``, e.g. ``cvxpy-clarabel``, ``cvxpy-osqp``).
+
+Model (one per *shape*): ``z`` variable (n); parameters ``A`` (sparse, with the data's sparsity pattern),
+``b`` (m), ``c`` (n) and, for QPs, ``F`` (n×n) with ``FᵀF = P``; ``ŝ = b − A z``;
+``min cᵀz (+ ½‖F z‖²)`` s.t. ``ŝ[zero] = 0``, ``ŝ[nonneg] ≥ 0`` and one vectorised ``SOC`` constraint per
+run of equal-sized cones. The objective is written with the factor F because ``quad_form(z, P)`` with a
+parameter P is not DPP; F comes from an eigendecomposition of the (n×n, here 8×8 or 12×12) P.
+
+Shapes are keyed on (CVXPY solver, n, m, cone structure, sparsity pattern of A, QP or not): the first
+solve of a shape builds the model and lets CVXPY canonicalise it once; later solves of the same shape only
+assign parameter values, and CVXPY reuses its compiled problem data (no recompilation). ``compile_s`` is
+the model build plus CVXPY's compilation time on the first call, and CVXPY's parameter-substitution time
+on later calls; ``setup_s``/``solve_s`` are what the solver reports through CVXPY's ``solver_stats``.
+
+Duals are returned in the canonical order and convention (y ∈ K*, ``c + P z + Aᵀy = 0``): CVXPY's dual of
+``ŝ ≥ 0`` and of an ``SOC`` constraint already is that y; the dual of ``ŝ = 0`` has the opposite sign
+(CVXPY's Lagrangian adds ``ν·(lhs − rhs)``) and is negated.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+import time
+import warnings
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from functools import cache
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _dist_version
+
+import numpy as np
+import scipy.sparse as sp
+
+from formulations.cone import ConeData, Cones
+
+from .base import Settings, Solution
+from .profiles import names_for, native_options
+
+PREFIX = "cvxpy-"
+#: Distribution that provides each CVXPY solver (for versions); others show CVXPY's version only.
+_DIST = {"CLARABEL": "clarabel", "ECOS": "ecos", "ECOS_BB": "ecos", "SCS": "scs", "OSQP": "osqp",
+         "PROXQP": "proxsuite", "HIGHS": "highspy", "SCIPY": "scipy", "MOSEK": "mosek", "GUROBI": "gurobipy",
+         "CVXOPT": "cvxopt", "PIQP": "piqp", "DAQP": "daqp", "QOCO": "qoco", "COPT": "coptpy"}
+CACHE_SIZE = 32
+
+
+def _dist(name: str) -> str | None:
+    try:
+        return _dist_version(name)
+    except PackageNotFoundError:
+        return None
+
+
+@cache
+def installed() -> tuple[str, ...]:
+    """CVXPY's installed solvers (imports CVXPY; empty when CVXPY is missing)."""
+    try:
+        import cvxpy
+    except ImportError:
+        return ()
+    return tuple(cvxpy.installed_solvers())
+
+
+@cache
+def classes_for(solver: str) -> frozenset[str]:
+    """Problem classes CVXPY sends to ``solver``: zero + nonneg cones ⇒ LP; SOC ⇒ SOCP; a quadratic
+    objective (conic interface that takes P, or a QP interface) ⇒ QP. A QP is *not* offered to an SOC
+    solver without quadratic objective (ECOS): CVXPY would rewrite it as an SOCP, and ECOS's tolerances
+    on that epigraph form left dual residuals of 1e-5 at the ``high`` profile (measured), so such a
+    backend refuses QPs like native ECOS does."""
+    try:
+        from cvxpy.constraints import SOC, NonNeg, Zero
+        from cvxpy.reductions.solvers.defines import SOLVER_MAP_CONIC, SOLVER_MAP_QP
+    except ImportError:
+        return frozenset()
+    classes: set[str] = set()
+    conic = SOLVER_MAP_CONIC.get(solver)
+    if conic is not None:
+        supported = set(conic.SUPPORTED_CONSTRAINTS)
+        if {Zero, NonNeg} <= supported:
+            classes.add("LP")
+        if SOC in supported:
+            classes.add("SOCP")
+        if conic.supports_quad_obj():
+            classes.add("QP")
+    if solver in SOLVER_MAP_QP:
+        classes |= {"LP", "QP"}
+    return frozenset(classes)
+
+
+@dataclass(eq=False)
+class _Model:
+    """One parametrised CVXPY problem and where its pieces sit in the canonical rows."""
+
+    problem: object
+    z: object
+    A: object | None
+    b: object | None
+    c: object
+    F: object | None
+    zero: object | None
+    nonneg: object | None
+    socs: list[tuple[object, np.ndarray, np.ndarray]]  # (constraint, head rows, tail rows (k−1, count))
+    build_s: float
+    solves: int = 0
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+_MODELS: OrderedDict[tuple, _Model] = OrderedDict()
+_MODELS_LOCK = threading.Lock()
+
+
+def _pattern_key(data: ConeData, solver: str) -> tuple:
+    """Shape key: solver, sizes, cones, and a digest of A's (and P's) sparsity pattern."""
+    h = hashlib.blake2b(digest_size=16)
+    for arr in (data.A.indptr, data.A.indices):
+        h.update(np.ascontiguousarray(arr, dtype=np.int64).tobytes())
+    return (solver, data.n, data.m, data.cones, data.P is not None, h.hexdigest())
+
+
+def _soc_runs(cones: Cones) -> list[tuple[int, int, int]]:
+    """Runs of consecutive equal-sized SOCs as (first row, size k, count), rows relative to the SOC part."""
+    runs: list[tuple[int, int, int]] = []
+    row = 0
+    for k in cones.soc:
+        if runs and runs[-1][1] == k and runs[-1][0] + runs[-1][1] * runs[-1][2] == row:
+            runs[-1] = (runs[-1][0], k, runs[-1][2] + 1)
+        else:
+            runs.append((row, k, 1))
+        row += k
+    return runs
+
+
+def _build(data: ConeData) -> _Model:
+    import cvxpy as cp
+
+    t0 = time.perf_counter()
+    n, m = data.n, data.m
+    cones = data.cones
+    z = cp.Variable(n, name="z")
+    c = cp.Parameter(n, name="c")
+    objective = c @ z
+    F = None
+    if data.P is not None:
+        F = cp.Parameter((n, n), name="F")
+        objective = objective + 0.5 * cp.sum_squares(F @ z)
+    A = b = zero = nonneg = None
+    socs: list[tuple[object, np.ndarray, np.ndarray]] = []
+    constraints = []
+    if m:
+        cols = np.repeat(np.arange(n), np.diff(data.A.indptr))
+        A = cp.Parameter((m, n), name="A", sparsity=(data.A.indices.copy(), cols))
+        b = cp.Parameter(m, name="b")
+        s_hat = b - A @ z
+        k0, k1 = cones.zero, cones.zero + cones.nonneg
+        if k0:
+            zero = s_hat[:k0] == 0
+            constraints.append(zero)
+        if k1 > k0:
+            nonneg = s_hat[k0:k1] >= 0
+            constraints.append(nonneg)
+        for first, k, count in _soc_runs(cones):
+            starts = k1 + first + k * np.arange(count)
+            tails = (starts[None, :] + np.arange(1, k)[:, None])  # (k−1, count): column j = cone j
+            if k == 1:  # SOC(1) = {t ≥ 0}
+                con = s_hat[starts] >= 0
+            else:
+                con = cp.SOC(s_hat[starts], cp.reshape(s_hat[tails.ravel(order="F")], (k - 1, count),
+                                                       order="F"), axis=0)
+            constraints.append(con)
+            socs.append((con, starts, tails))
+    problem = cp.Problem(cp.Minimize(objective), constraints)
+    return _Model(problem, z, A, b, c, F, zero, nonneg, socs, time.perf_counter() - t0)
+
+
+def _model(data: ConeData, solver: str) -> tuple[_Model, bool]:
+    """The cached model of this shape (built on a miss); True when it was just built."""
+    key = _pattern_key(data, solver)
+    with _MODELS_LOCK:
+        model = _MODELS.get(key)
+        if model is not None:
+            _MODELS.move_to_end(key)
+            return model, False
+    model = _build(data)
+    with _MODELS_LOCK:
+        _MODELS[key] = model
+        while len(_MODELS) > CACHE_SIZE:
+            _MODELS.popitem(last=False)
+    return model, True
+
+
+def cache_info() -> dict[str, int]:
+    """Number of cached models (for tests and diagnostics)."""
+    return {"models": len(_MODELS)}
+
+
+def clear_cache() -> None:
+    with _MODELS_LOCK:
+        _MODELS.clear()
+
+
+def _factor(P: sp.spmatrix) -> np.ndarray:
+    """F with FᵀF = P (P symmetric PSD, small n): F = diag(√λ⁺) Vᵀ."""
+    lam, V = np.linalg.eigh(P.toarray())
+    return np.sqrt(np.clip(lam, 0.0, None))[:, None] * V.T
+
+
+def _assign(model: _Model, data: ConeData) -> None:
+    model.c.value = np.asarray(data.c, dtype=float)
+    if model.F is not None:
+        model.F.value = _factor(data.P)
+    if model.A is not None:
+        A = data.A
+        cols = np.repeat(np.arange(data.n), np.diff(A.indptr))
+        model.A.value_sparse = sp.coo_array((A.data, (A.indices, cols)), shape=A.shape)
+        model.b.value = np.asarray(data.b, dtype=float)
+
+
+def _duals(model: _Model, data: ConeData) -> np.ndarray | None:
+    y = np.zeros(data.m)
+    k0, k1 = data.cones.zero, data.cones.zero + data.cones.nonneg
+    try:
+        if model.zero is not None:
+            y[:k0] = -np.asarray(model.zero.dual_value, dtype=float).reshape(-1)
+        if model.nonneg is not None:
+            y[k0:k1] = np.asarray(model.nonneg.dual_value, dtype=float).reshape(-1)
+        for con, heads, tails in model.socs:
+            dv = con.dual_value
+            if isinstance(dv, (list, tuple)):
+                y[heads] = np.asarray(dv[0], dtype=float).reshape(-1)
+                y[tails.ravel(order="F")] = np.asarray(dv[1], dtype=float).ravel(order="F")
+            else:
+                y[heads] = np.asarray(dv, dtype=float).reshape(-1)
+    except (TypeError, ValueError):  # a solver that returns no duals
+        return None
+    return y
+
+
+def _status(raw: str, settings: Settings, wall: float, iters: int | None, cap: int | None) -> str:
+    import cvxpy.settings as s
+
+    if raw == s.OPTIMAL:
+        return "optimal"
+    if raw == s.OPTIMAL_INACCURATE:
+        # e.g. SCS stopping at max_iters or time_limit_secs reports "solved (inaccurate)": that is the limit.
+        if cap is not None and iters is not None and iters >= cap:
+            return "max_iter"
+        if settings.time_limit is not None and wall >= settings.time_limit:
+            return "time_limit"
+        return "inaccurate"
+    if raw in (s.INFEASIBLE, s.UNBOUNDED, s.INFEASIBLE_INACCURATE, s.UNBOUNDED_INACCURATE,
+               getattr(s, "INFEASIBLE_OR_UNBOUNDED", "infeasible_or_unbounded")):
+        return "infeasible"
+    if raw == s.USER_LIMIT:
+        # CVXPY folds "iteration limit" and "time limit" into one status; tell them apart by what was set.
+        if settings.time_limit is not None and (settings.max_iter is None or wall >= settings.time_limit):
+            return "time_limit"
+        return "max_iter"
+    return "error"
+
+
+@dataclass(frozen=True)
+class CvxpyBackend:
+    """One CVXPY solver as a backend with the interface of :mod:`solvers.base`."""
+
+    solver: str  # CVXPY's solver name, e.g. "CLARABEL"
+
+    @property
+    def NAME(self) -> str:  # noqa: N802 — same attribute name as the backend modules
+        return PREFIX + self.solver.lower()
+
+    @property
+    def PROBLEM_CLASSES(self) -> frozenset[str]:  # noqa: N802
+        return classes_for(self.solver)
+
+    def version(self) -> str | None:
+        cvx = _dist("cvxpy") or _dist("cvxpy-base")
+        if cvx is None or self.solver not in installed():
+            return None
+        inner = _dist(_DIST[self.solver]) if self.solver in _DIST else None
+        return f"cvxpy {cvx}, {self.solver.lower()} {inner}" if inner else f"cvxpy {cvx}"
+
+    def solve(self, data: ConeData, settings: Settings) -> Solution:
+        t0 = time.perf_counter()
+        model, fresh = _model(data, self.solver)
+        opts, notes = native_options(self.solver, settings)
+        with model.lock, warnings.catch_warnings():
+            # CVXPY reads the sparse parameter through ``.value`` internally and warns about it.
+            warnings.filterwarnings("ignore", message=".*sparse CVXPY expression.*")
+            # The status (normalised below) already says "inaccurate"; CVXPY's warning would repeat it.
+            warnings.filterwarnings("ignore", message=".*Solution may be inaccurate.*")
+            _assign(model, data)
+            problem = model.problem
+            problem.solve(solver=self.solver, verbose=settings.verbose, warm_start=False, **opts)
+            model.solves += 1
+            wall = time.perf_counter() - t0
+            raw = str(problem.status)
+            z = None if model.z.value is None else np.asarray(model.z.value, dtype=float).copy()
+            y = _duals(model, data) if z is not None else None
+            stats = problem.solver_stats
+            compile_s = float(problem.compilation_time or 0.0) + (model.build_s if fresh else 0.0)
+            value = problem.value
+        objective = float(value) + data.offset if value is not None and np.isfinite(value) else float("nan")
+        notes.append("compiled" if fresh else "cached")
+        iters = None if stats.num_iters is None else int(stats.num_iters)
+        caps = [opts[k] for k in names_for(self.NAME).max_iter if k in opts]
+        cap = int(caps[0]) if caps else None
+        return Solution(self.NAME, _status(raw, settings, wall, iters, cap), raw, z, objective, iters,
+                        stats.setup_time,
+                        stats.solve_time, wall, y=y, s=None if z is None else data.b - data.A @ z,
+                        message="; ".join(notes), compile_s=compile_s)
+
+
+@cache
+def backend_for(solver: str) -> CvxpyBackend:
+    return CvxpyBackend(solver.upper())

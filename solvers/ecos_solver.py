@@ -1,0 +1,82 @@
+"""ECOS (interior point, C) on the canonical cone data: ``min cᵀx  s.t.  A x = b,  G x + s = h,  s ∈ K``.
+
+The zero-cone rows become ECOS's equalities ``A x = b``; the nonnegative and SOC rows, already in ECOS's
+order (``l`` then ``q``), become ``G x + s = h``. ECOS's duals (y for the equalities, z for the cone rows)
+satisfy ``c + Aᵀy + Gᵀz = 0`` with z ∈ K, i.e. the canonical convention, so ``y = [y_eq; z]`` in canonical
+row order. ECOS takes no quadratic objective (LP/SOCP only) and has no time limit.
+"""
+
+from __future__ import annotations
+
+import time
+from functools import lru_cache
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _dist_version
+
+import numpy as np
+import scipy.sparse as sp
+
+from formulations.cone import ConeData, Cones
+
+from .base import Settings, Solution
+from .profiles import native_options
+
+NAME = "ecos"
+PROBLEM_CLASSES = frozenset({"LP", "SOCP"})
+
+# ECOS exit flags (ecos.h): 0 optimal, 1 primal infeasible, 2 dual infeasible, +10 "close to" those,
+# -1 max iterations, -2 numerical problems, -3 outside cone, -4 interrupted, -7 fatal.
+_STATUS = {0: "optimal", 10: "inaccurate", 1: "infeasible", 2: "infeasible", 11: "infeasible",
+           12: "infeasible", -1: "max_iter", -2: "error", -3: "error", -4: "error", -7: "error"}
+
+
+def version() -> str | None:
+    try:
+        return _dist_version("ecos")
+    except PackageNotFoundError:
+        return None
+
+
+@lru_cache(maxsize=64)
+def dims_of(cones: Cones) -> dict[str, object]:
+    """ECOS's cone dictionary (cached per cone structure)."""
+    return {"l": int(cones.nonneg), "q": [int(k) for k in cones.soc], "e": 0}
+
+
+def split_rows(A: sp.csc_matrix, k: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+    """(rows < k, rows ≥ k) of a CSC matrix by one vectorised mask: no densification, no re-sorting
+    (filtering keeps each column's row order), O(nnz)."""
+    n = A.shape[1]
+    col = np.repeat(np.arange(n), np.diff(A.indptr))
+    top = A.indices < k
+    parts = []
+    for mask, shift, rows in ((top, 0, k), (~top, k, A.shape[0] - k)):
+        counts = np.bincount(col[mask], minlength=n)
+        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        M = sp.csc_matrix((A.data[mask], A.indices[mask] - shift, indptr), shape=(rows, n))
+        M.has_sorted_indices = True
+        parts.append(M)
+    return parts[0], parts[1]
+
+
+def solve(data: ConeData, settings: Settings) -> Solution:
+    import ecos
+
+    t0 = time.perf_counter()
+    k = data.cones.zero
+    A = data.A if data.A.has_sorted_indices else data.A.sorted_indices()
+    A_eq, G = split_rows(A, k)
+    b = np.asarray(data.b, dtype=float)
+    opts, notes = native_options(NAME, settings)
+    opts.setdefault("verbose", settings.verbose)
+    eq = {"A": A_eq, "b": b[:k]} if k else {}
+    res = ecos.solve(np.asarray(data.c, dtype=float), G, b[k:], dims_of(data.cones), **eq, **opts)
+    wall = time.perf_counter() - t0
+    info = res["info"]
+    flag = int(info["exitFlag"])
+    timing = info.get("timing", {})
+    y = np.concatenate([np.asarray(res["y"], dtype=float).reshape(-1)[:k], np.asarray(res["z"], dtype=float)])
+    s = np.concatenate([np.zeros(k), np.asarray(res["s"], dtype=float)])
+    return Solution(NAME, _STATUS.get(flag, "error"), f"{flag}: {info.get('infostring', '')}",
+                    np.asarray(res["x"], dtype=float), float(info["pcost"]) + data.offset, int(info["iter"]),
+                    timing.get("tsetup"), timing.get("tsolve"), wall, y=y, s=s, message="; ".join(notes))

@@ -1,0 +1,86 @@
+"""ProxSuite's ProxQP (proximal augmented Lagrangian, C++) on the canonical QP data; QP only.
+
+ProxQP solves ``min ½xᵀHx + gᵀx  s.t.  A_eq x = b_eq,  l ≤ C x ≤ u``. From the canonical data
+``A z + s = b``: zero-cone rows give ``A_eq = A_zero, b_eq = b_zero``; nonnegative rows
+(``s = b − A z ≥ 0``) give ``C = A_nonneg, l = −∞, u = b_nonneg``; ``H = P`` (full symmetric), ``g = c``.
+ProxQP's duals satisfy ``H x + g + A_eqᵀ y + Cᵀ z = 0`` with z ≥ 0 on active upper bounds — the canonical
+convention, so ``y = [y; z]`` in canonical row order. SOC rows cannot be expressed: SOCPs are refused.
+
+The dense backend is used for small n (every QP here has n = 8 or 12; the dense H is n×n, not a
+densified A) and the sparse one above ``DENSE_MAX_N``. ProxQP has no time limit. Times are reported by
+ProxQP in microseconds and converted to seconds.
+"""
+
+from __future__ import annotations
+
+import time
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _dist_version
+
+import numpy as np
+import scipy.sparse as sp
+
+from formulations.cone import ConeData
+
+from .base import Settings, Solution
+from .profiles import native_options
+
+NAME = "proxsuite"
+PROBLEM_CLASSES = frozenset({"QP"})
+DENSE_MAX_N = 200
+
+_STATUS = {"PROXQP_SOLVED": "optimal", "PROXQP_MAX_ITER_REACHED": "max_iter",
+           "PROXQP_PRIMAL_INFEASIBLE": "infeasible", "PROXQP_DUAL_INFEASIBLE": "infeasible",
+           "PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE": "inaccurate", "PROXQP_NOT_RUN": "error"}
+
+
+def version() -> str | None:
+    try:
+        return _dist_version("proxsuite")
+    except PackageNotFoundError:
+        return None
+
+
+def solve(data: ConeData, settings: Settings) -> Solution:
+    from proxsuite import proxqp
+
+    t0 = time.perf_counter()
+    if data.cones.soc:
+        raise ValueError("ProxQP takes no second-order cones")
+    n, k0, k1 = data.n, data.cones.zero, data.cones.zero + data.cones.nonneg
+    A = data.A.tocsr()  # row blocks of a few rows; CSR slicing is O(rows' nnz)
+    b = np.asarray(data.b, dtype=float)
+    P = data.P if data.P is not None else sp.csc_matrix((n, n))
+    dense = n <= DENSE_MAX_N
+    if dense:
+        H, Aeq, C = P.toarray(), A[:k0].toarray(), A[k0:k1].toarray()
+        qp = proxqp.dense.QP(n, k0, k1 - k0)
+    else:
+        H, Aeq, C = sp.csc_matrix(P), sp.csc_matrix(A[:k0]), sp.csc_matrix(A[k0:k1])
+        qp = proxqp.sparse.QP(n, k0, k1 - k0)
+    opts, notes = native_options(NAME, settings)
+    qp.settings.verbose = settings.verbose
+    qp.settings.compute_timings = True
+    if settings.tolerance is not None:
+        # Also bound the duality gap (ProxQP checks it only on request) so every profile limits r_p, r_d, gap.
+        qp.settings.check_duality_gap = True
+        qp.settings.eps_duality_gap_abs = settings.tolerance.abs
+        qp.settings.eps_duality_gap_rel = settings.tolerance.rel
+    for key, value in opts.items():
+        if not hasattr(qp.settings, key):
+            raise ValueError(f"unknown ProxQP setting {key!r}")
+        setattr(qp.settings, key, value)
+    qp.init(H, np.asarray(data.c, dtype=float), Aeq if k0 else None, b[:k0] if k0 else None,
+            C if k1 > k0 else None, np.full(k1 - k0, -np.inf) if k1 > k0 else None,
+            b[k0:k1] if k1 > k0 else None)
+    qp.solve()
+    wall = time.perf_counter() - t0
+    info, res = qp.results.info, qp.results
+    raw = str(info.status).split(".")[-1]
+    x = np.array(res.x, dtype=float)
+    y = np.concatenate([np.array(res.y, dtype=float).reshape(-1)[:k0],
+                        np.array(res.z, dtype=float).reshape(-1)[: k1 - k0]])
+    obj = 0.5 * float(x @ (P @ x)) + float(data.c @ x)
+    return Solution(NAME, _STATUS.get(raw, "error"), raw, x, obj + data.offset, int(info.iter),
+                    float(info.setup_time) * 1e-6, float(info.solve_time) * 1e-6, wall, y=y,
+                    s=b - data.A @ x, message="; ".join(notes))

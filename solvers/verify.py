@@ -1,0 +1,147 @@
+"""Independent check of a backend's answer: one set of formulas for every backend, recomputed from the data.
+
+For the canonical problem ``min ½zᵀPz + cᵀz  s.t.  A z + s = b,  s ∈ K`` with the dual ``y ∈ K* = K``
+(every cone here is self-dual; the zero cone's dual is the free cone) and the Lagrangian convention
+``P z + Aᵀ y + c = 0`` (Clarabel's and SCS's), the check uses only ``z`` and ``y``, never the solver's own
+slack or residuals:
+
+- primal residual ``r_p = ‖ŝ − Π_K(ŝ)‖∞`` with ``ŝ := b − A z`` — the distance of the implied slack to K
+  (per cone block; for a SOC block the Euclidean distance vector, taken in the ∞-norm over entries),
+  scale ``σ_p = max(‖b‖∞, ‖A z‖∞)``;
+- dual residual ``r_d = ‖P z + Aᵀ y + c‖∞``, scale ``σ_d = max(‖c‖∞, ‖P z‖∞, ‖Aᵀ y‖∞)``;
+- dual cone residual ``r_k = ‖y_K − Π_K(y_K)‖∞`` over the non-zero-cone rows (y on zero rows is free),
+  same scale as r_d;
+- duality gap ``g = |p − d|`` with ``p = ½zᵀPz + cᵀz`` and ``d = −½zᵀPz − bᵀy`` (so g = |zᵀPz + cᵀz + bᵀy|),
+  scale ``σ_g = max(|p|, |d|)``.
+
+All quantities are in the units of the data (the objective δ is a residual norm of the formulation).
+A run is a **success** when every one of them is at most ``10 · (tol.abs + tol.rel · σ)`` for the
+settings' check tolerance (``Settings.check_tolerance``: the profile's, or 1e-7/1e-7 for ``default``),
+whatever status the solver reported. For a backend that returns **no dual**, optimality cannot be
+certified: success then means primal feasibility only (``r_p`` within tolerance), and ``certified`` is
+False so callers can tell the two apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from formulations.cone import ConeData, Cones
+
+from .base import Settings, Solution, Tolerance
+
+#: Residuals may exceed the profile tolerance by this factor (solvers scale their own stopping rules).
+SLACK = 10.0
+
+
+@dataclass(frozen=True)
+class Check:
+    """Independently recomputed residuals of one answer (∞-norms, data units) and the verdict.
+
+    ``dual_res``, ``dual_cone_res`` and ``gap`` are None when the backend returned no dual ``y``.
+    ``success`` applies the tolerance rule of the module docstring; ``certified`` says whether it
+    covers optimality (duals available) or only primal feasibility; ``reason`` names the first failed
+    bound ("" on success).
+    """
+
+    primal_res: float
+    primal_scale: float
+    dual_res: float | None
+    dual_cone_res: float | None
+    dual_scale: float | None
+    gap: float | None
+    gap_scale: float | None
+    primal_objective: float
+    tolerance: Tolerance
+    success: bool
+    certified: bool
+    reason: str = ""
+
+    def as_dict(self) -> dict[str, object]:
+        return {"primal_res": self.primal_res, "dual_res": self.dual_res, "dual_cone_res": self.dual_cone_res,
+                "gap": self.gap, "success": self.success, "certified": self.certified, "reason": self.reason,
+                "tol_abs": self.tolerance.abs, "tol_rel": self.tolerance.rel}
+
+
+@lru_cache(maxsize=64)
+def _soc_index(cones: Cones) -> tuple[tuple[np.ndarray, ...], ...]:
+    """Per distinct SOC size k: an (count, k) index array into the SOC part of the rows (cached)."""
+    sizes = np.asarray(cones.soc, dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    groups = []
+    for k in np.unique(sizes):  # one pass per distinct size (1 or 2 in practice), not per cone
+        sel = starts[sizes == k]
+        groups.append((sel[:, None] + np.arange(k)[None, :]).astype(np.int64))
+    return tuple(groups)
+
+
+def cone_distance(v: np.ndarray, cones: Cones, dual: bool = False) -> np.ndarray:
+    """``v − Π(v)`` per row for K (or K* when ``dual``: the zero cone's dual is free, so those rows are 0)."""
+    out = np.empty_like(v)
+    k0, k1 = cones.zero, cones.zero + cones.nonneg
+    out[:k0] = 0.0 if dual else v[:k0]
+    out[k0:k1] = np.minimum(v[k0:k1], 0.0)
+    tail = v[k1:]
+    dist = np.empty_like(tail)
+    for idx in _soc_index(cones):
+        blk = tail[idx]
+        t, x = blk[:, 0], blk[:, 1:]
+        nx = np.linalg.norm(x, axis=1)
+        proj = np.zeros_like(blk)
+        inside = nx <= t
+        proj[inside] = blk[inside]
+        mid = ~inside & (nx > -t)  # strictly outside K and −K*: project onto the boundary
+        a = 0.5 * (t[mid] + nx[mid])
+        proj[mid, 0] = a
+        proj[mid, 1:] = (a / nx[mid])[:, None] * x[mid]
+        dist[idx] = blk - proj
+    out[k1:] = dist
+    return out
+
+
+def _norm_inf(v: np.ndarray) -> float:
+    return float(np.max(np.abs(v))) if v.size else 0.0
+
+
+def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: Settings) -> Check:
+    """Recompute residuals of (z, y) on ``data`` and judge them against ``settings.check_tolerance``."""
+    tol = settings.check_tolerance
+    nan = float("nan")
+    if z is None or len(z) != data.n or not np.all(np.isfinite(z)):
+        return Check(nan, nan, None, None, None, None, None, nan, tol, False, False, "no finite primal z")
+    z = np.asarray(z, dtype=float)
+    Az = data.A @ z
+    s_hat = data.b - Az
+    r_p = _norm_inf(cone_distance(s_hat, data.cones))
+    sig_p = max(_norm_inf(data.b), _norm_inf(Az))
+    Pz = data.P @ z if data.P is not None else np.zeros(data.n)
+    p_obj = 0.5 * float(z @ Pz) + float(data.c @ z)
+
+    def bound(scale: float) -> float:
+        return SLACK * (tol.abs + tol.rel * scale)
+
+    reason = "" if r_p <= bound(sig_p) else f"primal residual {r_p:.2e} > {bound(sig_p):.2e}"
+    if y is None or len(y) != data.m or not np.all(np.isfinite(y)):
+        return Check(r_p, sig_p, None, None, None, None, None, p_obj + data.offset, tol, not reason, False,
+                     reason)
+    y = np.asarray(y, dtype=float)
+    Aty = data.A.T @ y
+    r_d = _norm_inf(Pz + Aty + data.c)
+    sig_d = max(_norm_inf(data.c), _norm_inf(Pz), _norm_inf(Aty))
+    r_k = _norm_inf(cone_distance(y, data.cones, dual=True))
+    d_obj = -0.5 * float(z @ Pz) - float(data.b @ y)
+    gap = abs(p_obj - d_obj)
+    sig_g = max(abs(p_obj), abs(d_obj))
+    for name, val, scale in (("dual residual", r_d, sig_d), ("dual cone residual", r_k, sig_d),
+                             ("duality gap", gap, sig_g)):
+        if not reason and not val <= bound(scale):
+            reason = f"{name} {val:.2e} > {bound(scale):.2e}"
+    return Check(r_p, sig_p, r_d, r_k, sig_d, gap, sig_g, p_obj + data.offset, tol, not reason, True, reason)
+
+
+def verify(data: ConeData, sol: Solution, settings: Settings) -> Check:
+    """The :class:`Check` of a backend's :class:`Solution`."""
+    return check(data, sol.z, sol.y, settings)

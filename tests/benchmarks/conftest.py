@@ -1,0 +1,38 @@
+"""pytest-benchmark suite of the solvers and methods (``tox -e bench``; see bench_*.py here).
+
+Timed: ``tox -e bench`` (``--benchmark-enable --benchmark-only --benchmark-json=reports/benchmarks.json``).
+Not timed (CI, and every plain ``pytest`` run, whose default options hold ``--benchmark-disable``): each
+benchmark body runs once, so the suite cannot rot; nothing here asserts on speed.
+``--bench-large`` adds the 10⁶-motion active-set case (about 10 s of data generation).
+
+The machine info of the JSON report is extended with the solver versions, threadpoolctl's BLAS view and the
+OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE variables (``pytest_benchmark_update_machine_info``).
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--bench-large", action="store_true", default=False,
+                     help="benchmarks: also run the 10^6-motion active-set case")
+
+
+def pytest_benchmark_update_machine_info(config, machine_info: dict) -> None:
+    from bench import env_info
+    from bench.timing import blas_record
+
+    machine_info["solvers"] = env_info.solver_versions()
+    machine_info["packages"] = {p: env_info._version(p) for p in env_info.PACKAGES}
+    machine_info["blas"] = env_info.blas_info()
+    machine_info["blas_kernel"] = blas_record()
+    machine_info["thread_env"] = {k: os.environ.get(k) for k in env_info.THREAD_VARS}
+    machine_info["cpu_model"] = env_info.cpu_model()
+
+
+@pytest.fixture(scope="session")
+def bench_large(request) -> bool:
+    return bool(request.config.getoption("--bench-large"))

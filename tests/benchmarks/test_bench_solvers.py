@@ -1,0 +1,133 @@
+"""Benchmarks: formulation × SOCP backend × N, closed forms, OpenCV, CasADi/Ipopt, active set vs monolithic.
+
+Groups: ``<formulation> N=<N>`` holds, for every SOCP backend, the native solve on prebuilt cone data
+(``native[...]``: the backend module's own call, what P2 compares with the solver-reported time kept in
+``extra_info``), the dispatched solve (``dispatch[...]``: :func:`solvers.solve`, including its independent
+check) and data → X (``data-to-X[...]``: :func:`bench.methods.estimate` on fresh motions). ``baselines
+N=<N>`` holds the closed forms, OpenCV and the Ipopt methods; ``scale N=<N>`` the active set against the
+monolithic solve. No speed is asserted; in CI (``--benchmark-disable``) every body runs once.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+import solvers
+from bench.methods import METHODS, MethodOptions, estimate
+from bench.synthetic import synthetic_motions
+from bench.timing import fresh
+from formulations import FORMULATIONS, linf_socp
+from solvers.base import Settings
+
+SIZES = (10, 100, 1000)
+FORMS = ("kron", "dq", "screw")
+#: Backends that are minutes at N = 1000 on kron (13 000 rows through a modelling layer or a MATLAB-style
+#: solver) run only at the smaller sizes.
+SLOW = {"sedumi": 100, "cvxpy-ecos_bb": 100, "scs": 1000}
+SIGMA = 0.01
+SETTINGS = Settings()
+
+
+def socp_backends() -> list[str]:
+    return [n for n in solvers.available_solvers if "SOCP" in solvers.backend(n).PROBLEM_CLASSES]
+
+
+@cache
+def motions(n: int, seed: int = 0):
+    return synthetic_motions(n, SIGMA, SIGMA, seed).motions
+
+
+@cache
+def cone_data(form: str, n: int):
+    return linf_socp(FORMULATIONS[form](motions(n)))
+
+
+def _cases():
+    for form in FORMS:
+        for n in SIZES:
+            for name in socp_backends():
+                if n > SLOW.get(name, 10**9):
+                    continue
+                yield pytest.param(form, n, name, id=f"{form}-N{n}-{name}")
+
+
+CASES = list(_cases())
+
+
+@pytest.mark.parametrize(("form", "n", "name"), CASES)
+def test_native(benchmark, form, n, name):
+    benchmark.group = f"{form} N={n}"
+    benchmark.name = f"native[{name}]"
+    data = cone_data(form, n)
+    mod = solvers.backend(name)
+    sol = benchmark(mod.solve, data, SETTINGS)
+    assert sol.status in ("optimal", "inaccurate"), sol.message
+    benchmark.extra_info.update(solver_reported_s=sol.solve_s, setup_s=sol.setup_s, iterations=sol.iterations,
+                                status=sol.status, kind="native")
+
+
+@pytest.mark.parametrize(("form", "n", "name"), CASES)
+def test_dispatch(benchmark, form, n, name):
+    benchmark.group = f"{form} N={n}"
+    benchmark.name = f"dispatch[{name}]"
+    sol = benchmark(solvers.solve, cone_data(form, n), name, SETTINGS)
+    assert sol.ok, sol.message
+    benchmark.extra_info.update(solver_reported_s=sol.solve_s, kind="dispatch")
+
+
+@pytest.mark.parametrize(("form", "n", "name"), CASES)
+def test_data_to_x(benchmark, form, n, name):
+    benchmark.group = f"{form} N={n}"
+    benchmark.name = f"data-to-X[{name}]"
+    base = motions(n)
+    opts = MethodOptions(solver=name, settings=SETTINGS)
+    est = benchmark(lambda: estimate(fresh(base), f"linf-{form}", opts))
+    assert est.ok, est.info
+    benchmark.extra_info.update(solver_reported_s=est.solve_s, build_s=est.build_s, kind="data-to-X")
+
+
+BASELINES = [m for m, meth in METHODS.items() if meth.family in ("closed-form", "opencv", "nonlinear")]
+
+
+@pytest.mark.parametrize("n", SIZES)
+@pytest.mark.parametrize("method", BASELINES)
+def test_baseline(benchmark, method, n):
+    if not METHODS[method].available():
+        pytest.skip(f"{method} is not available here")
+    benchmark.group = f"baselines N={n}"
+    benchmark.name = f"data-to-X[{method}]"
+    base = motions(n)
+    est = benchmark(lambda: estimate(fresh(base), method))
+    assert est.ok, est.info
+    benchmark.extra_info.update(solver_reported_s=est.solve_s, kind="data-to-X")
+
+
+@pytest.mark.parametrize("strategy", ["monolithic", "active-set"])
+def test_scale_10k(benchmark, strategy):
+    """P3's ratio: active set against one monolithic Clarabel SOCP at N = 10⁴."""
+    benchmark.group = "scale N=10000"
+    benchmark.name = f"linf-dq[clarabel {strategy}]"
+    base = motions(10_000)
+    opts = MethodOptions(solver="clarabel", settings=SETTINGS, extra={"strategy": strategy})
+    est = benchmark.pedantic(lambda: estimate(fresh(base), "linf-dq", opts), rounds=3 if strategy ==
+                             "monolithic" else 10, warmup_rounds=1)
+    assert est.ok
+    benchmark.extra_info.update(solver_reported_s=est.solve_s, objective=est.objective)
+
+
+def test_scale_1m(benchmark, bench_large):
+    """P3: active-set linf-dq at N = 10⁶ (only with --bench-large: the data take ~10 s to draw)."""
+    if not bench_large:
+        pytest.skip("10^6 motions only with --bench-large")
+    benchmark.group = "scale N=1000000"
+    benchmark.name = "linf-dq[clarabel active-set]"
+    base = motions(1_000_000)
+    opts = MethodOptions(solver="clarabel", settings=SETTINGS, extra={"strategy": "active-set"})
+    est = benchmark.pedantic(lambda: estimate(fresh(base), "linf-dq", opts), rounds=5, warmup_rounds=1)
+    assert est.ok and est.info["converged"]
+    benchmark.extra_info.update(rounds=est.info["rounds"], working_set_size=est.info["working_set_size"],
+                                lower_bound=est.info["lower_bound"], upper_bound=est.info["upper_bound"])
+    assert np.isfinite(est.info["upper_bound"])

@@ -1,0 +1,104 @@
+"""The independent check (solvers.verify): cone projections, residual formulas, and the success rule."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import solvers
+from bench.synthetic import synthetic_motions
+from formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
+from solvers.base import Settings, Tolerance
+from solvers.verify import Check, check, cone_distance
+
+
+def test_cone_distance_zero_nonneg_soc() -> None:
+    cones = Cones(zero=1, nonneg=2, soc=(3, 2))
+    v = np.array([0.5, -2.0, 3.0, 1.0, 3.0, 4.0, -1.0, 0.5])
+    d = cone_distance(v, cones)
+    assert d[0] == 0.5  # zero cone: the whole entry
+    assert list(d[1:3]) == [-2.0, 0.0]  # nonneg: the negative part
+    # (1, 3, 4): ‖x‖ = 5 > t = 1 → projection ((1+5)/2)(1, x/5) = (3, 1.8, 2.4)
+    np.testing.assert_allclose(d[3:6], [1 - 3.0, 3 - 1.8, 4 - 2.4])
+    # (−1, 0.5): ‖x‖ = 0.5 < −t → projection 0
+    np.testing.assert_allclose(d[6:8], [-1.0, 0.5])
+    inside = np.array([0.0, 1.0, 0.0, 5.0, 3.0, 4.0, 1.0, -1.0])
+    assert np.all(cone_distance(inside, cones) == 0.0)
+
+
+def test_dual_cone_of_zero_rows_is_free() -> None:
+    cones = Cones(zero=2, nonneg=1)
+    d = cone_distance(np.array([-7.0, 9.0, -1.0]), cones, dual=True)
+    assert list(d) == [0.0, 0.0, -1.0]
+
+
+def _clarabel(data: ConeData):
+    return solvers.solve(data, "clarabel", Settings("high"))
+
+
+@pytest.mark.parametrize("form", ["kron", "dq"])
+def test_optimal_answer_passes_and_perturbed_fails(form: str) -> None:
+    data = linf_socp(FORMULATIONS[form](synthetic_motions(10, 0.01, 0.001, 0).motions))
+    sol = _clarabel(data)
+    settings = Settings("high")
+    good = check(data, sol.z, sol.y, settings)
+    assert isinstance(good, Check) and good.success and good.certified
+    assert good.primal_res <= 1e-8 and good.dual_res <= 1e-8 and good.gap <= 1e-8
+    assert abs(good.primal_objective - sol.objective) <= 1e-9
+    # δ too small by 1e-6: the SOCs are violated → primal residual
+    z = sol.z.copy()
+    z[-1] -= 1e-6
+    bad = check(data, z, sol.y, settings)
+    assert not bad.success and bad.reason.startswith("primal residual")
+    # wrong dual sign convention: y ∉ K* and Aᵀy + c ≠ 0
+    flipped = check(data, sol.z, -sol.y, settings)
+    assert not flipped.success and "dual" in flipped.reason
+    # the same answer passes the looser profile
+    assert check(data, z, sol.y, Settings("low")).success
+
+
+def test_gap_detected() -> None:
+    """A feasible but suboptimal z with the optimal y: residuals fine, duality gap not."""
+    data = linf_socp(FORMULATIONS["dq"](synthetic_motions(10, 0.01, 0.001, 1).motions))
+    sol = _clarabel(data)
+    z = sol.z.copy()
+    z[-1] += 1e-4  # a larger δ stays feasible
+    c = check(data, z, sol.y, Settings("high"))
+    assert c.primal_res <= 1e-8 and c.dual_res <= 1e-8
+    assert not c.success and c.reason.startswith("duality gap")
+    assert abs(c.gap - 1e-4) < 1e-6
+
+
+def test_qp_dual_residual_uses_p() -> None:
+    data = l2_qp(FORMULATIONS["dq"](synthetic_motions(10, 0.01, 0.001, 0).motions))
+    sol = _clarabel(data)
+    c = check(data, sol.z, sol.y, Settings("high"))
+    assert c.success
+    # objective recomputed with the offset equals the formulation's Σ‖C_i x − d_i‖²
+    assert abs(c.primal_objective - sol.objective) <= 1e-10
+
+
+def test_without_duals_only_primal_feasibility() -> None:
+    data = linf_socp(FORMULATIONS["kron"](synthetic_motions(10, 0.01, 0.001, 0).motions))
+    sol = _clarabel(data)
+    c = check(data, sol.z, None, Settings("high"))
+    assert c.success and not c.certified
+    assert c.dual_res is None and c.gap is None
+
+
+def test_non_finite_or_missing_z_fails() -> None:
+    data = ConeData(np.array([1.0]), sp.csc_matrix(np.array([[-1.0]])), np.array([0.0]), Cones(nonneg=1), 1,
+                    lambda z: (np.eye(3), np.zeros(3)), lambda z: np.zeros(1))
+    assert not check(data, None, None, Settings()).success
+    assert not check(data, np.array([np.nan]), None, Settings()).success
+    ok = check(data, np.array([0.0]), np.array([1.0]), Settings())
+    assert ok.success and ok.tolerance == Tolerance(1e-7, 1e-7)  # default profile's check tolerance
+
+
+def test_solve_attaches_check() -> None:
+    data = linf_socp(FORMULATIONS["screw"](synthetic_motions(10, 0.01, 0.001, 2).motions))
+    sol = solvers.solve(data, "clarabel", Settings("low"))
+    assert sol.check is not None and sol.verified
+    assert sol.check.tolerance == Tolerance(1e-3, 1e-3)
+    assert set(sol.check.as_dict()) >= {"primal_res", "dual_res", "gap", "success"}
