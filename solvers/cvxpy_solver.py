@@ -21,6 +21,8 @@ Duals are returned in the canonical order and convention (y ∈ K*, ``c + P z + 
 from __future__ import annotations
 
 import hashlib
+import os
+import sys
 import threading
 import time
 import warnings
@@ -286,6 +288,8 @@ class CvxpyBackend:
         t0 = time.perf_counter()
         model, fresh = _model(data, self.solver)
         opts, notes = native_options(self.solver, settings)
+        if not settings.verbose:
+            _silence_banner(self.solver)
         with model.lock, warnings.catch_warnings():
             # CVXPY reads the sparse parameter through ``.value`` internally and warns about it.
             warnings.filterwarnings("ignore", message=".*sparse CVXPY expression.*")
@@ -311,6 +315,26 @@ class CvxpyBackend:
                         stats.setup_time,
                         stats.solve_time, wall, y=y, s=None if z is None else data.b - data.A @ z,
                         message="; ".join(notes), compile_s=compile_s)
+
+
+@cache
+def _silence_banner(solver: str) -> None:
+    """HiGHS prints a banner to the C-level stdout on the first ``Highs()`` of a process, whatever its
+    options, which would corrupt ``--json`` output. Construct that first instance once with fd 1 sent to
+    /dev/null; later instances (CVXPY's) print nothing unless asked to."""
+    if solver != "HIGHS":
+        return
+    import highspy
+
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 1)
+            highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 @cache
