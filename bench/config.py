@@ -27,8 +27,9 @@ Layout (every key is listed; anything else is an error)::
     [[scenario]]            # a recorded pose file (bench.datasets), paper's real-data protocol
     name = "moveit"
     kind = "dataset"
-    path = "@datasets/moveit/pose_samples.json"   # "@datasets/" = $HANDEYE_DATASETS or <repo>/../shared/datasets;
-                                                  # other relative paths are relative to the config file
+    path = "@datasets/moveit/pose_samples.json"   # "@datasets/" = $HANDEYE_DATASETS, or else
+                                                  # <repo>/../shared/datasets; other relative paths
+                                                  # are relative to the config file
     format = "auto"                   # auto | opencv-yaml | moveit-json | csv
     setup = "eye-to-hand"             # eye-in-hand | eye-to-hand
     n_poses = 15                      # use the first n poses (default: all)
@@ -311,7 +312,8 @@ def _synthetic(ctx: _Ctx, where: str, name: str, s: dict) -> Scenario:
     if len(set(sig)) != len(sig):
         ctx.fail(f"{where}.sigma", "duplicate noise levels")
     if "sigma_t" in s and "sigma_t_factor" in s:
-        ctx.fail(f"{where}.sigma_t", "give either sigma_t (fixed, m) or sigma_t_factor (σ_t = factor·σ), not both")
+        ctx.fail(f"{where}.sigma_t",
+                 "give either sigma_t (fixed, m) or sigma_t_factor (σ_t = factor·σ), not both")
     fixed = factor = None
     if "sigma_t" in s:
         fixed = _num(ctx, f"{where}.sigma_t", s["sigma_t"])
@@ -392,8 +394,9 @@ def _study(ctx: _Ctx, where: str, name: str, st: dict, scenarios: dict, repeats:
             ctx.fail(f"{where}.solvers", "empty list")
         kept = []
         for s in solv:
-            if s not in solver_pkg.BACKENDS:
-                ctx.fail(f"{where}.solvers", f"unknown solver {s!r} (known: {', '.join(solver_pkg.BACKENDS)})")
+            if s not in solver_pkg.BACKENDS and not (s.startswith("cvxpy-") and s in _solver_registry()):
+                known = ", ".join(_solver_registry())
+                ctx.fail(f"{where}.solvers", f"unknown solver {s!r} (known: {known})")
             if not solver_pkg.is_available(s):
                 if skip:
                     skipped.append(f"study {name!r}: solver {s!r} not installed")
@@ -421,8 +424,19 @@ def _study(ctx: _Ctx, where: str, name: str, st: dict, scenarios: dict, repeats:
         ctx.fail(f"{where}.options.threshold", "missing: options.select needs a threshold")
     form = _table(ctx, f"{where}.formulation", st.get("formulation", {}))
     mk = _num(ctx, f"{where}.min_kappa", st.get("min_kappa", 0.05), lo=0.0)
-    return Study(name, tuple(scen), tuple(kept_methods), solv, tuple(profiles), rep, tl, dict(opts), dict(form),
-                 mk, skip)
+    return Study(name, tuple(scen), tuple(kept_methods), solv, tuple(profiles), rep, tl, dict(opts),
+                 dict(form), mk, skip)
+
+
+def _solver_registry() -> dict:
+    """Every backend name: ``solvers.BACKENDS`` plus ``cvxpy-<name>`` for each solver CVXPY has installed."""
+    import solvers as solver_pkg
+
+    reg = getattr(solver_pkg, "registry", None)
+    try:
+        return reg() if reg is not None else dict(solver_pkg.BACKENDS)
+    except ImportError:
+        return dict(solver_pkg.BACKENDS)
 
 
 # --- small typed readers -------------------------------------------------------------------------------
@@ -430,8 +444,9 @@ def _study(ctx: _Ctx, where: str, name: str, st: dict, scenarios: dict, repeats:
 def _keys(ctx: _Ctx, where: str, d: dict, allowed: set[str], what: str = "") -> None:
     for k in d:
         if k not in allowed:
+            inside = f" in {what}" if what else ""
             ctx.fail(f"{where}.{k}" if where else k,
-                     f"unknown key {k!r}{' in ' + what if what else ''} (allowed: {', '.join(sorted(allowed))})")
+                     f"unknown key {k!r}{inside} (allowed: {', '.join(sorted(allowed))})")
 
 
 def _table(ctx: _Ctx, where: str, v: Any) -> dict:

@@ -34,8 +34,12 @@ def solver_versions() -> dict[str, str | None]:
     """Every registered backend → its version (None when not installed)."""
     import solvers
 
+    try:
+        names = list(solvers.registry()) if hasattr(solvers, "registry") else list(solvers.BACKENDS)
+    except Exception:  # noqa: BLE001 — CVXPY missing or broken: the native backends still count
+        names = list(solvers.BACKENDS)
     out = {}
-    for name in solvers.BACKENDS:
+    for name in names:
         try:
             out[name] = solvers.backend(name).version()
         except Exception:  # noqa: BLE001 — a broken backend is reported as missing

@@ -7,7 +7,8 @@ Per estimate against the truth (synthetic data):
 - ``e_t_abs = ‖t_X − t̃_X‖₂`` (metres), ``e_t_rel = e_t_abs / ‖t_X‖₂`` (eq. 21 before averaging).
 
 The paper's figures aggregate over the N trials of one noise level as root mean squares:
-``e_R = sqrt(mean e_R_fro²)`` and ``e_t = sqrt(mean e_t_abs²) / ‖t_X‖`` (:func:`paper_e_R`, :func:`paper_e_t`).
+``e_R = sqrt(mean e_R_fro²)`` and ``e_t = sqrt(mean e_t_abs²) / ‖t_X‖``
+(:func:`paper_e_R`, :func:`paper_e_t`).
 
 Real data (paper's protocol, spec §8): fit X on the first motions, predict ``Â_i = X B_i X⁻¹`` for the rest
 and compare with the measured A_i: rotation error (geodesic degrees of ``R̂_Aiᵀ R_Ai``, and Frobenius) and

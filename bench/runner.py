@@ -166,7 +166,16 @@ class Slot:
         self.cur = 0
         self.started = False
         self.deadline = time.monotonic() + STARTUP_ALLOWANCE
-        self.conn.send(batch)
+        try:
+            if not self.proc.is_alive():
+                raise BrokenPipeError("idle worker gone")
+            self.conn.send(batch)
+        except OSError:  # the idle worker died (OOM killer, ...): start a fresh one
+            self.conn.close()
+            self.spawn()
+            self.batch = batch
+            self.deadline = time.monotonic() + STARTUP_ALLOWANCE
+            self.conn.send(batch)
 
     def _read(self, records: list[dict]) -> bool:
         """Handle every available message; False when the pipe broke (worker gone)."""
@@ -220,7 +229,8 @@ class Slot:
         self.proc.join(timeout=5)
         why = _signal_name(self.proc.exitcode)
         wall = time.monotonic() - self.t_start if self.started else None
-        return failure_record(self.batch[self.cur], "error", f"worker process died ({why}) while running this task",
+        return failure_record(self.batch[self.cur], "error",
+                              f"worker process died ({why}) while running this task",
                               self.worker, self.started_at if self.started else None, wall)
 
     def expired(self, now: float) -> bool:
@@ -248,7 +258,8 @@ class Slot:
             msg = f"worker did not start the task within {STARTUP_ALLOWANCE:.0f} s; killed"
         else:
             wall = time.monotonic() - self.t_start
-            msg = (f"killed after {wall:.2f} s: time limit {self.limit:.2f} s (time_limit {task.time_limit:g} s "
+            msg = (f"killed after {wall:.2f} s: time limit {self.limit:.2f} s "
+                   f"(time_limit {task.time_limit:g} s "
                    f"x {task.repeats} repeat(s) + kill_grace {task.kill_grace:g} s"
                    f"{' + warm-up' if self.limit > task.kill_after else ''})")
         records.append(failure_record(task, "time_limit", msg, worker, self.started_at, wall))
@@ -354,7 +365,8 @@ def run_batch_isolated(batch: list) -> list[dict]:
         slot.assign(list(queue))
         queue.clear()
         while slot.busy:
-            timeout = REFRESH_S if slot.deadline is None else max(0.0, min(REFRESH_S, slot.deadline - time.monotonic()))
+            left = REFRESH_S if slot.deadline is None else slot.deadline - time.monotonic()
+            timeout = max(0.0, min(REFRESH_S, left))
             mpc.wait([slot.conn, slot.proc.sentinel], timeout=timeout)
             recs, rest = slot.poll()
             records.extend(recs)
@@ -380,7 +392,8 @@ def run_dask(tasks: list, sink: Sink, workers: int = 2, scheduler: str | None = 
         import dask
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:
-        raise HandEyeError("--executor dask needs dask.distributed: pip install 'handeye-bench[dask]'") from exc
+        raise HandEyeError("--executor dask needs dask.distributed: "
+                           "pip install 'handeye-bench[dask]'") from exc
     import logging
 
     pin_threads()
@@ -394,7 +407,7 @@ def run_dask(tasks: list, sink: Sink, workers: int = 2, scheduler: str | None = 
         with dask.config.set({"distributed.worker.daemon": False,
                               "distributed.scheduler.allowed-failures": 0}):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
         n_workers = len(client.scheduler_info().get("workers", {})) or workers
@@ -441,8 +454,14 @@ class _Progress:
         self.bar = None
         if self.enabled:
             from rich.console import Console
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                                       TimeRemainingColumn)
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
             self.bar = Progress(TextColumn("[bold]tasks"), BarColumn(), MofNCompleteColumn(),
                                 TextColumn("failed: {task.fields[failed]}"), TimeElapsedColumn(),

@@ -57,7 +57,8 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
     "e_R_deg": ("REAL", "geodesic angle of R_Xᵀ R̃_X in degrees (synthetic)"),
     "e_t_abs": ("REAL", "‖t_X − t̃_X‖ in metres (synthetic)"),
     "e_t_rel": ("REAL", "e_t_abs / ‖t_X‖ (synthetic)"),
-    "pred_rot_deg_mean": ("REAL", "datasets: mean geodesic error (deg) of Â_i = X B_i X⁻¹ on the predicted motions"),
+    "pred_rot_deg_mean": ("REAL", "datasets: mean geodesic error (deg) of Â_i = X B_i X⁻¹ over the "
+                                  "predicted motions"),
     "pred_rot_deg_median": ("REAL", "datasets: median of the same"),
     "pred_rot_deg_max": ("REAL", "datasets: max of the same"),
     "pred_rot_fro_mean": ("REAL", "datasets: mean ‖R_Ai − R̂_Ai‖_F"),
@@ -90,9 +91,9 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
 }
 
 #: Columns that must be identical between runs of the same task (resume, executors, worker counts).
-ACCURACY_COLUMNS = ("task_id", "status", "ok", "e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel", "pred_rot_deg_mean",
-                    "pred_rot_deg_max", "pred_trans_mm_mean", "pred_trans_mm_max", "X", "objective", "iterations",
-                    "residual_max", "n_kept", "kappa")
+ACCURACY_COLUMNS = ("task_id", "status", "ok", "e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel",
+                    "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean", "pred_trans_mm_max", "X",
+                    "objective", "iterations", "residual_max", "n_kept", "kappa")
 
 RUN_COLUMNS: dict[str, tuple[str, str]] = {
     "run_id": ("TEXT PRIMARY KEY", "UTC timestamp + random suffix"),
@@ -118,7 +119,8 @@ RUN_COLUMNS: dict[str, tuple[str, str]] = {
 
 
 def _create_sql(table: str, cols: dict[str, tuple[str, str]]) -> str:
-    return f"CREATE TABLE IF NOT EXISTS {table} (" + ", ".join(f'"{k}" {t}' for k, (t, _) in cols.items()) + ")"
+    body = ", ".join(f'"{k}" {t}' for k, (t, _) in cols.items())
+    return f"CREATE TABLE IF NOT EXISTS {table} ({body})"
 
 
 class Store:
@@ -138,7 +140,8 @@ class Store:
                 self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
                 self.db.execute(_create_sql("tasks", TASK_COLUMNS))
                 self.db.execute(_create_sql("runs", RUN_COLUMNS))
-                self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+                self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
+                                (str(SCHEMA_VERSION),))
         except sqlite3.DatabaseError as exc:
             raise HandEyeError(f"{self.path}: not a results store ({exc})") from exc
         v = self.db.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()[0]
@@ -147,7 +150,8 @@ class Store:
         cols = [r[1] for r in self.db.execute("PRAGMA table_info(tasks)")]
         missing = [c for c in TASK_COLUMNS if c not in cols]
         if missing:
-            raise HandEyeError(f"{self.path}: tasks table lacks columns {missing}: not a store of this version")
+            raise HandEyeError(f"{self.path}: tasks table lacks columns {missing}: "
+                               "not a store of this version")
         names = list(TASK_COLUMNS)
         quoted = ", ".join(f'"{c}"' for c in names)
         updates = ", ".join(f'"{c}"=excluded."{c}"' for c in names if c not in ("task_id", "attempt"))

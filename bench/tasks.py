@@ -275,18 +275,19 @@ def execute(task: Task, worker: str | None = None) -> dict:
     try:
         with warnings.catch_warnings(record=True) as wlist:
             warnings.simplefilter("always")
-            data = make_data(task)
             opts = _options(task)
             if needs_warmup(task):
                 rec["warmed"] = 1
                 try:
-                    _estimate_once(task, data, opts)
+                    _estimate_once(task, make_data(task), opts)
                 except Exception:  # noqa: BLE001 — the timed call below reports the failure
                     pass
                 WARMED.add(task.warmup_key)
                 wlist.clear()
             ests = []
             for _ in range(task.repeats):
+                # fresh Motions per call: what they compute lazily (dual quaternions, κ) is timed every time
+                data = make_data(task)
                 w0 = time.perf_counter()
                 est = _estimate_once(task, data, opts)
                 ests.append((est, time.perf_counter() - w0))
@@ -340,7 +341,8 @@ def _fill_estimate(rec: dict, task: Task, data: _Data, ests: list) -> None:
         ok = getattr(chk, "success", getattr(chk, "ok", None))
         rec["check_ok"] = None if ok is None else int(bool(ok))
     detail: dict[str, Any] = {}
-    if kept is not None and (task.inputs["data"]["kind"] == "dataset" or task.inputs["options"].get("select")):
+    if kept is not None and (task.inputs["data"]["kind"] == "dataset"
+                             or task.inputs["options"].get("select")):
         detail["kept"] = list(kept) if kept is not None else None
     for k in ("lower_bound", "upper_bound", "removed", "rounds"):
         if isinstance(est.info, dict) and k in est.info:
@@ -376,8 +378,9 @@ def base_record(task: Task) -> dict:
     d = inp["data"]
     opts = inp["options"]
     rec.update(task_id=task.task_id, study=inp["study"], scenario=inp["scenario"], kind=d["kind"],
-               method=inp["method"], family=task.labels["family"], solver=inp["solver"], profile=inp["profile"],
-               sigma=d.get("sigma"), sigma_t=d.get("sigma_t"), n_motions=d.get("n_motions"), trial=inp["trial"],
+               method=inp["method"], family=task.labels["family"], solver=inp["solver"],
+               profile=inp["profile"], sigma=d.get("sigma"), sigma_t=d.get("sigma_t"),
+               n_motions=d.get("n_motions"), trial=inp["trial"],
                dataset=task.labels.get("dataset"), dataset_sha256=d.get("sha256"), setup=d.get("setup"),
                options=canonical(opts), select=opts.get("select"), start=opts.get("start"),
                strategy=opts.get("strategy", "monolithic"), formulation=canonical(inp["formulation"]),

@@ -47,9 +47,13 @@ def blas_record() -> dict[str, Any]:
         from threadpoolctl import threadpool_info
 
         blas = [d for d in threadpool_info() if d.get("user_api") == "blas"]
+        # numpy's own BLAS first (other packages, e.g. a solver wheel, may bundle another OpenBLAS)
+        blas.sort(key=lambda d: "numpy" not in str(d.get("filepath", "")))
         if blas:
             out.update(blas_version=blas[0].get("version"), blas_architecture=blas[0].get("architecture"),
                        blas_threads=blas[0].get("num_threads"), blas=blas[0].get("internal_api"))
+            out["blas_all"] = [f"{d.get('internal_api')} {d.get('version')} {d.get('architecture')} "
+                               f"({d.get('num_threads')} threads)" for d in blas]
     except Exception:  # noqa: BLE001 — the record is informative only
         pass
     return out
@@ -141,3 +145,96 @@ def peak_memory_mib(base: Motions, method: str, opts: MethodOptions) -> float:
     finally:
         tracemalloc.stop()
     return (peak - before) / 2**20
+
+
+def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, repeats: int = 200,
+                 warmup: int = 3) -> dict[str, dict[str, float]]:
+    """Time several (method, options) on the same motions, interleaved round-robin so that a load change
+    on a shared machine hits every entry alike; per entry the median / p10 / p90 wall (data → X) and the
+    median solver-reported time."""
+    for _ in range(warmup):
+        for method, opts in specs.values():
+            estimate(fresh(data), method, opts)
+    wall: dict[str, list[float]] = {k: [] for k in specs}
+    solve: dict[str, list[float]] = {k: [] for k in specs}
+    gc.collect()
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            for key, (method, opts) in specs.items():
+                mo = fresh(data)
+                t0 = time.perf_counter()
+                est = estimate(mo, method, opts)
+                wall[key].append(time.perf_counter() - t0)
+                solve[key].append(est.solve_s)
+    finally:
+        if gc_was:
+            gc.enable()
+    return {k: {"wall_median_s": float(np.median(wall[k])), "wall_p10_s": _pct(wall[k], 10),
+                "wall_p90_s": _pct(wall[k], 90), "solver_median_s": float(np.median(solve[k]))}
+            for k in specs}
+
+
+def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", repeats: int = 300,
+                       seed: int = 0) -> dict[str, float]:
+    """P2: wall time of the backend's own solve call (``solvers.backend(name).solve``) and of the
+    dispatched :func:`solvers.solve` (with its independent check) against the solver-reported time, on
+    prebuilt cone data of one seeded problem; interleaved, medians."""
+    import solvers
+    from formulations import FORMULATIONS, linf_socp
+
+    data = linf_socp(FORMULATIONS[form](synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions))
+    mod, st = solvers.backend(solver), Settings()
+    for _ in range(5):
+        mod.solve(data, st)
+        solvers.solve(data, solver, st)
+    native, dispatch, reported = [], [], []
+    gc.collect()
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sol = mod.solve(data, st)
+        t1 = time.perf_counter()
+        solvers.solve(data, solver, st)
+        t2 = time.perf_counter()
+        native.append(t1 - t0)
+        dispatch.append(t2 - t1)
+        reported.append(sol.solve_s if sol.solve_s is not None else float("nan"))
+    rep = float(np.median(reported))
+    return {"solver": solver, "form": form, "motions": n, "native_median_s": float(np.median(native)),
+            "dispatch_median_s": float(np.median(dispatch)), "reported_median_s": rep,
+            "native_over_reported": float(np.median(native)) / rep,
+            "dispatch_over_reported": float(np.median(dispatch)) / rep}
+
+
+def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
+    """Issue 7's targets P1–P3 measured side by side in one run (``python -m bench.timing``)."""
+    out: dict[str, Any] = {"blas": blas_record()}
+    small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in ("clarabel", "ecos")}
+    specs["opencv-daniilidis"] = ("opencv-daniilidis", MethodOptions())
+    specs["daniilidis"] = ("daniilidis", MethodOptions())
+    specs = {k: v for k, v in specs.items() if get_method(v[0]).available()}
+    p1 = side_by_side(specs, small, repeats)
+    out["P1"] = p1
+    if "opencv-daniilidis" in p1:
+        best = min((k for k in p1 if k.startswith("linf-dq")), key=lambda k: p1[k]["wall_median_s"])
+        out["P1_ratio"] = {"fastest": best,
+                           "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
+    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in ("clarabel", "ecos", "scs")]
+    mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+    act = MethodOptions(solver="clarabel", extra={"strategy": "active-set"})
+    p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver="clarabel")),
+                       "active-set": ("linf-dq", act)}, mid, repeats=3, warmup=1)
+    out["P3_10k"] = {**p3, "speedup": p3["monolithic"]["wall_median_s"] / p3["active-set"]["wall_median_s"]}
+    if large:
+        out["P3_1m"] = time_method("linf-dq", solver="clarabel", strategy="active-set", motions=1_000_000,
+                                   repeats=5, memory=True)
+    return out
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    print(json.dumps(measure_targets(large="--no-large" not in sys.argv), indent=1, default=str))

@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from .blocks import Blocks, LinearRows, quaternion_scale
-from .geometry import hamilton, matrix_from_quat, qconj, skew
+from .geometry import hamilton, matrix_from_unit_quat, qconj
 from .motions import Motions
 
 NAME = "dq"
@@ -34,13 +34,22 @@ def screw_blocks(u: np.ndarray, ud: np.ndarray, v: np.ndarray, vd: np.ndarray) -
     """The (N, 6, 8) block ``[[u−v, [u+v]×, 0, 0], [u'−v', [u'+v']×, u−v, [u+v]×]]`` shared by Q and S."""
     n = len(u)
     C = np.zeros((n, 6, 8))
-    C[:, :3, 0] = u - v
-    C[:, :3, 1:4] = skew(u + v)
-    C[:, 3:, 0] = ud - vd
-    C[:, 3:, 1:4] = skew(ud + vd)
+    for rows, p, m in ((slice(0, 3), u - v, u + v), (slice(3, 6), ud - vd, ud + vd)):
+        C[:, rows, 0] = p
+        _put_skew(C[:, rows, 1:4], m)
     C[:, 3:, 4] = u - v
-    C[:, 3:, 5:8] = skew(u + v)
+    C[:, 3:, 5:8] = C[:, :3, 1:4]
     return C
+
+
+def _put_skew(S: np.ndarray, v: np.ndarray) -> None:
+    """Write ``[v]×`` into the (n, 3, 3) view S (whose other entries are zero already)."""
+    S[:, 0, 1] = -v[:, 2]
+    S[:, 0, 2] = v[:, 1]
+    S[:, 1, 0] = v[:, 2]
+    S[:, 1, 2] = -v[:, 0]
+    S[:, 2, 0] = -v[:, 1]
+    S[:, 2, 1] = v[:, 0]
 
 
 def rotation_prior(C: np.ndarray) -> np.ndarray:
@@ -102,7 +111,11 @@ def recover(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = np.sqrt(x[:4] @ x[:4])
     q, qd = x[:4] / n, x[4:8] / n
     qd = qd - (q @ qd) * q
-    return matrix_from_quat(q), translation_of(q, qd)
+    # t = vec(2 q' q*) = 2 (w v' − w' v − v' × v), written out for one 4-vector (np.cross costs more here)
+    w, v = q[0], q[1:]
+    wd, vd = qd[0], qd[1:]
+    cross = np.array([vd[1] * v[2] - vd[2] * v[1], vd[2] * v[0] - vd[0] * v[2], vd[0] * v[1] - vd[1] * v[0]])
+    return matrix_from_unit_quat(q), 2.0 * (w * vd - wd * v - cross)
 
 
 def translation_of(q: np.ndarray, qd: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ objective. Nothing here imports a solver.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -32,8 +33,10 @@ from .blocks import Blocks, quaternion_scale, unit_scale
 from .geometry import CHUNK
 from .motions import Motions
 
-#: Rows per block when a residual evaluation would otherwise create (N, 6)- or (N, 3, 3)-sized temporaries.
-RESIDUAL_CHUNK = 65536
+#: Rows per block of the residual and Gram products. Small blocks keep the temporaries in cache *and* keep
+#: each BLAS call below OpenBLAS's threading threshold: on a loaded 2-core machine a threaded (65536×4)(4×6)
+#: product spin-waits for the busy core (measured 1.1 s against 0.14 s for one 10⁶-motion evaluation).
+RESIDUAL_CHUNK = 8192
 
 
 @dataclass(eq=False)
@@ -88,8 +91,13 @@ def prior_from_quaternions(u4: np.ndarray, v4: np.ndarray) -> np.ndarray:
     """q̂ of :func:`formulations.dualquat.rotation_prior` straight from the (N, 4) arrays whose vector parts
     are the features u, v: the Gram matrix of the stacked rotation rows ``C_i[:3, :4]`` is
     ``Σ_kl S_kl E_k[:3,:4]ᵀ E_l[:3,:4]`` with the feature Gram ``S`` (three (4×N)(N×4) products)."""
-    uu, uv, vv = u4.T @ u4, u4.T @ v4, v4.T @ v4
-    S = np.block([[uu, uv], [uv.T, vv]])  # (8, 8) over [u4, v4]
+    S = np.zeros((8, 8))  # Gram of [u4, v4], accumulated in row blocks (see RESIDUAL_CHUNK)
+    for lo in range(0, len(u4), RESIDUAL_CHUNK):
+        uc, vc = u4[lo:lo + RESIDUAL_CHUNK], v4[lo:lo + RESIDUAL_CHUNK]
+        S[:4, :4] += uc.T @ uc
+        S[:4, 4:] += uc.T @ vc
+        S[4:, 4:] += vc.T @ vc
+    S[4:, :4] = S[:4, 4:].T
     Er = _E4[:2, :, :3, :4].reshape(8, 3, 4)
     G = np.einsum("kl,kri,lrj->ij", S, Er, Er)
     q = np.linalg.eigh(G)[1][:, 0]
@@ -181,7 +189,7 @@ def kron_model(motions: Motions, refit_t: bool = False) -> ResidualModel:
         return kron.recover(np.asarray(x, dtype=float)[:12], refit=refit)
 
     def blocks(idx: np.ndarray) -> Blocks:
-        return kron.build(motions.subset(idx))
+        return dataclasses.replace(kron.build(motions.subset(idx)), kept=np.asarray(idx))
 
     return ResidualModel(kron.NAME, motions.n, 12, np.arange(motions.n), raw_residuals, blocks, recover,
                          unit_scale, None, {"refit_t": refit_t})

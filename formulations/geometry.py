@@ -17,6 +17,7 @@ __all__ = [
     "qconj",
     "quat_from_matrix",
     "matrix_from_quat",
+    "matrix_from_unit_quat",
     "canonical_quat",
     "dq_from_rt",
     "rt_from_dq",
@@ -82,15 +83,17 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
         for lo in range(0, len(flat), CHUNK):
             q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
         return q.reshape(*shape, 4)
-    q = Rotation.from_matrix(flat, assume_valid=True).as_quat(scalar_first=True)
+    q = Rotation.from_matrix(flat, assume_valid=True).as_quat()[:, _WXYZ]
     if len(flat) and _rotation_error(flat) > _VALID_ROTATION_TOL:
-        q = Rotation.from_matrix(flat).as_quat(scalar_first=True)
+        q = Rotation.from_matrix(flat).as_quat()[:, _WXYZ]
     return canonical_quat(q).reshape(*shape, 4)
 
 
 #: Largest deviation of R Rᵀ from I for a matrix to count as a rotation in :func:`quat_from_matrix`.
 _VALID_ROTATION_TOL = 1e-9
 _EYE3 = np.eye(3)
+#: scipy's scalar-last (x, y, z, w) → scalar first; a fancy index is 3× cheaper than as_quat(scalar_first).
+_WXYZ = np.array([3, 0, 1, 2])
 
 
 def _rotation_error(R: np.ndarray) -> float:
@@ -111,7 +114,7 @@ def _rotation_error(R: np.ndarray) -> float:
     return err if float(np.min(det)) > 0 else float("inf")
 
 
-def _matrix_of_unit_quat(q: np.ndarray) -> np.ndarray:
+def matrix_from_unit_quat(q: np.ndarray) -> np.ndarray:
     """R(q) of unit scalar-first quaternions (..., 4), written out (spec §1.2)."""
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     R = np.empty(q.shape[:-1] + (3, 3))
@@ -132,7 +135,7 @@ def _matrix_of_unit_quat(q: np.ndarray) -> np.ndarray:
 def matrix_from_quat(q: np.ndarray) -> np.ndarray:
     """Rotation matrices of (not necessarily unit) scalar-first quaternions (..., 4), normalised first."""
     q = np.asarray(q, dtype=float)
-    return _matrix_of_unit_quat(q / np.linalg.norm(q, axis=-1, keepdims=True))
+    return matrix_from_unit_quat(q / np.linalg.norm(q, axis=-1, keepdims=True))
 
 
 def canonical_quat(q: np.ndarray) -> np.ndarray:
@@ -148,7 +151,10 @@ CHUNK = 8192
 
 
 def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit dual quaternion ``q + ε q'`` of (R, t): ``q = quat(R)`` (w ≥ 0), ``q' = ½ (0, t) q`` (spec §1.3)."""
+    """Unit dual quaternion ``q + ε q'`` of (R, t): ``q = quat(R)`` (w ≥ 0), ``q' = ½ (0, t) q`` (spec §1.3).
+
+    Large stacks run in row blocks of :data:`CHUNK` (temporaries stay in cache).
+    """
     R = np.asarray(R, dtype=float)
     t = np.asarray(t, dtype=float)
     if R.ndim == 3 and t.shape == R.shape[:2] and len(R) > CHUNK:
@@ -157,6 +163,9 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK])
         return q, qd
     q = quat_from_matrix(R)
+    if q.ndim == 2 and t.shape == (len(q), 3) and len(q) <= 256:
+        # few motions: q' = ½ (0, t) q as one product with the fixed bilinear tensor (3× fewer numpy calls)
+        return q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ _HALF_T_Q
     tx, ty, tz = t[..., 0], t[..., 1], t[..., 2]
     qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     qd = np.empty(np.broadcast_shapes(q.shape, t.shape[:-1] + (4,)))
@@ -165,6 +174,20 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     qd[..., 2] = 0.5 * (qw * ty + tz * qx - tx * qz)
     qd[..., 3] = 0.5 * (qw * tz + tx * qy - ty * qx)
     return q, qd
+
+
+def _half_t_q_tensor() -> np.ndarray:
+    """(12, 4): row 4j + k is ½ (0, e_j) ⊗ e_k, so that ``vec(t ⊗ q) @ it = ½ (0, t) q``."""
+    T = np.zeros((3, 4, 4))
+    for j in range(3):
+        for k in range(4):
+            e, f = np.zeros(4), np.zeros(4)
+            e[1 + j], f[k] = 1.0, 1.0
+            T[j, k] = 0.5 * hamilton(e, f)
+    return T.reshape(12, 4)
+
+
+_HALF_T_Q = _half_t_q_tensor()
 
 
 def rt_from_dq(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -107,8 +107,13 @@ class Motions:
     @cached_property
     def dual_quaternions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(a, a', b, b') as (N, 4) arrays, signs paired consistently (spec §3.2)."""
-        a, ad = dq_from_rt(self.RA, self.tA)
-        b, bd = dq_from_rt(self.RB, self.tB)
+        n = self.n
+        if n <= 1024:  # one call over both sets: the per-call overhead dominates at this size
+            q, qd = dq_from_rt(np.concatenate([self.RA, self.RB]), np.concatenate([self.tA, self.tB]))
+            a, ad, b, bd = q[:n], qd[:n], q[n:], qd[n:]
+        else:
+            a, ad = dq_from_rt(self.RA, self.tA)
+            b, bd = dq_from_rt(self.RB, self.tB)
         s = pairing_signs(a, ad, b, bd)
         if np.all(s == 1.0):  # the usual case: no copies of 10⁶-row arrays
             return a, ad, b, bd
@@ -117,7 +122,12 @@ class Motions:
     @cached_property
     def kappa(self) -> float:
         """min(κ_t(A), κ_t(B)) of spec §9: 0 iff all axes are parallel or all rotations vanish."""
-        return float(min(kappa_t(self.RA), kappa_t(self.RB)))
+        if self.n > 1024:
+            return float(min(kappa_t(self.RA), kappa_t(self.RB)))
+        M = (_EYE3 - np.stack([self.RA, self.RB])).reshape(2, -1, 3)
+        lam = np.clip(np.linalg.eigvalsh(np.swapaxes(M, 1, 2) @ M), 0.0, None)  # both Gram matrices at once
+        k = np.sqrt(lam[:, 0] / np.where(lam[:, -1] > 0, lam[:, -1], np.inf))
+        return float(k.min())
 
     def check(self, min_kappa: float = DEFAULT_MIN_KAPPA, min_motions: int = 2) -> None:
         """Refuse data that cannot determine X (spec §9); warn when close to degenerate."""
@@ -137,8 +147,13 @@ class Motions:
 
 def kappa_t(R: np.ndarray) -> float:
     """κ_t = σ3/σ1 of the stacked (3N × 3) matrix of ``I − R_i`` (spec §9), via its 3×3 Gram matrix."""
-    M = (_EYE3 - np.asarray(R, dtype=float)).reshape(-1, 3)
-    G = M.T @ M  # BLAS; einsum over (N, 3, 3) is 3× slower on 10⁶ motions
+    R = np.asarray(R, dtype=float)
+    G = np.zeros((3, 3))
+    for lo in range(0, len(R), 8192):
+        # BLAS per row block: 3× faster than einsum over (N, 3, 3) on 10⁶ motions, and each call stays
+        # below OpenBLAS's threading threshold (threaded calls spin-wait on a loaded machine)
+        M = (_EYE3 - R[lo:lo + 8192]).reshape(-1, 3)
+        G += M.T @ M
     lam = np.clip(np.linalg.eigvalsh(G), 0.0, None)
     if lam[-1] <= 0:
         return 0.0

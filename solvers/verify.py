@@ -67,15 +67,35 @@ class Check:
 
 
 @lru_cache(maxsize=64)
-def _soc_index(cones: Cones) -> tuple[tuple[np.ndarray, ...], ...]:
-    """Per distinct SOC size k: an (count, k) index array into the SOC part of the rows (cached)."""
-    sizes = np.asarray(cones.soc, dtype=np.int64)
-    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-    groups = []
-    for k in np.unique(sizes):  # one pass per distinct size (1 or 2 in practice), not per cone
-        sel = starts[sizes == k]
-        groups.append((sel[:, None] + np.arange(k)[None, :]).astype(np.int64))
-    return tuple(groups)
+def _soc_runs(cones: Cones) -> tuple[tuple[int, int, int], ...]:
+    """Runs of consecutive equal-sized SOCs as (first row within the SOC part, size k, count), cached per
+    cone structure: each run is one contiguous (count, k) block, so no index arrays are needed."""
+    runs: list[list[int]] = []
+    row = 0
+    for k in cones.soc:
+        if runs and runs[-1][1] == k:
+            runs[-1][2] += 1
+        else:
+            runs.append([row, k, 1])
+        row += k
+    return tuple(tuple(r) for r in runs)
+
+
+def _soc_distance(blk: np.ndarray) -> np.ndarray:
+    """Row-wise ``v − Π_SOC(v)`` of a (count, k) block of SOC vectors (t first)."""
+    t, x = blk[:, 0], blk[:, 1:]
+    nx = np.sqrt(np.einsum("ij,ij->i", x, x))
+    inside = nx <= t
+    if inside.all():  # the usual case for a good answer: nothing to project
+        return np.zeros_like(blk)
+    polar = nx <= -t  # in −K*: projection 0; neither: onto the boundary
+    a = 0.5 * (t + nx)
+    proj_t = np.where(inside, t, np.where(polar, 0.0, a))
+    scale = np.where(inside, 1.0, np.where(polar, 0.0, np.divide(a, nx, out=np.zeros_like(a), where=nx > 0)))
+    out = np.empty_like(blk)
+    out[:, 0] = t - proj_t
+    out[:, 1:] = x * (1.0 - scale)[:, None]
+    return out
 
 
 def cone_distance(v: np.ndarray, cones: Cones, dual: bool = False) -> np.ndarray:
@@ -84,33 +104,21 @@ def cone_distance(v: np.ndarray, cones: Cones, dual: bool = False) -> np.ndarray
     k0, k1 = cones.zero, cones.zero + cones.nonneg
     out[:k0] = 0.0 if dual else v[:k0]
     out[k0:k1] = np.minimum(v[k0:k1], 0.0)
-    tail = v[k1:]
-    dist = np.empty_like(tail)
-    for idx in _soc_index(cones):
-        blk = tail[idx]
-        t, x = blk[:, 0], blk[:, 1:]
-        nx = np.linalg.norm(x, axis=1)
-        proj = np.zeros_like(blk)
-        inside = nx <= t
-        proj[inside] = blk[inside]
-        mid = ~inside & (nx > -t)  # strictly outside K and −K*: project onto the boundary
-        a = 0.5 * (t[mid] + nx[mid])
-        proj[mid, 0] = a
-        proj[mid, 1:] = (a / nx[mid])[:, None] * x[mid]
-        dist[idx] = blk - proj
-    out[k1:] = dist
+    for first, k, count in _soc_runs(cones):
+        lo = k1 + first
+        out[lo:lo + k * count] = _soc_distance(v[lo:lo + k * count].reshape(count, k)).reshape(-1)
     return out
 
 
 def _norm_inf(v: np.ndarray) -> float:
-    return float(np.max(np.abs(v))) if v.size else 0.0
+    return float(np.abs(v).max(initial=0.0))  # method form: less call overhead than np.max on small arrays
 
 
 def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: Settings) -> Check:
     """Recompute residuals of (z, y) on ``data`` and judge them against ``settings.check_tolerance``."""
     tol = settings.check_tolerance
     nan = float("nan")
-    if z is None or len(z) != data.n or not np.all(np.isfinite(z)):
+    if z is None or len(z) != data.n or not np.isfinite(z).all():
         return Check(nan, nan, None, None, None, None, None, nan, tol, False, False, "no finite primal z")
     z = np.asarray(z, dtype=float)
     Az = data.A @ z
@@ -124,11 +132,11 @@ def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: 
         return SLACK * (tol.abs + tol.rel * scale)
 
     reason = "" if r_p <= bound(sig_p) else f"primal residual {r_p:.2e} > {bound(sig_p):.2e}"
-    if y is None or len(y) != data.m or not np.all(np.isfinite(y)):
+    if y is None or len(y) != data.m or not np.isfinite(y).all():
         return Check(r_p, sig_p, None, None, None, None, None, p_obj + data.offset, tol, not reason, False,
                      reason)
     y = np.asarray(y, dtype=float)
-    Aty = data.A.T @ y
+    Aty = data.A.T @ y  # CSC transpose is a CSR view: no copy
     r_d = _norm_inf(Pz + Aty + data.c)
     sig_d = max(_norm_inf(data.c), _norm_inf(Pz), _norm_inf(Aty))
     r_k = _norm_inf(cone_distance(y, data.cones, dual=True))

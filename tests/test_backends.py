@@ -103,9 +103,9 @@ def t_rel(t: np.ndarray, t_ref: np.ndarray) -> float:
 
 #: Translation agreement at ``high`` (measured, not the 1e-5 asked for): the L∞ optimum is not sharp in t
 #: (the objective grows quadratically away from it), so a duality gap g leaves t uncertain by ~√g. At the
-#: ``high`` profile (gaps 1e-11 … 1e-10) ECOS and SeDuMi land up to 3.0e-5 (relative) from the tight
-#: reference on these instances (dq, seeds 0 and 1), Clarabel up to 1.4e-5, SCS up to 1.4e-6; rotation
-#: agrees to ≤ 2.4e-6 everywhere. With each solver's tightest settings all agree to ≤ 1.3e-6
+#: ``high`` profile (gaps 1e-11 … 1e-10) SeDuMi lands up to 3.0e-5 (relative) from the tight reference on
+#: these instances (dq, seed 0), ECOS up to 2.3e-5, Clarabel up to 1.4e-5 (kron, seed 1), SCS up to
+#: 1.4e-6; rotation agrees to ≤ 2.4e-6 everywhere. With each solver's tightest settings all agree to ≤ 1.3e-6
 #: (``test_socp_tight_agrees``).
 HIGH_T_REL = 5e-5
 
@@ -352,3 +352,18 @@ def test_cvxpy_compiles_once_per_shape(name: str) -> None:
     assert first.compile_s is not None and second.compile_s is not None
     assert "cached" in second.message and "cached" in third.message
     assert third.compile_s < 0.5 * max(first.compile_s, 1e-3) or "compiled" not in first.message
+
+
+def test_solvers_command(capsys) -> None:
+    import json
+
+    from bench.cli import main
+
+    assert main(["solvers", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["name"] for r in rows] == [r.name for r in solvers.solver_table()]
+    assert all(set(r) == {"name", "version", "importable", "problem_classes"} for r in rows)
+    assert next(r for r in rows if r["name"] == "proxsuite")["problem_classes"] == ["QP"]
+    assert main(["solvers"]) == 0
+    out = capsys.readouterr().out
+    assert "clarabel" in out and "cvxpy-scs" in out

@@ -18,10 +18,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--executor", choices=("process", "dask"), default="process",
                    help="process pool (default) or dask.distributed (extra [dask])")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="with --executor dask: address of an existing Dask scheduler (default: a LocalCluster)")
+                   help="with --executor dask: address of an existing Dask scheduler "
+                        "(default: a LocalCluster)")
     p.add_argument("--rerun-failed", action="store_true",
                    help="also run stored tasks whose status is not optimal/inaccurate (replacing their rows)")
-    p.add_argument("--dry-run", action="store_true", help="validate the config, print the task counts, run nothing")
+    p.add_argument("--dry-run", action="store_true",
+                   help="validate the config, print the task counts, run nothing")
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="always show the progress bar (default: only on a terminal, not under CI)")

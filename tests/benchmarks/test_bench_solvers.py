@@ -90,6 +90,9 @@ def test_data_to_x(benchmark, form, n, name):
 
 
 BASELINES = [m for m, meth in METHODS.items() if meth.family in ("closed-form", "opencv", "nonlinear")]
+#: OpenCV's calibrateHandEye forms the motions of *every* pair of the N + 1 poses it is given (O(N²): 5 s
+#: at N = 1000), so it is benchmarked up to N = 100 only.
+MAX_N = {"opencv": 100}
 
 
 @pytest.mark.parametrize("n", SIZES)
@@ -97,6 +100,8 @@ BASELINES = [m for m, meth in METHODS.items() if meth.family in ("closed-form", 
 def test_baseline(benchmark, method, n):
     if not METHODS[method].available():
         pytest.skip(f"{method} is not available here")
+    if n > MAX_N.get(METHODS[method].family, n):
+        pytest.skip(f"{METHODS[method].family} is O(N^2) in the number of poses; benchmarked up to N = 100")
     benchmark.group = f"baselines N={n}"
     benchmark.name = f"data-to-X[{method}]"
     base = motions(n)

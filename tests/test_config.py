@@ -1,0 +1,142 @@
+"""Config validation and task expansion: every bad key is one clear error before any task runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bench import cli
+from bench.config import load_config
+from bench.tasks import expand
+from formulations.errors import HandEyeError
+
+GOOD = """
+[run]
+seed = 7
+[[scenario]]
+name = "s"
+sigma = [0.0, 0.05]
+n_motions = 10
+trials = 3
+[[study]]
+name = "a"
+methods = ["linf-kron", "linf-dq"]
+"""
+
+
+def cfg_of(text: str, tmp_path: Path, name: str = "c.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return load_config(p)
+
+
+def test_builtin_configs_load_and_expand():
+    for name in ("quick", "paper"):
+        cfg = load_config(name)
+        tasks = expand(cfg)
+        assert tasks, name
+        methods = {t.inputs["method"] for t in tasks}
+        assert {"linf-kron", "linf-dq", "linf-screw", "hd", "zs", "daniilidis"} <= methods
+        assert len({t.task_id for t in tasks}) == len(tasks)
+    paper = load_config("paper")
+    fig2 = [t for t in expand(paper) if t.inputs["study"] == "fig2"]
+    assert {t.inputs["data"]["sigma"] for t in fig2} == {round(k / 100, 12) for k in range(11)}
+    assert {t.inputs["trial"] for t in fig2} == set(range(100))
+
+
+def test_task_ids_are_stable_and_layout_independent(tmp_path):
+    a = expand(cfg_of(GOOD, tmp_path))
+    relaid = GOOD.replace('[run]\nseed = 7', '# comment\n[run]\nseed   =   7  # same').replace(
+        'n_motions = 10\ntrials = 3', 'trials = 3\nn_motions = 10')
+    b = expand(cfg_of(relaid, tmp_path, "d.toml"))
+    assert [t.task_id for t in a] == [t.task_id for t in b]
+    assert len(a) == 2 * 2 * 3
+    c = expand(cfg_of(GOOD.replace("seed = 7", "seed = 8"), tmp_path, "e.toml"))
+    assert not {t.task_id for t in a} & {t.task_id for t in c}
+
+
+def test_data_seed_shared_across_methods_and_sigma(tmp_path):
+    tasks = expand(cfg_of(GOOD, tmp_path))
+    by_trial: dict[int, set] = {}
+    for t in tasks:
+        by_trial.setdefault(t.inputs["trial"], set()).add(t.data_seed)
+    assert all(len(s) == 1 for s in by_trial.values())
+    assert len({next(iter(s)) for s in by_trial.values()}) == 3
+    assert len({t.method_seed for t in tasks}) == len(tasks)
+
+
+def test_solver_cross_product_only_for_conic_methods(tmp_path):
+    text = GOOD.replace('methods = ["linf-kron", "linf-dq"]',
+                        'methods = ["linf-dq", "l2-dq", "tsai"]\nsolvers = ["clarabel", "proxsuite"]\n'
+                        'profiles = ["default", "high"]')
+    tasks = expand(cfg_of(text, tmp_path))
+    combos = {(t.inputs["method"], t.inputs["solver"], t.inputs["profile"]) for t in tasks}
+    assert ("linf-dq", "proxsuite", "default") not in combos  # QP-only backend, SOCP method: skipped
+    assert {("linf-dq", "clarabel", p) for p in ("default", "high")} <= combos
+    assert {("l2-dq", s, p) for s in ("clarabel", "proxsuite") for p in ("default", "high")} <= combos
+    assert {c for c in combos if c[0] == "tsai"} == {("tsai", "closed-form", "default")}
+
+
+BAD = [
+    ("[bogus]\nx = 1\n" + GOOD, "unknown key 'bogus'"),
+    (GOOD.replace("seed = 7", "seed = 7\nworkerz = 2"), "run.workerz: unknown key"),
+    (GOOD.replace('"linf-dq"]', '"linf-nope"]'), "study[0] 'a'.methods: unknown method 'linf-nope'"),
+    (GOOD.replace('name = "a"', 'name = "a"\nsolvers = ["gurobo"]'), "unknown solver 'gurobo'"),
+    (GOOD.replace('name = "a"', 'name = "a"\nprofiles = ["fast"]'), "unknown profile 'fast'"),
+    (GOOD.replace("sigma = [0.0, 0.05]", "sigma = [0.0, -0.05]"),
+     "scenario[0] 's'.sigma[1]: noise level -0.05 < 0"),
+    (GOOD.replace("trials = 3", "trials = 0"), "scenario[0] 's'.trials: must be >= 1"),
+    (GOOD.replace("n_motions = 10", "n_motions = 10\ncolour = 1"), "scenario[0] 's'.colour: unknown key"),
+    (GOOD.replace('name = "a"', 'name = "a"\noptions = { start = "moon" }'), "options.start: 'moon'"),
+    (GOOD.replace('"linf-dq"]', '"debug-hang"]'), "unknown method 'debug-hang'"),  # test hook off
+    (GOOD + '[[scenario]]\nname = "r"\nkind = "dataset"\npath = "nowhere/poses.json"\n',
+     "scenario[1] 'r'.path: dataset file not found"),
+    (GOOD.replace("sigma = [0.0, 0.05]", "sigma = 'x'"), "sigma: must be a finite number"),
+    ("[run\nseed = 1", "not valid TOML"),
+    (GOOD + '[[study]]\nname = "b"\nscenarios = ["zz"]\nmethods = ["tsai"]\n',
+     "study[1] 'b'.scenarios: unknown scenario 'zz'"),
+]
+
+
+@pytest.mark.parametrize("text,msg", BAD)
+def test_bad_config_is_one_clear_error(tmp_path, text, msg):
+    with pytest.raises(HandEyeError) as exc:
+        cfg_of(text, tmp_path)
+    assert msg in str(exc.value)
+    assert str(tmp_path / "c.toml") in str(exc.value)
+
+
+def test_bad_config_cli_exit_2_before_any_task(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(GOOD.replace("trials = 3", "trials = 0"))
+    store = tmp_path / "s.sqlite"
+    assert cli.main(["run", str(bad), "--store", str(store)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("handeye-bench: error: ") and "trials" in err[0]
+    assert not store.exists()
+    assert cli.main(["run", str(tmp_path / "missing.toml"), "--store", str(store)]) == 2
+    assert "config file not found" in capsys.readouterr().err
+
+
+def test_dataset_scenarios(tmp_path, moveit_file):
+    text = GOOD + (f'[[scenario]]\nname = "m"\nkind = "dataset"\npath = "{moveit_file}"\n'
+                   'setup = "eye-to-hand"\nn_poses = 15\n')
+    tasks = expand(cfg_of(text, tmp_path))
+    real = [t for t in tasks if t.inputs["data"]["kind"] == "dataset"]
+    assert len(real) == 2 and real[0].inputs["data"]["n_poses"] == 15
+    with pytest.raises(HandEyeError, match="leaves none to predict"):
+        expand(cfg_of(text.replace("n_poses = 15", "n_poses = 9\nfit_motions = 8"), tmp_path, "d.toml"))
+    missing = GOOD + ('[[scenario]]\nname = "m"\nkind = "dataset"\npath = "@datasets/none.json"\n'
+                      'optional = true\n')
+    cfg = cfg_of(missing, tmp_path, "e.toml")
+    assert "m" not in cfg.scenarios and any("absent" in s for s in cfg.skipped)
+    assert len(expand(cfg)) == 12
+
+
+def test_dry_run_counts(tmp_path, capsys):
+    p = tmp_path / "c.toml"
+    p.write_text(GOOD)
+    assert cli.main(["run", str(p), "--dry-run", "--store", str(tmp_path / "x.sqlite")]) == 0
+    assert "total: 12 tasks" in capsys.readouterr().out
+    assert not (tmp_path / "x.sqlite").exists()
