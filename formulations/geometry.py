@@ -84,7 +84,7 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
             q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
         return q.reshape(*shape, 4)
     q = Rotation.from_matrix(flat, assume_valid=True).as_quat()[:, _WXYZ]
-    if len(flat) and _rotation_error(flat) > _VALID_ROTATION_TOL:
+    if len(flat) and not _rotation_error(flat) <= _VALID_ROTATION_TOL:  # (NaN also takes scipy's path)
         q = Rotation.from_matrix(flat).as_quat()[:, _WXYZ]
     return canonical_quat(q).reshape(*shape, 4)
 
@@ -133,9 +133,15 @@ def matrix_from_unit_quat(q: np.ndarray) -> np.ndarray:
 
 
 def matrix_from_quat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices of (not necessarily unit) scalar-first quaternions (..., 4), normalised first."""
+    """Rotation matrices of (not necessarily unit) scalar-first quaternions (..., 4), normalised first.
+
+    A zero-norm quaternion raises ValueError (as scipy's ``Rotation.from_quat`` does).
+    """
     q = np.asarray(q, dtype=float)
-    return matrix_from_unit_quat(q / np.linalg.norm(q, axis=-1, keepdims=True))
+    n = np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
+    if not np.all(n > 0):
+        raise ValueError("found zero norm quaternions in `quat`")
+    return matrix_from_unit_quat(q / n)
 
 
 def canonical_quat(q: np.ndarray) -> np.ndarray:

@@ -120,3 +120,49 @@ def test_unknown_strategy_refused():
     m = synthetic_motions(20, 0.01, 0.01, seed=7).motions
     with pytest.raises(HandEyeError):
         estimate(m, "linf-dq", MethodOptions(extra={"strategy": "bogus"}))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The lean native path the active set and the benchmarks rely on: same numbers as the plain formulas.
+
+def test_quaternions_match_scipy_on_every_path():
+    from scipy.spatial.transform import Rotation
+
+    from formulations.geometry import CHUNK, dq_from_rt, hamilton, quat_from_matrix
+
+    rng = np.random.default_rng(3)
+    R = Rotation.random(2 * CHUNK + 5, random_state=4).as_matrix()  # chunked path
+    ref = Rotation.from_matrix(R).as_quat(scalar_first=True)
+    ref *= np.where(ref[:, :1] < 0, -1.0, 1.0)
+    np.testing.assert_allclose(quat_from_matrix(R), ref, atol=1e-13)
+    np.testing.assert_allclose(quat_from_matrix(R[:7]), ref[:7], atol=1e-13)  # small path
+    noisy = R[:7] + 1e-6 * rng.normal(size=(7, 3, 3))  # not a rotation: scipy orthogonalises
+    ref_noisy = Rotation.from_matrix(noisy).as_quat(scalar_first=True)
+    ref_noisy *= np.where(ref_noisy[:, :1] < 0, -1.0, 1.0)
+    np.testing.assert_allclose(quat_from_matrix(noisy), ref_noisy, atol=1e-13)
+    t = rng.normal(size=(len(R), 3))
+    for sl in (slice(0, 7), slice(0, 300), slice(None)):  # bilinear-tensor, component and chunked paths
+        q, qd = dq_from_rt(R[sl], t[sl])
+        tq = np.concatenate([np.zeros((len(q), 1)), t[sl]], axis=1)
+        np.testing.assert_allclose(qd, 0.5 * hamilton(tq, q), atol=1e-14)
+
+
+def test_linf_socp_layout_matches_dense_definition(motions):
+    from formulations import linf_socp
+
+    for form in ("kron", "dq", "screw"):
+        blocks = FORMULATIONS[form](motions.subset(np.arange(7)))
+        data = linf_socp(blocks)
+        N, r, n = blocks.C.shape
+        top = np.vstack([blocks.eq.D, -blocks.ineq.D])
+        dense = np.zeros((len(top) + N * (r + 1), n + 1))
+        dense[:len(top), :n] = top
+        for i in range(N):
+            base = len(top) + i * (r + 1)
+            dense[base, n] = -1.0
+            dense[base + 1:base + 1 + r, :n] = blocks.C[i]
+        np.testing.assert_array_equal(data.A.toarray(), dense)
+        assert data.A.has_sorted_indices and data.A.nnz == N * (blocks.pattern.sum() + 1) + np.count_nonzero(top)
+        b = np.concatenate([blocks.eq.f, -blocks.ineq.f, np.concatenate(
+            [np.zeros((N, 1)), blocks.d], axis=1).ravel()])
+        np.testing.assert_array_equal(data.b, b)
