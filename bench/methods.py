@@ -74,12 +74,17 @@ def solve_conic(motions: Motions, formulation: str, form: str, opts: MethodOptio
     blocks = FORMULATIONS[formulation](motions, **dict(opts.formulation))
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
     t1 = time.perf_counter()
-    sol = solvers.solve(data, solver, opts.settings)
+    sol = solvers.solve(data, solver, opts.settings, check=False)
     if not sol.ok:
         return failed(method, solver, sol.status, sol.message or sol.raw_status, build_s=t1 - t0,
                       solve_s=sol.solve_s or sol.wall_s, total_s=time.perf_counter() - t0)
     R, t = data.recover(sol.z)
     total = time.perf_counter() - t0
+    # The independent check verifies the answer; it is not part of data → X, so it runs after the timer.
+    sol = solvers.attach_check(data, sol, opts.settings)
+    if not sol.ok:
+        return failed(method, solver, sol.status, sol.message, build_s=t1 - t0, solve_s=sol.solve_s or 0.0,
+                      total_s=total)
     info = {"kept": blocks.kept.tolist(), "raw_status": sol.raw_status, "wall_solver_s": sol.wall_s,
             "setup_s": sol.setup_s, "compile_s": sol.compile_s, "check": sol.check}
     return Estimate(R, t, method, solver, sol.status, objective=sol.objective, iterations=sol.iterations,

@@ -97,23 +97,38 @@ def solver_table() -> list[BackendInfo]:
     return rows
 
 
-def solve(data: ConeData, name: str, settings: Settings | None = None) -> Solution:
+@cache
+def _installed_version(name: str) -> str | None:
+    # Package metadata look-ups cost ~0.3 ms; a backend's version does not change within a process.
+    return backend(name).version()
+
+
+def solve(data: ConeData, name: str, settings: Settings | None = None, check: bool = True) -> Solution:
     """Solve ``data`` with backend ``name`` and attach the independent check (``Solution.check``).
+
+    ``check=False`` skips the check, for callers that time the solve and run :func:`attach_check` after
+    their timer stops (the check is verification, not part of data → X).
 
     Raises ``ProblemClassError`` before solving when the backend does not take ``data.problem_class``,
     and ``HandEyeError`` for an unknown or uninstalled backend; never raises for solver failures (a
     solver that raises, returns NaN or hits a limit gives a failure record, see ``guarded``).
     """
-    from .verify import verify
-
     settings = settings or Settings()
     mod = backend(name)
     if data.problem_class not in mod.PROBLEM_CLASSES:
         takes = "/".join(sorted(mod.PROBLEM_CLASSES)) or "no"
         raise ProblemClassError(f"solver {name!r} takes {takes} problems, not {data.problem_class}")
-    if mod.version() is None:
+    if _installed_version(name) is None:
         raise HandEyeError(f"solver {name!r} is not installed")
     sol = guarded(name, mod.solve, data, settings)
+    return attach_check(data, sol, settings) if check else sol
+
+
+def attach_check(data: ConeData, sol: Solution, settings: Settings) -> Solution:
+    """``sol`` with the independent residual check of :mod:`solvers.verify` attached (never raises)."""
+    from .verify import verify
+
+    name = sol.solver
     try:
         return dataclasses.replace(sol, check=verify(data, sol, settings))
     except Exception as exc:  # noqa: BLE001 — a check that cannot run must not stop the caller either
@@ -130,4 +145,4 @@ def __getattr__(attr: str):
 
 
 __all__ = ["BACKENDS", "PROFILES", "STATUSES", "BackendInfo", "Settings", "Solution", "available_solvers",
-           "backend", "is_available", "registry", "solve", "solver_table"]
+           "attach_check", "backend", "is_available", "registry", "solve", "solver_table"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from functools import lru_cache
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _dist_version
 
@@ -39,7 +40,28 @@ def version() -> str | None:
 
 
 def make_settings(settings: Settings):
-    """Clarabel settings for a profile (names from :mod:`solvers.profiles`; options override them)."""
+    """Clarabel settings for a profile (names from :mod:`solvers.profiles`; options override them).
+
+    Cached per distinct ``Settings`` (Clarabel copies them into each solver), since building the settings
+    object costs about as much as a small solve's setup.
+    """
+    try:
+        key = (settings.profile, settings.time_limit, settings.verbose, getattr(settings, "max_iter", None),
+               tuple(sorted(settings.options.items())))
+        hash(key)
+    except TypeError:  # unhashable option values: build afresh
+        return _build_settings(settings)
+    if key not in _SETTINGS:
+        if len(_SETTINGS) > 32:
+            _SETTINGS.clear()
+        _SETTINGS[key] = _build_settings(settings)
+    return _SETTINGS[key]
+
+
+_SETTINGS: dict[tuple, object] = {}
+
+
+def _build_settings(settings: Settings):
     import clarabel
 
     s = clarabel.DefaultSettings()
@@ -53,21 +75,31 @@ def make_settings(settings: Settings):
 
 
 def cones_of(data: ConeData) -> list:
+    return _cones(data.cones)
+
+
+@lru_cache(maxsize=64)
+def _cones(data_cones) -> list:
     import clarabel
 
     cones = []
-    if data.cones.zero:
-        cones.append(clarabel.ZeroConeT(data.cones.zero))
-    if data.cones.nonneg:
-        cones.append(clarabel.NonnegativeConeT(data.cones.nonneg))
-    cones.extend(clarabel.SecondOrderConeT(k) for k in data.cones.soc)
+    if data_cones.zero:
+        cones.append(clarabel.ZeroConeT(data_cones.zero))
+    if data_cones.nonneg:
+        cones.append(clarabel.NonnegativeConeT(data_cones.nonneg))
+    cones.extend(clarabel.SecondOrderConeT(k) for k in data_cones.soc)
     return cones
 
 
 def p_upper(data: ConeData) -> sp.csc_matrix:
     if data.P is None:
-        return sp.csc_matrix((data.n, data.n))
+        return _empty(data.n)
     return sp.triu(data.P, format="csc")
+
+
+@lru_cache(maxsize=16)
+def _empty(n: int) -> sp.csc_matrix:
+    return sp.csc_matrix((n, n))
 
 
 def solve(data: ConeData, settings: Settings) -> Solution:

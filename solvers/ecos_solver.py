@@ -43,17 +43,31 @@ def dims_of(cones: Cones) -> dict[str, object]:
     return {"l": int(cones.nonneg), "q": [int(k) for k in cones.soc], "e": 0}
 
 
+@lru_cache(maxsize=32)
+def _split_structure(shape: tuple[int, int], k: int, dtype: str, indptr: bytes, indices: bytes):
+    """Row masks and the two CSC structures of a split, per sparsity structure (cached: repeated solves of
+    one shape — trials, repeats — reuse it and only gather values)."""
+    ip = np.frombuffer(indptr, dtype=dtype)
+    ix = np.frombuffer(indices, dtype=dtype)
+    n = shape[1]
+    col = np.repeat(np.arange(n), np.diff(ip))
+    top = ix < k
+    out = [(top, ~top)]
+    for mask, shift in ((top, 0), (~top, k)):
+        counts = np.bincount(col[mask], minlength=n)
+        out.append((np.concatenate([[0], np.cumsum(counts)]).astype(np.int64), (ix[mask] - shift).astype(np.int64)))
+    return tuple(out)
+
+
 def split_rows(A: sp.csc_matrix, k: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
     """(rows < k, rows ≥ k) of a CSC matrix by one vectorised mask: no densification, no re-sorting
-    (filtering keeps each column's row order), O(nnz)."""
-    n = A.shape[1]
-    col = np.repeat(np.arange(n), np.diff(A.indptr))
-    top = A.indices < k
+    (filtering keeps each column's row order), O(nnz); the index structure is cached per sparsity."""
+    indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
+    (top, bottom), (ip_t, ix_t), (ip_b, ix_b) = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
+                                                                 indices.tobytes())
     parts = []
-    for mask, shift, rows in ((top, 0, k), (~top, k, A.shape[0] - k)):
-        counts = np.bincount(col[mask], minlength=n)
-        indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        M = sp.csc_matrix((A.data[mask], A.indices[mask] - shift, indptr), shape=(rows, n))
+    for mask, ip, ix, rows in ((top, ip_t, ix_t, k), (bottom, ip_b, ix_b, A.shape[0] - k)):
+        M = sp.csc_matrix((A.data[mask], ix, ip), shape=(rows, A.shape[1]))
         M.has_sorted_indices = True
         parts.append(M)
     return parts[0], parts[1]

@@ -207,11 +207,23 @@ def test_qp_agrees_with_kkt(name: str, form: str) -> None:
         assert sol.verified, (seed, sol.check)
 
 
+#: Backends whose solver itself gives up at ``high`` on the noise-free (rank-deficient) QPs; they must
+#: still return a failure record, and must recover X at ``default``.
+HIGH_SOLVE_SHORTFALL = {
+    # HiGHS 1.16's QP solver: "claims optimality, but with ... primal infeasibilities" ~6e-8 > 1e-9 →
+    # "Solve error" on l2-dq / l2-screw (measured, seed 0).
+    "cvxpy-highs": "HiGHS QP reports a solve error at primal feasibility 1e-9",
+}
+
+
 @pytest.mark.parametrize("name", QP)
 def test_qp_noise_free_recovers_x(name: str) -> None:
     for form in FORMS:
         data = qp(form, 0, noisy=False)
         sol = solvers.solve(data, name, Settings("high"))
+        if name in HIGH_SOLVE_SHORTFALL and sol.z is None:
+            assert sol.status == "error" and sol.message, (form, sol.status)
+            sol = solvers.solve(data, name, Settings("default"))
         assert sol.z is not None, (form, sol.status)
         R, t = data.recover(sol.z)
         truth = motions(0, noisy=False)
