@@ -2,7 +2,8 @@
 
 Runs the built-in paper matrix (``bench/configs/paper.toml``, or ``quick.toml`` with ``--quick``) into
 ``DIR/<config>.sqlite`` on 2 worker processes, adds the scaling study of ``linf-dq`` to the same store,
-and renders ``DIR/report.md`` with its figures. Re-running resumes: stored tasks are not run again.
+renders ``DIR/report.md`` with its figures, and exports the task table to ``DIR/<config>.parquet`` (when
+pyarrow is installed). Re-running resumes: stored tasks are not run again.
 """
 
 from __future__ import annotations
@@ -50,8 +51,21 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_scaling:
         _scaling(store, SCALING_QUICK if args.quick else SCALING_FULL)
     path = render(store, out)
+    _export(store, out / f"{cfg.name}.parquet")
     print(f"report: {path} ({time.perf_counter() - t0:.1f} s in all)")
     return 0
+
+
+def _export(store: Path, parquet: Path) -> None:
+    """A Parquet export of the task table beside the report (the committed reference keeps this, not the
+    SQLite file); skipped without pyarrow."""
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        return
+    from bench.store import export
+
+    export(store, parquet=parquet)
 
 
 def _scaling(store: Path, grid: tuple[int, ...]) -> None:

@@ -54,7 +54,7 @@ def performance_profile(ratios: pd.DataFrame, path: Path) -> str:
     ax.set_xlabel("τ (time / best time on the same problem)")
     ax.set_ylabel("fraction of problems solved within τ")
     ax.set_ylim(0, 1.02)
-    ax.set_title("Dolan–Moré performance profile (backend study, all formulations and profiles)")
+    ax.set_title("Dolan–Moré performance profile (backends study)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)

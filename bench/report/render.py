@@ -101,7 +101,8 @@ def _timing_section(times: pd.DataFrame, by_solver: pd.DataFrame) -> list[str]:
                      TABLE_I_S.get(m), int(r.trials)))
     md += ["Median per trial on this machine (ms; data → X = build + solve + recovery) beside the paper's "
            "average (s; MATLAB 7.6 + SeDuMi, Pentium 4). CasADi builds its NLP once per problem shape, so the "
-           "median build of `hd`/`zs` is the cached cost; the first build is in the 'max build' column.", "",
+           "median build of `hd`/`zs` is the cached cost (the first build happens in the untimed warm-up call of "
+           "each worker, so 'max build' shows a build only where a timed call missed the cache).", "",
            table(["method", "solver", "total (ms)", "build (ms)", "solve (ms)", "max build (ms)", "paper (s)",
                   "trials"], rows), ""]
     ratios = []
@@ -165,7 +166,7 @@ def _starts_section(starts: pd.DataFrame) -> list[str]:
     g = starts.groupby(["method", "start"])
     rows = [(m, s or "(none needed)", int(len(x)), int((x["ok"] != 1).sum()), float(x["e_R_deg"].median()),
              float(x["e_R_deg"].max()), int((x["e_R_deg"] > 90).sum())) for (m, s), x in g]
-    md += ["Rotation error of every trial of the `fig2` noise levels, by method and starting point "
+    md += ["Rotation error of every trial of the `start-*` studies, by method and starting point "
            f"(C6 counts a poor-start fit as failed {claims.WRONG_BASIN_DEG:g}° beyond HD from Daniilidis).", "",
            table(["method", "start", "trials", "no answer", "median e_R (deg)", "max e_R (deg)",
                   "trials > 90 deg"], rows, digits=3), ""]

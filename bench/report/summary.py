@@ -1,7 +1,7 @@
 """Summary tables of a results store, one function per report section (all numbers come from the store).
 
 Studies are found by name: ``fig2`` (accuracy vs σ), ``table1`` (timings), ``backends`` (backend
-comparison), ``start-*`` (nonlinear methods from poor starts, compared with the ``fig2`` rows), ``real``
+comparison), ``start-*`` (nonlinear methods from poor and default starts, L∞ methods), ``real``
 and ``real-select*`` (datasets without and with Algorithm 1). The built-in configs
 (``bench/configs/paper.toml``, ``quick.toml``) use these names.
 """
@@ -135,21 +135,16 @@ def real_table(tasks: pd.DataFrame) -> pd.DataFrame:
 
 
 def starts_table(tasks: pd.DataFrame) -> pd.DataFrame:
-    """Per trial: HD/ZS from the ``start-*`` studies, with the L∞ rows of ``fig2`` on the same scenario and
-    σ levels (which need no start) and HD/ZS from their default starts for comparison."""
-    poor = tasks[tasks["study"].str.startswith("start-")]
-    if poor.empty:
+    """Per trial of the ``start-*`` studies: HD/ZS from identity or random starts and, in
+    ``start-default``, the L∞ methods (which take no start) and HD/ZS from their default starts."""
+    df = tasks[tasks["study"].str.startswith("start-")]
+    if df.empty:
         return pd.DataFrame()
-    fig2 = _default_solver_rows(study(tasks, "fig2"))
-    same = fig2["scenario"].isin(poor["scenario"].unique()) & fig2["sigma"].isin(poor["sigma"].unique())
-    ref = fig2[same & (fig2["family"].eq("linf") | fig2["method"].isin(poor["method"].unique()))]
-    df = pd.concat([ref, _default_solver_rows(poor)]).copy()
+    df = _default_solver_rows(df).copy()
     default_start = {"hd": "daniilidis", "zs": "identity"}
-    df["start"] = [s if isinstance(s, str) and s else default_start.get(m, "") for m, s in
-                   zip(df["method"], df["start"], strict=True)]
-    df.loc[df["study"] == "fig2", "start"] = [default_start.get(m, "") + (" (default)" if m in default_start
-                                                                          else "")
-                                              for m in df.loc[df["study"] == "fig2", "method"]]
+    df["start"] = [s if isinstance(s, str) and s else
+                   (default_start[m] + " (default)" if m in default_start else "")
+                   for m, s in zip(df["method"], df["start"], strict=True)]
     return df[["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"]].reset_index(drop=True)
 
 
