@@ -6,8 +6,11 @@ ProxQP solves ``min ½xᵀHx + gᵀx  s.t.  A_eq x = b_eq,  l ≤ C x ≤ u``. F
 ProxQP's duals satisfy ``H x + g + A_eqᵀ y + Cᵀ z = 0`` with z ≥ 0 on active upper bounds — the canonical
 convention, so ``y = [y; z]`` in canonical row order. SOC rows cannot be expressed: SOCPs are refused.
 
-The dense backend is used for small n (every QP here has n = 8 or 12; the dense H is n×n, not a
-densified A) and the sparse one above ``DENSE_MAX_N``. ProxQP has no time limit. Times are reported by
+The sparse backend is used for every size: ProxQP 0.8's dense backend returned answers that differ in
+the last bits from one process to the next for the same input (two distinct results over repeated runs,
+ASLR off and one thread included; measured), which breaks the suite's bit-for-bit reproducibility; the
+sparse backend is deterministic and ~30 % slower on these n = 8 or 12 QPs (about 280 vs 200 µs).
+``DENSE_MAX_N`` re-enables the dense one up to that n. ProxQP has no time limit. Times are reported by
 ProxQP in microseconds and converted to seconds.
 """
 
@@ -27,7 +30,7 @@ from .profiles import native_options
 
 NAME = "proxsuite"
 PROBLEM_CLASSES = frozenset({"QP"})
-DENSE_MAX_N = 200
+DENSE_MAX_N = 0
 
 _STATUS = {"PROXQP_SOLVED": "optimal", "PROXQP_MAX_ITER_REACHED": "max_iter",
            "PROXQP_PRIMAL_INFEASIBLE": "infeasible", "PROXQP_DUAL_INFEASIBLE": "infeasible",

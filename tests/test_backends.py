@@ -379,3 +379,34 @@ def test_solvers_command(capsys) -> None:
     assert main(["solvers"]) == 0
     out = capsys.readouterr().out
     assert "clarabel" in out and "cvxpy-scs" in out
+
+
+_SAME_BITS = """
+import hashlib, solvers
+from solvers import Settings
+from bench.synthetic import synthetic_motions
+from formulations import FORMULATIONS, l2_qp, linf_socp
+out = []
+for name in ("clarabel", "ecos", "scs", "proxsuite"):
+    h = hashlib.sha256()
+    for f in ("dq", "kron", "screw"):
+        for seed in range(4):
+            b = FORMULATIONS[f](synthetic_motions(10, 0.05, 0.005, seed=seed).motions)
+            data = l2_qp(b) if name == "proxsuite" else linf_socp(b)
+            h.update(solvers.solve(data, name, Settings("default")).z.tobytes())
+    out.append(name + ":" + h.hexdigest()[:16])
+print(" ".join(out))
+"""
+
+
+def test_native_backends_are_bit_reproducible_across_processes() -> None:
+    """The same input gives the same bits in fresh processes (the store's accuracy columns rely on it;
+    ProxQP's dense backend did not, see solvers/proxsuite_solver.py)."""
+    import subprocess
+    import sys
+
+    from .conftest import REPO
+
+    runs = {subprocess.run([sys.executable, "-c", _SAME_BITS], capture_output=True, text=True, cwd=REPO,
+                           check=True).stdout.strip() for _ in range(4)}
+    assert len(runs) == 1, runs
