@@ -86,7 +86,7 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
     last = None
     for _ in range(max(warmup, 0)):
         last = estimate(fresh(base), method, opts)
-    wall, solve, build = [], [], []
+    wall, solve, build, call = [], [], [], []
     gc_was = gc.isenabled()
     gc.collect()
     gc.disable()  # a collection inside one repeat would be charged to that repeat
@@ -95,7 +95,10 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
             mo = fresh(base)
             t0 = time.perf_counter()
             last = estimate(mo, method, opts)
-            wall.append(time.perf_counter() - t0)
+            call.append(time.perf_counter() - t0)
+            # data → X as the method measures it (assembly, solve, recovery); the whole call also holds the
+            # input's degeneracy check and the independent residual check, reported as call_*.
+            wall.append(last.total_s)
             solve.append(last.solve_s)
             build.append(last.build_s)
     finally:
@@ -120,6 +123,7 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
         "solver_p10_s": _pct(solve, 10),
         "solver_p90_s": _pct(solve, 90),
         "build_median_s": float(np.median(build)),
+        "call_median_s": float(np.median(call)),
         "wall_over_solver": float(np.median(wall) / np.median(solve)) if np.median(solve) > 0 else None,
     }
     info = last.info or {}
@@ -156,6 +160,7 @@ def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, 
         for method, opts in specs.values():
             estimate(fresh(data), method, opts)
     wall: dict[str, list[float]] = {k: [] for k in specs}
+    call: dict[str, list[float]] = {k: [] for k in specs}
     solve: dict[str, list[float]] = {k: [] for k in specs}
     gc.collect()
     gc_was = gc.isenabled()
@@ -166,13 +171,15 @@ def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, 
                 mo = fresh(data)
                 t0 = time.perf_counter()
                 est = estimate(mo, method, opts)
-                wall[key].append(time.perf_counter() - t0)
+                call[key].append(time.perf_counter() - t0)
+                wall[key].append(est.total_s)  # data → X, as in time_method
                 solve[key].append(est.solve_s)
     finally:
         if gc_was:
             gc.enable()
     return {k: {"wall_median_s": float(np.median(wall[k])), "wall_p10_s": _pct(wall[k], 10),
-                "wall_p90_s": _pct(wall[k], 90), "solver_median_s": float(np.median(solve[k]))}
+                "wall_p90_s": _pct(wall[k], 90), "solver_median_s": float(np.median(solve[k])),
+                "call_median_s": float(np.median(call[k]))}
             for k in specs}
 
 

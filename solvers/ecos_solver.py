@@ -59,32 +59,45 @@ def _split_structure(shape: tuple[int, int], k: int, dtype: str, indptr: bytes, 
     return tuple(out)
 
 
-def split_rows(A: sp.csc_matrix, k: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
-    """(rows < k, rows ≥ k) of a CSC matrix by one vectorised mask: no densification, no re-sorting
-    (filtering keeps each column's row order), O(nnz); the index structure is cached per sparsity."""
+def split_arrays(A: sp.csc_matrix, k: int) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]:
+    """CSC arrays (data, indices, indptr) of rows < k and of rows ≥ k, by one vectorised mask: no
+    densification, no re-sorting (filtering keeps each column's row order), O(nnz); the index structure
+    is cached per sparsity, so a repeated shape only gathers values."""
     indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
     (top, bottom), (ip_t, ix_t), (ip_b, ix_b) = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
                                                                  indices.tobytes())
+    return (A.data[top], ix_t, ip_t), (A.data[bottom], ix_b, ip_b)
+
+
+def split_rows(A: sp.csc_matrix, k: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+    """:func:`split_arrays` as two scipy CSC matrices."""
     parts = []
-    for mask, ip, ix, rows in ((top, ip_t, ix_t, k), (bottom, ip_b, ix_b, A.shape[0] - k)):
-        M = sp.csc_matrix((A.data[mask], ix, ip), shape=(rows, A.shape[1]))
+    for (d, ix, ip), rows in zip(split_arrays(A, k), (k, A.shape[0] - k), strict=True):
+        M = sp.csc_matrix((d, ix, ip), shape=(rows, A.shape[1]))
         M.has_sorted_indices = True
         parts.append(M)
     return parts[0], parts[1]
 
 
 def solve(data: ConeData, settings: Settings) -> Solution:
-    import ecos
+    # ``ecos.solve`` only checks its scipy inputs and unpacks them into ``_ecos.csolve``; calling the
+    # extension with the split arrays directly skips four scipy constructions per solve (~0.1 ms at N = 10).
+    import _ecos  # the extension module that ecos.solve wraps
 
     t0 = time.perf_counter()
     k = data.cones.zero
     A = data.A if data.A.has_sorted_indices else data.A.sorted_indices()
-    A_eq, G = split_rows(A, k)
+    (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k)
     b = np.asarray(data.b, dtype=float)
     opts, notes = native_options(NAME, settings)
     opts.setdefault("verbose", settings.verbose)
-    eq = {"A": A_eq, "b": b[:k]} if k else {}
-    res = ecos.solve(np.asarray(data.c, dtype=float), G, b[k:], dims_of(data.cones), **eq, **opts)
+    m, n = A.shape[0] - k, A.shape[1]
+    c = np.asarray(data.c, dtype=float)
+    dims = dims_of(data.cones)
+    if k:
+        res = _ecos.csolve((m, n, k), c, Gd, Gi, Gp, b[k:], dims, Ad, Ai, Ap, b[:k], **opts)
+    else:
+        res = _ecos.csolve((m, n, 0), c, Gd, Gi, Gp, b[k:], dims, **opts)
     wall = time.perf_counter() - t0
     info = res["info"]
     flag = int(info["exitFlag"])
