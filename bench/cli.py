@@ -55,6 +55,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("handeye-bench: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `handeye-bench solvers --json | head`: the reader left; say nothing
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:

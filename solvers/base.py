@@ -131,3 +131,13 @@ def guarded(name: str, func, data, settings: Settings) -> Solution:
                         sol.solve_s, sol.wall_s, message="solver returned no or non-finite values",
                         compile_s=sol.compile_s)
     return sol
+
+
+def dist_version(dist: str) -> str | None:
+    """Installed version of the distribution ``dist`` (its package metadata), or None when missing."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return None

@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import time
 from functools import lru_cache
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _dist_version
 
 import numpy as np
 import scipy.sparse as sp
 
 from formulations.cone import ConeData
 
-from .base import Settings, Solution
+from .base import Settings, Solution, dist_version
 from .profiles import native_options
 
 NAME = "clarabel"
@@ -33,10 +31,7 @@ _STATUS = {
 
 
 def version() -> str | None:
-    try:
-        return _dist_version("clarabel")
-    except PackageNotFoundError:
-        return None
+    return dist_version("clarabel")
 
 
 def make_settings(settings: Settings):

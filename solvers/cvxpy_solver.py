@@ -29,15 +29,13 @@ import warnings
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cache
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _dist_version
 
 import numpy as np
 import scipy.sparse as sp
 
 from formulations.cone import ConeData, Cones
 
-from .base import Settings, Solution
+from .base import Settings, Solution, dist_version
 from .profiles import names_for, native_options
 
 PREFIX = "cvxpy-"
@@ -48,11 +46,7 @@ _DIST = {"CLARABEL": "clarabel", "ECOS": "ecos", "ECOS_BB": "ecos", "SCS": "scs"
 CACHE_SIZE = 32
 
 
-def _dist(name: str) -> str | None:
-    try:
-        return _dist_version(name)
-    except PackageNotFoundError:
-        return None
+_dist = dist_version
 
 
 @cache

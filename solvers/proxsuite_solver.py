@@ -17,15 +17,13 @@ ProxQP in microseconds and converted to seconds.
 from __future__ import annotations
 
 import time
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _dist_version
 
 import numpy as np
 import scipy.sparse as sp
 
 from formulations.cone import ConeData
 
-from .base import Settings, Solution
+from .base import Settings, Solution, dist_version
 from .profiles import native_options
 
 NAME = "proxsuite"
@@ -38,10 +36,7 @@ _STATUS = {"PROXQP_SOLVED": "optimal", "PROXQP_MAX_ITER_REACHED": "max_iter",
 
 
 def version() -> str | None:
-    try:
-        return _dist_version("proxsuite")
-    except PackageNotFoundError:
-        return None
+    return dist_version("proxsuite")
 
 
 def solve(data: ConeData, settings: Settings) -> Solution:

@@ -14,15 +14,13 @@ from __future__ import annotations
 
 import time
 from functools import lru_cache
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _dist_version
 
 import numpy as np
 import scipy.sparse as sp
 
 from formulations.cone import ConeData, Cones
 
-from .base import Settings, Solution
+from .base import Settings, Solution, dist_version
 from .profiles import native_options
 
 NAME = "scs"
@@ -35,10 +33,7 @@ _STATUS = {1: "optimal", 2: "inaccurate", -1: "infeasible", -2: "infeasible", -6
 
 
 def version() -> str | None:
-    try:
-        return _dist_version("scs")
-    except PackageNotFoundError:
-        return None
+    return dist_version("scs")
 
 
 @lru_cache(maxsize=64)

@@ -18,14 +18,12 @@ from __future__ import annotations
 
 import time
 from functools import lru_cache
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _dist_version
 
 import numpy as np
 
 from formulations.cone import ConeData, Cones
 
-from .base import Settings, Solution
+from .base import Settings, Solution, dist_version
 from .profiles import native_options
 
 NAME = "sedumi"
@@ -33,9 +31,8 @@ PROBLEM_CLASSES = frozenset({"LP", "SOCP"})
 
 
 def version() -> str | None:
-    try:
-        v = _dist_version("sedumipy")
-    except PackageNotFoundError:
+    v = dist_version("sedumipy")
+    if v is None:
         return None
     try:  # the wheel ships a compiled kernel; a broken one must read as "not importable", not crash later
         import sedumipy  # noqa: F401
