@@ -238,19 +238,8 @@ def parse_config(doc: dict, ctx: _Ctx, cpath: Path, text: str = "") -> Config:
     warmup = _bool(ctx, "run.warmup", run.get("warmup", True))
 
     skipped: list[str] = []
-    raw_scen = doc.get("scenario")
-    if raw_scen is None:
-        ctx.fail("scenario", "no [[scenario]] defined: the matrix needs at least one")
-    if not isinstance(raw_scen, list):
-        ctx.fail("scenario", "must be an array of tables ([[scenario]])")
     scenarios: dict[str, Scenario] = {}
-    for i, s in enumerate(raw_scen):
-        where = f"scenario[{i}]"
-        s = _table(ctx, where, s)
-        sname = _str(ctx, f"{where}.name", s.get("name", f"scenario{i}"))
-        where = f"scenario[{i}] {sname!r}"
-        if sname in scenarios:
-            ctx.fail(f"{where}.name", f"duplicate scenario name {sname!r}")
+    for where, sname, s in _named_tables(ctx, doc, "scenario"):
         kind = s.get("kind", "synthetic")
         if kind == "synthetic":
             sc = _synthetic(ctx, where, sname, s)
@@ -264,21 +253,8 @@ def parse_config(doc: dict, ctx: _Ctx, cpath: Path, text: str = "") -> Config:
             ctx.fail(f"{where}.kind", f"unknown scenario kind {kind!r}: use 'synthetic' or 'dataset'")
         scenarios[sname] = sc
 
-    raw_studies = doc.get("study")
-    if raw_studies is None:
-        ctx.fail("study", "no [[study]] defined: the matrix needs at least one")
-    if not isinstance(raw_studies, list):
-        ctx.fail("study", "must be an array of tables ([[study]])")
     studies = []
-    names = set()
-    for i, st in enumerate(raw_studies):
-        where = f"study[{i}]"
-        st = _table(ctx, where, st)
-        sname = _str(ctx, f"{where}.name", st.get("name", f"study{i}"))
-        where = f"study[{i}] {sname!r}"
-        if sname in names:
-            ctx.fail(f"{where}.name", f"duplicate study name {sname!r}")
-        names.add(sname)
+    for where, sname, st in _named_tables(ctx, doc, "study"):
         studies.append(_study(ctx, where, sname, st, scenarios, repeats, time_limit, debug, skipped))
     scenarios = {k: v for k, v in scenarios.items() if v is not None}
     return Config(name, seed, time_limit, kill_grace, repeats, warmup, scenarios, tuple(studies), debug,
@@ -440,6 +416,26 @@ def _solver_registry() -> dict:
 
 
 # --- small typed readers -------------------------------------------------------------------------------
+
+def _named_tables(ctx: _Ctx, doc: dict, key: str):
+    """Yield ``(where, name, table)`` for each ``[[key]]`` table, in order, failing on a missing or
+    non-array entry and on a duplicate name (checked as each table is reached, so errors keep file order)."""
+    raw = doc.get(key)
+    if raw is None:
+        ctx.fail(key, f"no [[{key}]] defined: the matrix needs at least one")
+    if not isinstance(raw, list):
+        ctx.fail(key, f"must be an array of tables ([[{key}]])")
+    seen: set[str] = set()
+    for i, t in enumerate(raw):
+        where = f"{key}[{i}]"
+        t = _table(ctx, where, t)
+        name = _str(ctx, f"{where}.name", t.get("name", f"{key}{i}"))
+        where = f"{key}[{i}] {name!r}"
+        if name in seen:
+            ctx.fail(f"{where}.name", f"duplicate {key} name {name!r}")
+        seen.add(name)
+        yield where, name, t
+
 
 def _keys(ctx: _Ctx, where: str, d: dict, allowed: set[str], what: str = "") -> None:
     for k in d:

@@ -12,8 +12,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 import solvers
 from baselines import registry as baseline_registry
 from formulations import FORMULATIONS, l2_qp, linf_socp
@@ -77,7 +75,7 @@ def solve_conic(motions: Motions, formulation: str, form: str, opts: MethodOptio
     sol = solvers.solve(data, solver, opts.settings, check=False)
     if not sol.ok:
         return failed(method, solver, sol.status, sol.message or sol.raw_status, build_s=t1 - t0,
-                      solve_s=sol.solve_s or sol.wall_s, total_s=time.perf_counter() - t0)
+                      solve_s=sol.solver_time_s, total_s=time.perf_counter() - t0)
     R, t = data.recover(sol.z)
     total = time.perf_counter() - t0
     # The independent check verifies the answer; it is not part of data → X, so it runs after the timer.
@@ -88,7 +86,7 @@ def solve_conic(motions: Motions, formulation: str, form: str, opts: MethodOptio
     info = {"kept": blocks.kept.tolist(), "raw_status": sol.raw_status, "wall_solver_s": sol.wall_s,
             "setup_s": sol.setup_s, "compile_s": sol.compile_s, "check": sol.check}
     return Estimate(R, t, method, solver, sol.status, objective=sol.objective, iterations=sol.iterations,
-                    build_s=t1 - t0, solve_s=sol.solve_s if sol.solve_s is not None else sol.wall_s,
+                    build_s=t1 - t0, solve_s=sol.solver_time_s,
                     total_s=total, residuals=blocks.residuals(sol.z), info=info)
 
 
@@ -139,6 +137,3 @@ def estimate(motions: Motions, method: str, opts: MethodOptions | None = None,
     motions.check(min_kappa=min_kappa)
     return m.run(motions, opts)
 
-
-def rotation_error_fro(R_est: np.ndarray, R_true: np.ndarray) -> float:
-    return float(np.linalg.norm(R_est - R_true))

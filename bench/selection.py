@@ -56,7 +56,7 @@ def run_selected(motions: Motions, formulation: str, opts, method: str) -> Estim
         data = linf_socp(blocks)
         times["build_s"] += time.perf_counter() - t0
         sol = solvers.solve(data, solver, opts.settings)
-        times["solve_s"] += sol.solve_s if sol.solve_s is not None else sol.wall_s
+        times["solve_s"] += sol.solver_time_s
         times["iterations"] += sol.iterations or 0
         times["status"] = sol.status  # the final round's status is the estimate's
         if not sol.ok:

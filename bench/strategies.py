@@ -45,7 +45,7 @@ def solve_callable(solver: str, settings):
         data = linf_socp(blocks)
         t1 = time.perf_counter()
         sol = solvers.solve(data, solver, settings)
-        solve_s = sol.solve_s if sol.solve_s is not None else sol.wall_s
+        solve_s = sol.solver_time_s
         if not sol.ok:
             return active_set.WorkingSolve(False, None, float("nan"), sol.status, solve_s, t1 - t0,
                                            sol.iterations, sol.message or sol.raw_status)

@@ -60,7 +60,7 @@ def backend(name: str) -> Any:
 
 def is_available(name: str) -> bool:
     try:
-        return backend(name).version() is not None
+        return _installed_version(name) is not None
     except ImportError:
         return False
 

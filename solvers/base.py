@@ -106,6 +106,11 @@ class Solution:
         return self.check is not None and self.check.success
 
     @property
+    def solver_time_s(self) -> float:
+        """The solver-reported solve time, or the wall time of the backend call where it reports none."""
+        return self.solve_s if self.solve_s is not None else self.wall_s
+
+    @property
     def ok(self) -> bool:
         """A usable primal answer: solver says optimal or inaccurate and z is finite."""
         return self.status in ("optimal", "inaccurate") and self.z is not None and bool(

@@ -14,6 +14,7 @@ import json
 import numpy as np
 import pandas as pd
 
+from bench.metrics import paper_e_R, rms
 from bench.store import ACCURACY_COLUMNS
 
 #: Shift of the shifted geometric mean (s), as in qpbenchmark-style solver comparisons.
@@ -42,10 +43,10 @@ def fig2_curves(tasks: pd.DataFrame) -> dict[str, pd.DataFrame]:
     df = _default_solver_rows(study(tasks, "fig2"))
     if df.empty:
         return {}
-    df = df.assign(sq_R=df["e_R_fro"] ** 2, sq_t=df["e_t_rel"] ** 2)
     g = df[df["ok"] == 1].groupby(["sigma", "method"])
-    e_R = np.sqrt(g["sq_R"].mean()).unstack("method")
-    e_t = np.sqrt(g["sq_t"].mean()).unstack("method")
+    # ‖t_X‖ is the same in every trial (bench.synthetic), so sqrt(mean ‖Δt‖²)/‖t_X‖ = rms of e_t_rel.
+    e_R = g["e_R_fro"].agg(paper_e_R).unstack("method")
+    e_t = g["e_t_rel"].agg(rms).unstack("method")
     failures = df.assign(fail=df["ok"] != 1).groupby(["sigma", "method"])["fail"].sum().unstack("method")
     trials = df.groupby(["sigma", "method"]).size().unstack("method")
     return {"e_R": e_R, "e_t": e_t, "failures": failures, "trials": trials}
