@@ -28,7 +28,9 @@ Layout (every key is listed; anything else is an error)::
     name = "moveit"
     kind = "dataset"
     path = "@datasets/moveit/pose_samples.json"   # "@datasets/" = $HANDEYE_DATASETS, or else
-                                                  # <repo>/../shared/datasets; other relative paths
+                                                  # <checkout>/../shared/datasets (the checkout is the
+                                                  # source tree, or the working directory when the
+                                                  # package is installed non-editable); other relative paths
                                                   # are relative to the config file
     format = "auto"                   # auto | opencv-yaml | moveit-json | csv
     setup = "eye-to-hand"             # eye-in-hand | eye-to-hand
@@ -195,9 +197,22 @@ def resolve_config_path(name: str | os.PathLike) -> Path:
                        f"{', '.join(sorted(q.stem for q in CONFIG_DIR.glob('*.toml')))})")
 
 
-def datasets_root() -> Path:
+def source_root(cwd: Path | None = None) -> Path:
+    """The checkout this code runs from: the package's own parent in a source or editable install, else
+    (a plain ``pip install .``, where the package lives in site-packages) the working directory when it is
+    a handeye-bench checkout, else the package's parent all the same."""
+    if (REPO / "pyproject.toml").is_file():
+        return REPO
+    here = Path.cwd() if cwd is None else cwd
+    if (here / "pyproject.toml").is_file() and (here / "bench" / "config.py").is_file():
+        return here
+    return REPO
+
+
+def datasets_root(cwd: Path | None = None) -> Path:
+    """``$HANDEYE_DATASETS``, else ``<checkout>/../shared/datasets`` (see :func:`source_root`)."""
     env = os.environ.get("HANDEYE_DATASETS")
-    return Path(env) if env else REPO.parent / "shared" / "datasets"
+    return Path(env) if env else source_root(cwd).parent / "shared" / "datasets"
 
 
 def resolve_data_path(raw: str, config_path: Path) -> Path:

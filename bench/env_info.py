@@ -14,7 +14,8 @@ from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as dist_version
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from bench.config import source_root
+
 #: Distributions whose versions matter for results or timings.
 PACKAGES = ("numpy", "scipy", "clarabel", "ecos", "scs", "cvxpy", "cvxpy-base", "proxsuite", "casadi",
             "sedumipy", "opencv-python", "opencv-python-headless", "pandas", "pyarrow", "dask", "distributed",
@@ -82,7 +83,7 @@ def blas_info() -> list[dict]:
 def git_info() -> dict:
     def git(*args: str) -> str | None:
         try:
-            r = subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True, timeout=5)
+            r = subprocess.run(["git", *args], cwd=source_root(), capture_output=True, text=True, timeout=5)
             return r.stdout.strip() if r.returncode == 0 else None
         except (OSError, subprocess.SubprocessError):
             return None

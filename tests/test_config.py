@@ -140,3 +140,24 @@ def test_dry_run_counts(tmp_path, capsys):
     assert cli.main(["run", str(p), "--dry-run", "--store", str(tmp_path / "x.sqlite")]) == 0
     assert "total: 12 tasks" in capsys.readouterr().out
     assert not (tmp_path / "x.sqlite").exists()
+
+
+def test_datasets_root_of_an_installed_package_is_found_from_the_checkout(tmp_path, monkeypatch):
+    """A plain ``pip install .`` puts the package in site-packages; ``@datasets/`` must then resolve beside
+    the checkout the user runs from, not beside site-packages."""
+    import bench.config as config
+
+    monkeypatch.delenv("HANDEYE_DATASETS", raising=False)
+    site = tmp_path / "venv" / "site-packages"
+    (site / "bench").mkdir(parents=True)
+    checkout = tmp_path / "work" / "main"
+    (checkout / "bench").mkdir(parents=True)
+    (checkout / "pyproject.toml").write_text("[project]\nname = 'handeye-bench'\n")
+    (checkout / "bench" / "config.py").write_text("")
+    monkeypatch.setattr(config, "REPO", site)
+    assert config.datasets_root(cwd=checkout) == tmp_path / "work" / "shared" / "datasets"
+    assert config.datasets_root(cwd=tmp_path) == tmp_path / "venv" / "shared" / "datasets"  # not a checkout
+    monkeypatch.setattr(config, "REPO", checkout)  # source / editable install: the package's own checkout
+    assert config.datasets_root(cwd=tmp_path) == tmp_path / "work" / "shared" / "datasets"
+    monkeypatch.setenv("HANDEYE_DATASETS", str(tmp_path / "elsewhere"))
+    assert config.datasets_root(cwd=checkout) == tmp_path / "elsewhere"
