@@ -17,7 +17,7 @@ from pathlib import Path
 from bench.config import source_root
 
 #: Distributions whose versions matter for results or timings.
-PACKAGES = ("numpy", "scipy", "clarabel", "ecos", "scs", "cvxpy", "cvxpy-base", "proxsuite", "casadi",
+PACKAGES = ("numpy", "scipy", "clarabel", "ecos", "scs", "qoco", "cvxpy", "cvxpy-base", "proxsuite", "casadi",
             "sedumipy", "opencv-python", "opencv-python-headless", "pandas", "pyarrow", "dask", "distributed",
             "threadpoolctl", "rich")
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",

@@ -22,10 +22,10 @@ from bench.synthetic import synthetic_motions
 from bench.timing import DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, time_method
 
 DEFAULT_MOTIONS = (10, 100, 1000, 10_000, 100_000, 1_000_000)
-DEFAULT_SOLVERS = ("clarabel", "ecos", "scs")
+DEFAULT_SOLVERS = ("clarabel", "ecos", "scs", "qoco")
 DEFAULT_STRATEGIES = ("monolithic", "active-set")
 #: Largest N of a monolithic solve per backend in the default study (the time per row stays ≤ ~5 s).
-MONOLITHIC_CAP = {"clarabel": 10_000, "ecos": 10_000, "scs": 1000}
+MONOLITHIC_CAP = {"clarabel": 10_000, "ecos": 10_000, "scs": 1000, "qoco": 10_000}
 COLUMNS = ("solver", "strategy", "motions", "wall_median_s", "wall_p10_s", "wall_p90_s", "solver_median_s",
            "build_median_s", "peak_mem_mib", "rounds", "working_set_size", "lower_bound", "upper_bound",
            "status", "repeats", "method", "seed", "sigma_r", "sigma_t", "blas_architecture",

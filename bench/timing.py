@@ -218,7 +218,7 @@ def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
     """Issue 7's targets P1–P3 measured side by side in one run (``python -m bench.timing``)."""
     out: dict[str, Any] = {"blas": blas_record()}
     small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
-    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in ("clarabel", "ecos")}
+    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in ("clarabel", "ecos", "qoco")}
     specs["opencv-daniilidis"] = ("opencv-daniilidis", MethodOptions())
     specs["daniilidis"] = ("daniilidis", MethodOptions())
     specs = {k: v for k, v in specs.items() if get_method(v[0]).available()}
@@ -228,7 +228,7 @@ def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
         best = min((k for k in p1 if k.startswith("linf-dq")), key=lambda k: p1[k]["wall_median_s"])
         out["P1_ratio"] = {"fastest": best,
                            "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
-    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in ("clarabel", "ecos", "scs")]
+    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in ("clarabel", "ecos", "scs", "qoco")]
     mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
     act = MethodOptions(solver="clarabel", extra={"strategy": "active-set"})
     p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver="clarabel")),

@@ -27,6 +27,7 @@ BACKENDS: dict[str, str] = {
     "scs": ".scs_solver",
     "sedumi": ".sedumi_solver",
     "proxsuite": ".proxsuite_solver",
+    "qoco": ".qoco_solver",
     "cvxpy-clarabel": ".cvxpy_solver:CLARABEL",
     "cvxpy-ecos": ".cvxpy_solver:ECOS",
     "cvxpy-scs": ".cvxpy_solver:SCS",

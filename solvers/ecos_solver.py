@@ -12,12 +12,12 @@ import time
 from functools import lru_cache
 
 import numpy as np
-import scipy.sparse as sp
 
 from formulations.cone import ConeData, Cones
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options
+from .row_split import split_arrays
 
 NAME = "ecos"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP"})
@@ -36,42 +36,6 @@ def version() -> str | None:
 def dims_of(cones: Cones) -> dict[str, object]:
     """ECOS's cone dictionary (cached per cone structure)."""
     return {"l": int(cones.nonneg), "q": [int(k) for k in cones.soc], "e": 0}
-
-
-@lru_cache(maxsize=32)
-def _split_structure(shape: tuple[int, int], k: int, dtype: str, indptr: bytes, indices: bytes):
-    """Row masks and the two CSC structures of a split, per sparsity structure (cached: repeated solves of
-    one shape — trials, repeats — reuse it and only gather values)."""
-    ip = np.frombuffer(indptr, dtype=dtype)
-    ix = np.frombuffer(indices, dtype=dtype)
-    n = shape[1]
-    col = np.repeat(np.arange(n), np.diff(ip))
-    top = ix < k
-    out = [(top, ~top)]
-    for mask, shift in ((top, 0), (~top, k)):
-        counts = np.bincount(col[mask], minlength=n)
-        out.append((np.concatenate([[0], np.cumsum(counts)]).astype(np.int64), (ix[mask] - shift).astype(np.int64)))
-    return tuple(out)
-
-
-def split_arrays(A: sp.csc_matrix, k: int) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]:
-    """CSC arrays (data, indices, indptr) of rows < k and of rows ≥ k, by one vectorised mask: no
-    densification, no re-sorting (filtering keeps each column's row order), O(nnz); the index structure
-    is cached per sparsity, so a repeated shape only gathers values."""
-    indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
-    (top, bottom), (ip_t, ix_t), (ip_b, ix_b) = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
-                                                                 indices.tobytes())
-    return (A.data[top], ix_t, ip_t), (A.data[bottom], ix_b, ip_b)
-
-
-def split_rows(A: sp.csc_matrix, k: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
-    """:func:`split_arrays` as two scipy CSC matrices."""
-    parts = []
-    for (d, ix, ip), rows in zip(split_arrays(A, k), (k, A.shape[0] - k), strict=True):
-        M = sp.csc_matrix((d, ix, ip), shape=(rows, A.shape[1]))
-        M.has_sorted_indices = True
-        parts.append(M)
-    return parts[0], parts[1]
 
 
 def solve(data: ConeData, settings: Settings) -> Solution:

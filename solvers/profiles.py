@@ -45,6 +45,8 @@ _SCS = OptionNames(("eps_abs",), ("eps_rel",), "time_limit_secs", ("max_iters",)
                    extra_high=(("eps_infeas", 1e-12),))
 # SeDuMi: ``eps`` is its one accuracy target (relative, on its own scaled measure); no time limit.
 _SEDUMI = OptionNames(("eps",), (), None, ("maxiter",))
+# QOCO: abstol/reltol bound the residuals and the gap (its defaults 1e-7); no time limit.
+_QOCO = OptionNames(("abstol",), ("reltol",), None, ("max_iters",))
 _PROXQP = OptionNames(("eps_abs",), ("eps_rel",), None, ("max_iter",))
 _OSQP = OptionNames(("eps_abs",), ("eps_rel",), "time_limit", ("max_iter",),
                     extra_high=(("polishing", True),))
@@ -60,6 +62,7 @@ OPTIONS: dict[str, OptionNames] = {
     "scs": _SCS,
     "sedumi": _SEDUMI,
     "proxsuite": _PROXQP,
+    "qoco": _QOCO,
     # CVXPY solver names (options go through cvxpy's ``solve(**kwargs)`` to the solver unchanged)
     "CLARABEL": _CLARABEL,
     "ECOS": _ECOS,
@@ -67,6 +70,7 @@ OPTIONS: dict[str, OptionNames] = {
     "SCS": _SCS,
     "OSQP": _OSQP,
     "PROXQP": _PROXQP,
+    "QOCO": _QOCO,
     "HIGHS": _HIGHS,
 }
 

@@ -77,6 +77,7 @@ TIGHT: dict[str, dict[str, object]] = {
     "ecos": {"feastol": 1e-12, "abstol": 1e-12, "reltol": 1e-14, "max_iters": 300},
     "sedumi": {"eps": 1e-12},
     "scs": {"eps_abs": 1e-12},
+    "qoco": {"abstol": 1e-12, "reltol": 0.0, "max_iters": 300},
 }
 
 

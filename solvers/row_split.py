@@ -1,0 +1,55 @@
+"""Split canonical cone data's A at row k into its zero-cone rows and the rest, as two CSC matrices.
+
+ECOS and QOCO take equalities ``A x = b`` and cone rows ``G x + s = h`` as separate matrices; the
+canonical form (:mod:`formulations.cone`) stacks them. The split is one vectorised row mask over CSC (no
+densification, no re-sorting: filtering keeps each column's row order); its index structure is cached per
+sparsity structure, so repeated solves of one shape only gather values.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import scipy.sparse as sp
+
+
+@lru_cache(maxsize=32)
+def _split_structure(shape: tuple[int, int], k: int, dtype: str, indptr: bytes, indices: bytes, out_dtype: str):
+    """Row masks and the two CSC structures of a split, per sparsity structure and output index type
+    (cached: repeated solves of one shape — trials, repeats — reuse it and only gather values). The index
+    arrays are read-only: every solve of that shape shares them."""
+    ip = np.frombuffer(indptr, dtype=dtype)
+    ix = np.frombuffer(indices, dtype=dtype)
+    n = shape[1]
+    col = np.repeat(np.arange(n), np.diff(ip))
+    top = ix < k
+    out = [(top, ~top)]
+    for mask, shift in ((top, 0), (~top, k)):
+        counts = np.bincount(col[mask], minlength=n)
+        ptr, idx = np.concatenate([[0], np.cumsum(counts)]).astype(out_dtype), (ix[mask] - shift).astype(out_dtype)
+        ptr.flags.writeable = idx.flags.writeable = False
+        out.append((ptr, idx))
+    return tuple(out)
+
+
+def split_arrays(A: sp.csc_matrix, k: int, index_dtype: type = np.int64
+                 ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]:
+    """CSC arrays (data, indices, indptr) of rows < k and of rows ≥ k, by one vectorised mask: no
+    densification, no re-sorting (filtering keeps each column's row order), O(nnz); the index structure
+    (in ``index_dtype``: ECOS takes int64, QOCO int32) is cached per sparsity, so a repeated shape only
+    gathers values."""
+    indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
+    (top, bottom), (ip_t, ix_t), (ip_b, ix_b) = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
+                                                                 indices.tobytes(), np.dtype(index_dtype).str)
+    return (A.data[top], ix_t, ip_t), (A.data[bottom], ix_b, ip_b)
+
+
+def split_rows(A: sp.csc_matrix, k: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+    """:func:`split_arrays` as two scipy CSC matrices."""
+    parts = []
+    for (d, ix, ip), rows in zip(split_arrays(A, k), (k, A.shape[0] - k), strict=True):
+        M = sp.csc_matrix((d, ix, ip), shape=(rows, A.shape[1]))
+        M.has_sorted_indices = True
+        parts.append(M)
+    return parts[0], parts[1]
