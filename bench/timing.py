@@ -184,19 +184,26 @@ def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, 
 
 
 def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", repeats: int = 300,
-                       seed: int = 0) -> dict[str, float]:
+                       seed: int = 0) -> dict[str, Any]:
     """P2: wall time of the backend's own solve call (``solvers.backend(name).solve``) and of the
     dispatched :func:`solvers.solve` (with its independent check) against the solver-reported time, on
-    prebuilt cone data of one seeded problem; interleaved, medians."""
+    prebuilt cone data of one seeded problem; interleaved, medians.
+
+    Two denominators: the reported **solve** phase alone (``native_over_reported``), and, where the
+    solver also reports its own setup (``SETUP_REPORTED``: ECOS, SCS, QOCO), the reported **setup +
+    solve** (``native_over_reported_total``): the wall time the solver itself accounts for, so that this
+    ratio is what the suite adds. Clarabel reports no setup time; there both ratios are the same.
+    """
     import solvers
     from formulations import FORMULATIONS, linf_socp
 
     data = linf_socp(FORMULATIONS[form](synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions))
     mod, st = solvers.backend(solver), Settings()
+    with_setup = bool(getattr(mod, "SETUP_REPORTED", False))
     for _ in range(5):
         mod.solve(data, st)
         solvers.solve(data, solver, st)
-    native, dispatch, reported = [], [], []
+    native, dispatch, reported, total = [], [], [], []
     gc.collect()
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -206,12 +213,15 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", 
         t2 = time.perf_counter()
         native.append(t1 - t0)
         dispatch.append(t2 - t1)
-        reported.append(sol.solve_s if sol.solve_s is not None else float("nan"))
-    rep = float(np.median(reported))
-    return {"solver": solver, "form": form, "motions": n, "native_median_s": float(np.median(native)),
-            "dispatch_median_s": float(np.median(dispatch)), "reported_median_s": rep,
-            "native_over_reported": float(np.median(native)) / rep,
-            "dispatch_over_reported": float(np.median(dispatch)) / rep}
+        rep = sol.solve_s if sol.solve_s is not None else float("nan")
+        reported.append(rep)
+        total.append(rep + (sol.setup_s or 0.0) if with_setup else rep)
+    rep_med, tot_med, nat = float(np.median(reported)), float(np.median(total)), float(np.median(native))
+    return {"solver": solver, "form": form, "motions": n, "native_median_s": nat,
+            "dispatch_median_s": float(np.median(dispatch)), "reported_median_s": rep_med,
+            "reported_total_median_s": tot_med, "setup_reported": with_setup,
+            "native_over_reported": nat / rep_med, "native_over_reported_total": nat / tot_med,
+            "dispatch_over_reported": float(np.median(dispatch)) / rep_med}
 
 
 def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:

@@ -4,6 +4,7 @@ Every backend module (one file per solver, in the spirit of qpsolvers) defines
 
     NAME: str                     # registry name, e.g. "clarabel"
     PROBLEM_CLASSES: frozenset    # of "LP", "SOCP", "QP"
+    SETUP_REPORTED: bool          # optional (default False): ``setup_s`` is the solver's own figure
     def version() -> str | None   # None when not importable
     def solve(data: ConeData, settings: Settings) -> Solution
 
@@ -49,7 +50,8 @@ DEFAULT_CHECK_TOL = Tolerance(1e-7, 1e-7)
 
 @dataclass(frozen=True)
 class Settings:
-    """Solver settings: a profile name, an optional time limit (s) and iteration cap, and solver options.
+    """Solver settings: a profile name, an optional time limit (s) and iteration cap, solver options, and
+    whether a backend may reuse its solver across solves of one structure (``reuse``).
 
     ``options`` are passed to the backend unchanged under its own names, after the profile's options, so
     they override them. ``time_limit`` and ``max_iter`` are mapped to each backend's own option where it
@@ -61,6 +63,9 @@ class Settings:
     options: Mapping[str, object] = field(default_factory=dict)
     verbose: bool = False
     max_iter: int | None = None
+    #: Let a backend keep its solver object for the next solve of the same sparsity structure and only
+    #: update the values, where that gives the same bits as a fresh solve (QOCO); others ignore it.
+    reuse: bool = True
 
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
@@ -81,7 +86,9 @@ class Solution:
 
     ``z`` is the primal vector, ``y`` the dual of ``A z + s = b`` in the canonical cone order (None where
     the backend gives none), ``s`` the slack. Times are seconds: ``setup_s``/``solve_s`` as the solver
-    reports them (None where it reports nothing), ``wall_s`` measured around the whole backend call.
+    reports them (None where it reports nothing; a backend whose solver reports no setup time may put
+    the measured wall of its constructor in ``setup_s`` and says so with ``SETUP_REPORTED = False``),
+    ``wall_s`` measured around the whole backend call.
     ``check`` is filled by :func:`solvers.verify.verify` with independently recomputed residuals.
     """
 

@@ -1,4 +1,10 @@
-"""Clarabel (interior point, Rust) on the canonical cone data, which is Clarabel's own form."""
+"""Clarabel (interior point, Rust) on the canonical cone data, which is Clarabel's own form.
+
+Reuse (``Settings.reuse``) is opt-in here: Clarabel can update P, q, A and b on a fixed structure, but the
+update keeps the equilibration computed from the first data, so an updated solver's answer depends on
+which data it saw first (by up to 3.4e-6, measured). With the option ``equilibrate_enable = False`` the
+updated solve is bit-identical to a fresh one (tested), and only then is a solver kept and reused.
+"""
 
 from __future__ import annotations
 
@@ -12,9 +18,11 @@ from formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options
+from .reuse import SolverCache
 
 NAME = "clarabel"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
+SETUP_REPORTED = False  # no setup time in its info: setup_s is the measured constructor wall
 
 _STATUS = {
     "Solved": "optimal",
@@ -97,12 +105,34 @@ def _empty(n: int) -> sp.csc_matrix:
     return sp.csc_matrix((n, n))
 
 
+#: Solvers kept per thread for ``Settings.reuse`` (only with equilibration off; see :func:`solve`).
+CACHE = SolverCache(8)
+
+
+def _reusable(settings: Settings) -> bool:
+    # Clarabel's update keeps the equilibration it computed from the first data, which moved answers by
+    # up to 3.4e-6 depending on the order of the data (measured); with ``equilibrate_enable = False`` an
+    # updated solver gives the bits of a fresh one (tested). Reuse is therefore opt-in through that option.
+    return settings.reuse and settings.options.get("equilibrate_enable", True) is False
+
+
 def solve(data: ConeData, settings: Settings) -> Solution:
     import clarabel
 
     t0 = time.perf_counter()
-    solver = clarabel.DefaultSolver(p_upper(data), np.asarray(data.c, dtype=float), data.A,
-                                    np.asarray(data.b, dtype=float), cones_of(data), make_settings(settings))
+    P, c, b = p_upper(data), np.asarray(data.c, dtype=float), np.asarray(data.b, dtype=float)
+    reuse = _reusable(settings)
+    key = solver = None
+    if reuse:
+        A = data.A
+        key = (A.shape, A.indices.tobytes(), A.indptr.tobytes(), P.indices.tobytes(), P.indptr.tobytes(),
+               data.cones, id(make_settings(settings)))
+        solver = CACHE.take(key)
+    reused = solver is not None
+    if reused:
+        solver.update(P=P, q=c, A=data.A, b=b) if data.P is not None else solver.update(q=c, A=data.A, b=b)
+    else:
+        solver = clarabel.DefaultSolver(P, c, data.A, b, cones_of(data), make_settings(settings))
     t1 = time.perf_counter()
     sol = solver.solve()
     wall = time.perf_counter() - t0
@@ -110,7 +140,10 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     status = _STATUS.get(raw, "error")
     info = solver.get_info() if hasattr(solver, "get_info") else None
     setup = getattr(info, "setup_time", None) if info is not None else None
-    return Solution(
+    out = Solution(
         NAME, status, raw, np.array(sol.x), float(sol.obj_val) + data.offset, int(sol.iterations),
         float(setup) if setup is not None else t1 - t0, float(sol.solve_time), wall,
-        y=np.array(sol.z), s=np.array(sol.s))
+        y=np.array(sol.z), s=np.array(sol.s), message="reused solver" if reused else "")
+    if reuse and status == "optimal" and solver.is_data_update_allowed():
+        CACHE.keep(key, solver)
+    return out

@@ -21,6 +21,7 @@ from .row_split import split_arrays
 
 NAME = "ecos"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP"})
+SETUP_REPORTED = True  # setup_s is ECOS info["timing"]["tsetup"]
 
 # ECOS exit flags (ecos.h): 0 optimal, 1 primal infeasible, 2 dual infeasible, +10 "close to" those,
 # -1 max iterations, -2 numerical problems, -3 outside cone, -4 interrupted, -7 fatal.

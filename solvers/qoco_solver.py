@@ -10,6 +10,15 @@ with a numerical error, both failure records).
 The Python package's ``QOCO.setup`` converts every matrix with ``astype`` and rebuilds the upper triangle
 of P (about 0.1 ms at N = 10, a third of the solve); this module hands QOCO's extension the CSC arrays
 directly, with the row split's index structure cached per shape (:mod:`solvers.row_split`).
+
+Reuse (``Settings.reuse``, on by default): QOCO can take new matrix values and vectors on a fixed
+structure (``update_matrix_data`` / ``update_vector_data``). With its default ``ruiz_iters = 0`` it keeps
+no data-dependent scaling between solves and starts every solve from its own initial point, so a
+solver object updated to new data returns the same bits as a fresh one (tested over random orders in
+``tests/test_backends.py``). With Ruiz equilibration switched on (option ``ruiz_iters > 0``) the first
+data's scaling would persist and the answers move, so no solver is reused then. Each thread keeps its
+last 8 solvers (:data:`CACHE`, see :mod:`solvers.reuse`), keyed by sparsity structure, dimensions and
+options; a failed solve drops its solver. A reused solve runs no setup, so it reports ``setup_s = 0``.
 """
 
 from __future__ import annotations
@@ -25,10 +34,12 @@ from formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options
+from .reuse import SolverCache
 from .row_split import split_arrays
 
 NAME = "qoco"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
+SETUP_REPORTED = True  # setup_s is QOCO solution.setup_time_sec
 
 # QOCO's exit codes (qoco_status in the C sources, listed by the Python interface's ``solvecodes``).
 _STATUS = {"QOCO_SOLVED": "optimal", "QOCO_SOLVED_INACCURATE": "inaccurate", "QOCO_MAX_ITER": "max_iter",
@@ -52,6 +63,26 @@ def _csc(ext, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: 
     return ext.CSC(SimpleNamespace(shape=shape, nnz=len(data), data=data, indices=indices, indptr=indptr))
 
 
+#: Solvers kept per thread for reuse (one per sparsity structure × options).
+CACHE = SolverCache(8)
+
+
+def clear_cache() -> None:
+    """Drop this thread's cached QOCO solvers."""
+    CACHE.clear()
+
+
+def _settings(ext, opts: dict[str, object], verbose: bool):
+    st = ext.QOCOSettings()
+    ext.set_default_settings(st)
+    st.verbose = bool(verbose)
+    for key, value in opts.items():  # an unknown option raises AttributeError: an error record (guarded)
+        if not hasattr(st, key):
+            raise AttributeError(f"QOCO has no setting {key!r}")
+        setattr(st, key, value)
+    return st
+
+
 def solve(data: ConeData, settings: Settings) -> Solution:
     ext, codes = _ext()
     t0 = time.perf_counter()
@@ -59,31 +90,49 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     A = data.A if data.A.has_sorted_indices else data.A.sorted_indices()
     m, n = A.shape[0] - k, A.shape[1]
     (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k, np.int32)
+    c = np.ascontiguousarray(data.c, dtype=float)
     b = np.asarray(data.b, dtype=float)
+    bk, h = b[:k].copy(), b[k:].copy()
     opts, notes = native_options(NAME, settings)
-    st = ext.QOCOSettings()
-    ext.set_default_settings(st)
-    st.verbose = bool(settings.verbose)
-    for key, value in opts.items():  # an unknown option raises AttributeError: an error record (guarded)
-        if not hasattr(st, key):
-            raise AttributeError(f"QOCO has no setting {key!r}")
-        setattr(st, key, value)
-    if data.P is not None:
-        Pu = sp.triu(data.P, format="csc")
-        P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
+    Pu = sp.triu(data.P, format="csc") if data.P is not None else None
+    # The split's index arrays are cached per structure (same objects for the same structure); the entry
+    # holds them, so their ids identify the structure for as long as the entry lives.
+    key = (n, m, k, int(data.cones.nonneg), data.cones.soc, id(Ai), id(Ap), id(Gi), id(Gp),
+           None if Pu is None else (Pu.indices.tobytes(), Pu.indptr.tobytes()),
+           tuple(sorted((key_, repr(v)) for key_, v in opts.items())), bool(settings.verbose))
+    # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
+    # answer (by up to 4e-5 in x, measured): no reuse then.
+    reuse = settings.reuse and not opts.get("ruiz_iters")
+    entry = CACHE.take(key) if reuse else None
+    reused = entry is not None
+    if reused:
+        solver = entry[0]
+        solver.update_matrix_data(None if Pu is None else Pu.data.astype(float), Ad if k else None,
+                                  Gd if m else None)
+        solver.update_vector_data(c, bk if k else None, h if m else None)
     else:
-        P = ext.CSC(None)
-    Am = _csc(ext, Ad, Ai, Ap, (k, n)) if k else ext.CSC(None)
-    Gm = _csc(ext, Gd, Gi, Gp, (m, n)) if m else ext.CSC(None)
-    q = np.asarray(data.cones.soc, dtype=np.int32)
-    solver = ext.QOCOSolver(n, m, k, P, np.asarray(data.c, dtype=float), Am, b[:k].copy(), Gm,
-                            b[k:].copy(), int(data.cones.nonneg), len(q), q, st)
+        st = _settings(ext, opts, settings.verbose)
+        if Pu is not None:
+            P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
+        else:
+            P = ext.CSC(None)
+        Am = _csc(ext, Ad, Ai, Ap, (k, n)) if k else ext.CSC(None)
+        Gm = _csc(ext, Gd, Gi, Gp, (m, n)) if m else ext.CSC(None)
+        q = np.asarray(data.cones.soc, dtype=np.int32)
+        solver = ext.QOCOSolver(n, m, k, P, c, Am, bk, Gm, h, int(data.cones.nonneg), len(q), q, st)
+        entry = (solver, Ai, Ap, Gi, Gp)
     solver.solve()
     wall = time.perf_counter() - t0
     res = solver.solution
-    # copy out while ``solver`` is alive: the solution's arrays view memory the solver owns
-    x, y, z, s = (np.array(v, dtype=float) for v in (res.x, res.y, res.z, res.s))
-    raw = codes[int(res.status)] if 0 <= int(res.status) < len(codes) else f"status {int(res.status)}"
-    return Solution(NAME, _STATUS.get(raw, "error"), raw, x, float(res.obj) + data.offset, int(res.iters),
-                    float(res.setup_time_sec), float(res.solve_time_sec), wall,
-                    y=np.concatenate([y[:k], z]), s=np.concatenate([np.zeros(k), s]), message="; ".join(notes))
+    # copy out before the solver is reused or freed: the solution's arrays view memory the solver owns
+    x = np.array(res.x, dtype=float)
+    y = np.concatenate([np.asarray(res.y, dtype=float)[:k], np.asarray(res.z, dtype=float)])
+    s = np.concatenate([np.zeros(k), np.asarray(res.s, dtype=float)])
+    code = int(res.status)
+    raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
+    status = _STATUS.get(raw, "error")
+    if reuse and status == "optimal":
+        CACHE.keep(key, entry)
+    return Solution(NAME, status, raw, x, float(res.obj) + data.offset, int(res.iters),
+                    0.0 if reused else float(res.setup_time_sec), float(res.solve_time_sec), wall, y=y, s=s,
+                    message="; ".join(notes + (["reused solver"] if reused else [])))

@@ -25,6 +25,7 @@ from .profiles import native_options
 
 NAME = "scs"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
+SETUP_REPORTED = True  # setup_s is SCS info["setup_time"]
 
 # SCS status_val (glbopts.h): 1 solved, 2 solved/inaccurate, -1 unbounded, -2 infeasible, -6/-7 their
 # inaccurate forms, -3 indeterminate, -4 failure, -5 interrupted, 0 unfinished.

@@ -411,3 +411,71 @@ def test_native_backends_are_bit_reproducible_across_processes() -> None:
     runs = {subprocess.run([sys.executable, "-c", _SAME_BITS], capture_output=True, text=True, cwd=REPO,
                            check=True).stdout.strip() for _ in range(4)}
     assert len(runs) == 1, runs
+
+
+# ------------------------------------------------------------------------------------------- solver reuse
+
+
+@pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
+@pytest.mark.parametrize("form", FORMS)
+def test_qoco_reuse_gives_the_bits_of_a_fresh_solve(form: str) -> None:
+    """A QOCO solver updated to new data on the same structure returns exactly what a fresh solver does,
+    in any order of the data (SOCPs at four noise levels, then the L2 QPs), and really is reused."""
+    from solvers import qoco_solver
+
+    items = [linf_socp(FORMULATIONS[form](synthetic_motions(10, s, s, seed=seed).motions))
+             for s in (0.0, 0.001, 0.01, 0.1) for seed in range(3)]
+    items += [l2_qp(FORMULATIONS[form](synthetic_motions(10, 0.01, 0.01, seed=seed).motions)) for seed in range(3)]
+    fresh = [solvers.solve(d, "qoco", Settings(reuse=False)).z for d in items]
+    rng = np.random.default_rng(7)
+    qoco_solver.clear_cache()
+    reused = 0
+    for i in [*rng.permutation(len(items)), *rng.permutation(len(items))]:
+        sol = solvers.solve(items[i], "qoco", Settings())
+        reused += "reused solver" in sol.message
+        assert sol.verified, (i, sol.check)
+        assert np.array_equal(sol.z, fresh[i]), (i, np.abs(sol.z - fresh[i]).max())
+    assert reused >= 2 * len(items) - 2  # one fresh solver per structure (SOCP, QP), then updates
+
+
+@pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
+def test_qoco_reuse_keys_on_options_and_drops_failures() -> None:
+    from solvers import qoco_solver
+
+    data = socp("dq", 0)
+    qoco_solver.clear_cache()
+    solvers.solve(data, "qoco", Settings("high"))
+    assert "reused" not in solvers.solve(data, "qoco", Settings("low")).message  # other options: new solver
+    assert "reused" in solvers.solve(data, "qoco", Settings("high")).message
+    capped = solvers.solve(data, "qoco", Settings("high", max_iter=1))
+    assert capped.status == "max_iter"
+    again = solvers.solve(data, "qoco", Settings("high", max_iter=1))
+    assert "reused" not in again.message  # a failed solve is not kept
+    # Ruiz equilibration keeps the first data's scaling through an update (answers moved by 1e-5 when it
+    # was reused): never reused, so the bits stay those of a fresh solve
+    ruiz = Settings(options={"ruiz_iters": 5})
+    for seed in (0, 1, 0):
+        sol = solvers.solve(socp("kron", seed), "qoco", ruiz)
+        assert "reused" not in sol.message
+        assert np.array_equal(sol.z, solvers.solve(socp("kron", seed), "qoco", Settings(options=ruiz.options,
+                                                                                         reuse=False)).z)
+
+
+def test_clarabel_reuses_only_without_equilibration() -> None:
+    """Clarabel's update keeps the first data's equilibration: no reuse by default; with equilibration off
+    the updated solver is reused and gives the bits of a fresh one, in any order."""
+    from solvers import clarabel_solver
+
+    items = [socp(form, seed) for form in ("dq", "kron") for seed in SEEDS] + [qp("dq", s) for s in SEEDS]
+    clarabel_solver.CACHE.clear()
+    for d in items[:3]:
+        assert "reused" not in solvers.solve(d, "clarabel", Settings()).message
+    assert len(clarabel_solver.CACHE) == 0
+    off = Settings(options={"equilibrate_enable": False})
+    fresh = [solvers.solve(d, "clarabel", Settings(options=off.options, reuse=False)).z for d in items]
+    reused = 0
+    for i in [*np.random.default_rng(3).permutation(len(items)), *range(len(items))]:
+        sol = solvers.solve(items[i], "clarabel", off)
+        reused += "reused" in sol.message
+        assert np.array_equal(sol.z, fresh[i]), i
+    assert reused >= 2 * len(items) - 3  # one fresh solver per structure (dq, kron, QP)

@@ -1,0 +1,45 @@
+"""Per-thread caches of solver objects for ``Settings.reuse`` (one LRU per backend).
+
+A backend that can take new values on a fixed sparsity structure keeps its solver object here, keyed by
+what makes two solves interchangeable (structure, dimensions, options), and updates it for the next solve
+of that key instead of building a new one. It does so only where the updated solve is bit-identical to a
+fresh one (each backend says when); a failed solve is not kept. Caches are thread-local, since a solver
+object must not be shared by threads that solve at the same time.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Hashable
+
+
+class SolverCache:
+    """A thread-local LRU of at most ``size`` entries."""
+
+    def __init__(self, size: int = 8) -> None:
+        self.size = size
+        self._local = threading.local()
+
+    def _entries(self) -> OrderedDict:
+        entries = getattr(self._local, "entries", None)
+        if entries is None:
+            entries = self._local.entries = OrderedDict()
+        return entries
+
+    def take(self, key: Hashable):
+        """Remove and return the entry for ``key`` (None if there is none): a taken solver is in use."""
+        return self._entries().pop(key, None)
+
+    def keep(self, key: Hashable, entry: object) -> None:
+        """Store ``entry`` as the most recent, evicting the least recent beyond ``size``."""
+        entries = self._entries()
+        entries[key] = entry
+        while len(entries) > self.size:
+            entries.popitem(last=False)
+
+    def clear(self) -> None:
+        self._entries().clear()
+
+    def __len__(self) -> int:
+        return len(self._entries())
