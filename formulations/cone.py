@@ -52,6 +52,10 @@ class ConeData:
     P: sp.csc_matrix | None = None
     offset: float = 0.0
     label: str = ""
+    #: An object shared by every ConeData whose A has this exact sparsity structure (the cached CSC layout
+    #: of :func:`linf_socp`), or None: backends may key per-structure work on it instead of hashing A's
+    #: index arrays. Never set it on data whose A was built or changed otherwise.
+    structure: object | None = None
 
     @property
     def problem_class(self) -> ProblemClass:
@@ -100,7 +104,8 @@ def linf_socp(blocks: Blocks) -> ConeData:
     c = np.zeros(n + 1)
     c[n] = 1.0
     cones = Cones(blocks.eq.k, blocks.ineq.k, (r + 1,) * N)
-    return ConeData(c, A, b, cones, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
+    return ConeData(c, A, b, cones, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}",
+                    structure=st)
 
 
 @dataclass(frozen=True, eq=False)

@@ -47,7 +47,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     t0 = time.perf_counter()
     k = data.cones.zero
     A = data.A if data.A.has_sorted_indices else data.A.sorted_indices()
-    (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k)
+    (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k, np.int64, data.structure)
     b = np.asarray(data.b, dtype=float)
     opts, notes = native_options(NAME, settings)
     opts.setdefault("verbose", settings.verbose)

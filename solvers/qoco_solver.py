@@ -72,6 +72,16 @@ def clear_cache() -> None:
     CACHE.clear()
 
 
+def _options_key(opts: dict[str, object]) -> tuple:
+    # native_options builds the dict in a fixed order, so its items are a key as they are
+    items = tuple(opts.items())
+    try:
+        hash(items)
+    except TypeError:
+        return tuple((k, repr(v)) for k, v in items)
+    return items
+
+
 def _settings(ext, opts: dict[str, object], verbose: bool):
     st = ext.QOCOSettings()
     ext.set_default_settings(st)
@@ -89,7 +99,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     k = data.cones.zero
     A = data.A if data.A.has_sorted_indices else data.A.sorted_indices()
     m, n = A.shape[0] - k, A.shape[1]
-    (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k, np.int32)
+    (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k, np.int32, data.structure)
     c = np.ascontiguousarray(data.c, dtype=float)
     b = np.asarray(data.b, dtype=float)
     bk, h = b[:k].copy(), b[k:].copy()
@@ -99,17 +109,19 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     # holds them, so their ids identify the structure for as long as the entry lives.
     key = (n, m, k, int(data.cones.nonneg), data.cones.soc, id(Ai), id(Ap), id(Gi), id(Gp),
            None if Pu is None else (Pu.indices.tobytes(), Pu.indptr.tobytes()),
-           tuple(sorted((key_, repr(v)) for key_, v in opts.items())), bool(settings.verbose))
+           _options_key(opts), bool(settings.verbose))
     # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
     # answer (by up to 4e-5 in x, measured): no reuse then.
     reuse = settings.reuse and not opts.get("ruiz_iters")
     entry = CACHE.take(key) if reuse else None
     reused = entry is not None
+    vectors = c.tobytes() + bk.tobytes() + h.tobytes()
     if reused:
         solver = entry[0]
         solver.update_matrix_data(None if Pu is None else Pu.data.astype(float), Ad if k else None,
                                   Gd if m else None)
-        solver.update_vector_data(c, bk if k else None, h if m else None)
+        if vectors != entry[5]:  # c and b are often the same from one problem to the next (L∞: always)
+            solver.update_vector_data(c, bk if k else None, h if m else None)
     else:
         st = _settings(ext, opts, settings.verbose)
         if Pu is not None:
@@ -120,18 +132,19 @@ def solve(data: ConeData, settings: Settings) -> Solution:
         Gm = _csc(ext, Gd, Gi, Gp, (m, n)) if m else ext.CSC(None)
         q = np.asarray(data.cones.soc, dtype=np.int32)
         solver = ext.QOCOSolver(n, m, k, P, c, Am, bk, Gm, h, int(data.cones.nonneg), len(q), q, st)
-        entry = (solver, Ai, Ap, Gi, Gp)
+        entry = [solver, Ai, Ap, Gi, Gp, vectors]
     solver.solve()
     wall = time.perf_counter() - t0
     res = solver.solution
     # copy out before the solver is reused or freed: the solution's arrays view memory the solver owns
     x = np.array(res.x, dtype=float)
-    y = np.concatenate([np.asarray(res.y, dtype=float)[:k], np.asarray(res.z, dtype=float)])
-    s = np.concatenate([np.zeros(k), np.asarray(res.s, dtype=float)])
+    y = np.concatenate((res.y[:k], res.z)).astype(float, copy=False)
+    s = np.concatenate((np.zeros(k), res.s))
     code = int(res.status)
     raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
     status = _STATUS.get(raw, "error")
     if reuse and status == "optimal":
+        entry[5] = vectors
         CACHE.keep(key, entry)
     return Solution(NAME, status, raw, x, float(res.obj) + data.offset, int(res.iters),
                     0.0 if reused else float(res.setup_time_sec), float(res.solve_time_sec), wall, y=y, s=s,

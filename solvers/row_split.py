@@ -33,16 +33,37 @@ def _split_structure(shape: tuple[int, int], k: int, dtype: str, indptr: bytes, 
     return tuple(out)
 
 
-def split_arrays(A: sp.csc_matrix, k: int, index_dtype: type = np.int64
+def split_arrays(A: sp.csc_matrix, k: int, index_dtype: type = np.int64, structure: object | None = None
                  ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]:
     """CSC arrays (data, indices, indptr) of rows < k and of rows ≥ k, by one vectorised mask: no
     densification, no re-sorting (filtering keeps each column's row order), O(nnz); the index structure
     (in ``index_dtype``: ECOS takes int64, QOCO int32) is cached per sparsity, so a repeated shape only
-    gathers values."""
-    indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
-    (top, bottom), (ip_t, ix_t), (ip_b, ix_b) = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
-                                                                 indices.tobytes(), np.dtype(index_dtype).str)
+    gathers values. ``structure`` (``ConeData.structure``) identifies A's sparsity without hashing its
+    index arrays; the same structure then always gives the same (read-only) index arrays."""
+    if structure is not None:
+        masks, top_arrays, bottom_arrays = _split_of(structure, k, np.dtype(index_dtype).str, A)
+    else:
+        indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
+        masks, top_arrays, bottom_arrays = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
+                                                            indices.tobytes(), np.dtype(index_dtype).str)
+    (top, bottom), (ip_t, ix_t), (ip_b, ix_b) = masks, top_arrays, bottom_arrays
     return (A.data[top], ix_t, ip_t), (A.data[bottom], ix_b, ip_b)
+
+
+_BY_STRUCTURE: dict[tuple[int, int, str], tuple[object, tuple]] = {}
+
+
+def _split_of(structure: object, k: int, out_dtype: str, A: sp.csc_matrix) -> tuple:
+    # keyed by the structure object's id; the entry holds the object, so the id cannot be reused meanwhile
+    key = (id(structure), k, out_dtype)
+    hit = _BY_STRUCTURE.get(key)
+    if hit is None:
+        if len(_BY_STRUCTURE) >= 64:
+            _BY_STRUCTURE.clear()
+        indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
+        hit = _BY_STRUCTURE[key] = (structure, _split_structure(
+            A.shape, k, indptr.dtype.str, indptr.tobytes(), indices.tobytes(), out_dtype))
+    return hit[1]
 
 
 def split_rows(A: sp.csc_matrix, k: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
