@@ -8,6 +8,7 @@ without a COO round trip and without the structural zeros of the blocks.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
@@ -95,8 +96,10 @@ def linf_socp(blocks: Blocks) -> ConeData:
     vals[st.top_pos] = top.reshape(-1)[st.top_src]
     vals[st.c_pos] = blocks.C.reshape(-1)[st.c_src]
     vals[st.indptr[n]:] = -1.0
-    A = sp.csc_matrix((vals, st.indices.copy(), st.indptr.copy()), shape=(k + N * (r + 1), n + 1))
-    A.has_sorted_indices = True
+    # scipy's constructor re-validates the structure on every call (~10 µs at N = 10, several times that
+    # amid a solve); the per-shape template was validated once, so a shallow copy takes the new values
+    A = copy.copy(st.template)
+    A.data, A.indices, A.indptr = vals, st.indices.copy(), st.indptr.copy()
     b = np.zeros(k + N * (r + 1))
     b[:k] = btop
     if blocks.d.any():
@@ -116,6 +119,7 @@ class _Structure:
     top_src: np.ndarray
     c_pos: np.ndarray
     c_src: np.ndarray
+    template: sp.csc_matrix  # A with this structure (values zero), built and checked by scipy once
 
     @property
     def nnz(self) -> int:
@@ -146,8 +150,11 @@ def _linf_structure(N: int, r: int, n: int, k: int, pattern: bytes, top_mask: by
     idx.append(base)
     ptr.append(ptr[-1] + N)
     itype = np.int32 if max(ptr[-1], k + N * (r + 1)) < 2**31 - 1 else np.int64
-    st = _Structure(np.concatenate(idx).astype(itype), np.asarray(ptr, dtype=itype),
-                    np.concatenate(tpos), np.concatenate(tsrc), np.concatenate(cpos), np.concatenate(csrc))
+    indices, indptr = np.concatenate(idx).astype(itype), np.asarray(ptr, dtype=itype)
+    template = sp.csc_matrix((np.zeros(len(indices)), indices.copy(), indptr.copy()), shape=(k + N * (r + 1), n + 1))
+    template.has_sorted_indices = True
+    st = _Structure(indices, indptr, np.concatenate(tpos), np.concatenate(tsrc), np.concatenate(cpos),
+                    np.concatenate(csrc), template)
     for arr in (st.indices, st.indptr, st.top_pos, st.top_src, st.c_pos, st.c_src):
         arr.flags.writeable = False
     return st

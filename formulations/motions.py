@@ -111,6 +111,8 @@ class Motions:
         if n <= 1024:  # one call over both sets: the per-call overhead dominates at this size
             q, qd = dq_from_rt(np.concatenate([self.RA, self.RB]), np.concatenate([self.tA, self.tB]))
             a, ad, b, bd = q[:n], qd[:n], q[n:], qd[n:]
+            if not may_be_near_pi(q):  # one screen over both sets (the usual case: nothing to pair)
+                return a, ad, b, bd
         else:
             a, ad = dq_from_rt(self.RA, self.tA)
             b, bd = dq_from_rt(self.RB, self.tB)
@@ -170,11 +172,7 @@ def pairing_signs(a: np.ndarray, ad: np.ndarray, b: np.ndarray, bd: np.ndarray) 
     """
     n = len(a)
     s = np.ones(n)
-    # θ = 2 atan2(|v|, w) > π − margin ⟺ w < cos((π − margin)/2)·|q|: a cheap screen (with slack) over
-    # all motions; the exact test below runs only when some motion may be near π.
-    w_cut = np.cos((np.pi - NEAR_PI_MARGIN) / 2) * (1 + 1e-9)
-    if not (np.any(a[:, 0] < w_cut * np.sqrt(np.einsum("ij,ij->i", a, a)))
-            or np.any(b[:, 0] < w_cut * np.sqrt(np.einsum("ij,ij->i", b, b)))):
+    if not (may_be_near_pi(a) or may_be_near_pi(b)):
         return s
     theta_a = 2.0 * np.arctan2(np.linalg.norm(a[:, 1:], axis=1), a[:, 0])
     theta_b = 2.0 * np.arctan2(np.linalg.norm(b[:, 1:], axis=1), b[:, 0])
@@ -195,6 +193,17 @@ def pairing_signs(a: np.ndarray, ad: np.ndarray, b: np.ndarray, bd: np.ndarray) 
         f"{len(idx)} motion(s) rotate by more than pi - {NEAR_PI_MARGIN} rad (indices {idx.tolist()[:10]}): "
         "quaternion sign pairing used the robust near-pi rule", stacklevel=3)
     return s
+
+
+#: cos((π − margin)/2) with slack: see :func:`may_be_near_pi`.
+_W_CUT = float(np.cos((np.pi - NEAR_PI_MARGIN) / 2) * (1 + 1e-9))
+
+
+def may_be_near_pi(q: np.ndarray) -> bool:
+    """Whether some quaternion of q (N, 4), scalar part ≥ 0, may rotate by more than π − NEAR_PI_MARGIN:
+    θ = 2 atan2(|v|, w) > π − margin ⟺ w < cos((π − margin)/2)·|q|, a cheap screen with slack; the exact
+    test of :func:`pairing_signs` runs only where it says yes."""
+    return bool(np.any(q[:, 0] < _W_CUT * np.sqrt(np.einsum("ij,ij->i", q, q))))
 
 
 def kappa_t_of_vectors(v: np.ndarray) -> float:
