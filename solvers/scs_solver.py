@@ -8,6 +8,9 @@ takes QPs too. SCS reports setup/solve times in milliseconds; they are converted
 Accuracy: SCS is a first-order (ADMM) method. Its ``eps_abs``/``eps_rel`` bound the residuals of the
 unscaled problem, so the ``high`` profile (1e-9, 0) is a real target, but reaching it may take many
 iterations; the profile therefore raises ``max_iters`` to 2e5 (see :mod:`solvers.profiles`).
+
+Reuse: SCS can update only b and c of a solved workspace (``SCS.update``); every problem here carries its
+data in A, so ``Settings.reuse`` does not apply and each solve sets SCS up afresh.
 """
 
 from __future__ import annotations

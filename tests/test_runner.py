@@ -33,8 +33,12 @@ trials = 120
 name = "a"
 scenarios = ["s"]
 methods = ["linf-kron", "linf-dq", "l2-dq", "daniilidis"]
+solvers = ["clarabel", "qoco"]
 """
-N_MATRIX = 3 * 120 * 4
+# QOCO reuses its solver across trials of one shape (solvers/qoco_solver.py): the resumed two-worker run
+# sees the trials in another order and split than the one-worker reference, and must still match it bit
+# for bit.
+N_MATRIX = 3 * 120 * (3 * 2 + 1)
 
 HOOKS = """
 [run]
@@ -166,7 +170,7 @@ def test_dask_local_cluster_matches_process_pool(tmp_path):
         'time_limit = 0.5\n')
     s = run(load_config(write(tmp_path, hooks, "h.toml")), tmp_path / "d.sqlite", workers=2, executor="dask",
             progress=False)
-    assert s.n_done == 3 * 8 * 4 + 3
+    assert s.n_done == 3 * 8 * (N_MATRIX // (3 * 120)) + 3
     d = load_tasks(tmp_path / "d.sqlite")
     real = d[d.study == "a"].reset_index(drop=True)[list(ACCURACY_COLUMNS)]
     assert real.equals(accuracy(tmp_path / "p.sqlite"))
