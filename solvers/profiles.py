@@ -86,7 +86,27 @@ def names_for(backend: str) -> OptionNames:
 
 
 def native_options(solver: str, settings: Settings) -> tuple[dict[str, object], list[str]]:
-    """(options, notes) for ``solver`` under ``settings``; notes list what the solver could not take."""
+    """(options, notes) for ``solver`` under ``settings``; notes list what the solver could not take.
+
+    Memoised per (solver, profile, limits, verbosity, options), since every solve asks; the caller gets
+    its own copies to change."""
+    try:
+        key = (solver, settings.profile, settings.time_limit, settings.max_iter, settings.verbose,
+               tuple(settings.options.items()))
+        hit = _MEMO.get(key)
+    except TypeError:  # unhashable option values
+        return _native_options(solver, settings)
+    if hit is None:
+        if len(_MEMO) >= 256:
+            _MEMO.clear()
+        hit = _MEMO[key] = _native_options(solver, settings)
+    return dict(hit[0]), list(hit[1])
+
+
+_MEMO: dict[tuple, tuple[dict[str, object], list[str]]] = {}
+
+
+def _native_options(solver: str, settings: Settings) -> tuple[dict[str, object], list[str]]:
     names = OPTIONS.get(solver, OptionNames())
     opts: dict[str, object] = {}
     notes: list[str] = []

@@ -101,8 +101,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     m, n = A.shape[0] - k, A.shape[1]
     (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k, np.int32, data.structure)
     c = np.ascontiguousarray(data.c, dtype=float)
-    b = np.asarray(data.b, dtype=float)
-    bk, h = b[:k].copy(), b[k:].copy()
+    b = np.ascontiguousarray(data.b, dtype=float)
     opts, notes = native_options(NAME, settings)
     Pu = sp.triu(data.P, format="csc") if data.P is not None else None
     # The split's index arrays are cached per structure (same objects for the same structure); the entry
@@ -113,15 +112,15 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
     # answer (by up to 4e-5 in x, measured): no reuse then.
     reuse = settings.reuse and not opts.get("ruiz_iters")
-    entry = CACHE.take(key) if reuse else None
+    entry = CACHE.get(key) if reuse else None
     reused = entry is not None
-    vectors = c.tobytes() + bk.tobytes() + h.tobytes()
+    vectors = c.tobytes() + b.tobytes()
     if reused:
         solver = entry[0]
         solver.update_matrix_data(None if Pu is None else Pu.data.astype(float), Ad if k else None,
                                   Gd if m else None)
         if vectors != entry[5]:  # c and b are often the same from one problem to the next (L∞: always)
-            solver.update_vector_data(c, bk if k else None, h if m else None)
+            solver.update_vector_data(c, b[:k].copy() if k else None, b[k:].copy() if m else None)
     else:
         st = _settings(ext, opts, settings.verbose)
         if Pu is not None:
@@ -131,7 +130,8 @@ def solve(data: ConeData, settings: Settings) -> Solution:
         Am = _csc(ext, Ad, Ai, Ap, (k, n)) if k else ext.CSC(None)
         Gm = _csc(ext, Gd, Gi, Gp, (m, n)) if m else ext.CSC(None)
         q = np.asarray(data.cones.soc, dtype=np.int32)
-        solver = ext.QOCOSolver(n, m, k, P, c, Am, bk, Gm, h, int(data.cones.nonneg), len(q), q, st)
+        solver = ext.QOCOSolver(n, m, k, P, c, Am, b[:k].copy(), Gm, b[k:].copy(), int(data.cones.nonneg), len(q),
+                                q, st)
         entry = [solver, Ai, Ap, Gi, Gp, vectors]
     solver.solve()
     wall = time.perf_counter() - t0
@@ -143,9 +143,13 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     code = int(res.status)
     raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
     status = _STATUS.get(raw, "error")
-    if reuse and status == "optimal":
-        entry[5] = vectors
-        CACHE.keep(key, entry)
+    if reuse:
+        if status != "optimal":
+            CACHE.drop(key)  # a failed solve is not kept
+        elif reused:
+            entry[5] = vectors
+        else:
+            CACHE.keep(key, entry)
     return Solution(NAME, status, raw, x, float(res.obj) + data.offset, int(res.iters),
                     0.0 if reused else float(res.setup_time_sec), float(res.solve_time_sec), wall, y=y, s=s,
                     message="; ".join(notes + (["reused solver"] if reused else [])))

@@ -31,6 +31,19 @@ class SolverCache:
         """Remove and return the entry for ``key`` (None if there is none): a taken solver is in use."""
         return self._entries().pop(key, None)
 
+    def get(self, key: Hashable):
+        """The entry for ``key`` (None if there is none), made the most recent; it stays cached, so the
+        caller must :meth:`drop` it if the solve fails. Only for single-threaded use of the entry (the
+        cache is per thread)."""
+        entries = self._entries()
+        entry = entries.get(key)
+        if entry is not None:
+            entries.move_to_end(key)
+        return entry
+
+    def drop(self, key: Hashable) -> None:
+        self._entries().pop(key, None)
+
     def keep(self, key: Hashable, entry: object) -> None:
         """Store ``entry`` as the most recent, evicting the least recent beyond ``size``."""
         entries = self._entries()

@@ -24,7 +24,8 @@ def _split_structure(shape: tuple[int, int], k: int, dtype: str, indptr: bytes, 
     n = shape[1]
     col = np.repeat(np.arange(n), np.diff(ip))
     top = ix < k
-    out = [(top, ~top)]
+    # positions rather than masks: np.take by index is several times cheaper than a boolean gather
+    out = [(np.flatnonzero(top), np.flatnonzero(~top))]
     for mask, shift in ((top, 0), (~top, k)):
         counts = np.bincount(col[mask], minlength=n)
         ptr, idx = np.concatenate([[0], np.cumsum(counts)]).astype(out_dtype), (ix[mask] - shift).astype(out_dtype)
@@ -47,7 +48,7 @@ def split_arrays(A: sp.csc_matrix, k: int, index_dtype: type = np.int64, structu
         masks, top_arrays, bottom_arrays = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
                                                             indices.tobytes(), np.dtype(index_dtype).str)
     (top, bottom), (ip_t, ix_t), (ip_b, ix_b) = masks, top_arrays, bottom_arrays
-    return (A.data[top], ix_t, ip_t), (A.data[bottom], ix_b, ip_b)
+    return (A.data.take(top), ix_t, ip_t), (A.data.take(bottom), ix_b, ip_b)
 
 
 _BY_STRUCTURE: dict[tuple[int, int, str], tuple[object, tuple]] = {}
