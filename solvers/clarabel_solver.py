@@ -18,7 +18,7 @@ from formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options
-from .reuse import SolverCache
+from .reuse import MAX_NNZ, SolverCache
 
 NAME = "clarabel"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
@@ -121,7 +121,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
 
     t0 = time.perf_counter()
     P, c, b = p_upper(data), np.asarray(data.c, dtype=float), np.asarray(data.b, dtype=float)
-    reuse = _reusable(settings)
+    reuse = _reusable(settings) and data.A.nnz <= MAX_NNZ
     key = solver = None
     if reuse:
         A = data.A

@@ -18,7 +18,8 @@ solver object updated to new data returns the same bits as a fresh one (tested o
 ``tests/test_backends.py``). With Ruiz equilibration switched on (option ``ruiz_iters > 0``) the first
 data's scaling would persist and the answers move, so no solver is reused then. Each thread keeps its
 last 8 solvers (:data:`CACHE`, see :mod:`solvers.reuse`), keyed by sparsity structure, dimensions and
-options; a failed solve drops its solver. A reused solve runs no setup, so it reports ``setup_s = 0``.
+options; a failed solve drops its solver, and problems above :data:`solvers.reuse.MAX_NNZ` non-zeros
+are not kept. A reused solve runs no setup, so it reports ``setup_s = 0``.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options
-from .reuse import SolverCache
+from .reuse import MAX_NNZ, SolverCache
 from .row_split import split_arrays
 
 NAME = "qoco"
@@ -111,7 +112,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
            _options_key(opts), bool(settings.verbose))
     # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
     # answer (by up to 4e-5 in x, measured): no reuse then.
-    reuse = settings.reuse and not opts.get("ruiz_iters")
+    reuse = settings.reuse and not opts.get("ruiz_iters") and A.nnz <= MAX_NNZ
     entry = CACHE.get(key) if reuse else None
     reused = entry is not None
     vectors = c.tobytes() + b.tobytes()

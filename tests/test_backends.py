@@ -479,3 +479,15 @@ def test_clarabel_reuses_only_without_equilibration() -> None:
         reused += "reused" in sol.message
         assert np.array_equal(sol.z, fresh[i]), i
     assert reused >= 2 * len(items) - 3  # one fresh solver per structure (dq, kron, QP)
+
+
+@pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
+def test_large_problems_are_not_kept(monkeypatch) -> None:
+    from solvers import qoco_solver
+
+    data = socp("dq", 1)
+    monkeypatch.setattr(qoco_solver, "MAX_NNZ", data.A.nnz - 1)
+    qoco_solver.clear_cache()
+    for _ in range(2):
+        assert "reused" not in solvers.solve(data, "qoco", Settings()).message
+    assert len(qoco_solver.CACHE) == 0
