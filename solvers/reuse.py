@@ -13,7 +13,6 @@ import threading
 from collections import OrderedDict
 from collections.abc import Hashable
 
-
 #: Largest problem (non-zeros of A) whose solver is kept: reuse pays where setup is a real share of a
 #: small solve, and a kept solver of a large problem would hold tens of MB per entry for little gain.
 MAX_NNZ = 200_000
