@@ -121,7 +121,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
 
     t0 = time.perf_counter()
     P, c, b = p_upper(data), np.asarray(data.c, dtype=float), np.asarray(data.b, dtype=float)
-    reuse = _reusable(settings) and data.A.nnz <= MAX_NNZ
+    reuse = _reusable(settings) and len(data.A.indices) <= MAX_NNZ
     key = solver = None
     if reuse:
         A = data.A

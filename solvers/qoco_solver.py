@@ -112,7 +112,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
            _options_key(opts), bool(settings.verbose))
     # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
     # answer (by up to 4e-5 in x, measured): no reuse then.
-    reuse = settings.reuse and not opts.get("ruiz_iters") and A.nnz <= MAX_NNZ
+    reuse = settings.reuse and not opts.get("ruiz_iters") and len(A.indices) <= MAX_NNZ
     entry = CACHE.get(key) if reuse else None
     reused = entry is not None
     vectors = c.tobytes() + b.tobytes()

@@ -24,8 +24,9 @@ def _split_structure(shape: tuple[int, int], k: int, dtype: str, indptr: bytes, 
     n = shape[1]
     col = np.repeat(np.arange(n), np.diff(ip))
     top = ix < k
-    # positions rather than masks: np.take by index is several times cheaper than a boolean gather
-    out = [(np.flatnonzero(top), np.flatnonzero(~top))]
+    # one gather of the values in (top rows, other rows) order, then two slices: np.take by position is
+    # several times cheaper than two boolean gathers
+    out = [(np.concatenate([np.flatnonzero(top), np.flatnonzero(~top)]), int(np.count_nonzero(top)))]
     for mask, shift in ((top, 0), (~top, k)):
         counts = np.bincount(col[mask], minlength=n)
         ptr, idx = np.concatenate([[0], np.cumsum(counts)]).astype(out_dtype), (ix[mask] - shift).astype(out_dtype)
@@ -47,8 +48,9 @@ def split_arrays(A: sp.csc_matrix, k: int, index_dtype: type = np.int64, structu
         indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
         masks, top_arrays, bottom_arrays = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
                                                             indices.tobytes(), np.dtype(index_dtype).str)
-    (top, bottom), (ip_t, ix_t), (ip_b, ix_b) = masks, top_arrays, bottom_arrays
-    return (A.data.take(top), ix_t, ip_t), (A.data.take(bottom), ix_b, ip_b)
+    (order, n_top), (ip_t, ix_t), (ip_b, ix_b) = masks, top_arrays, bottom_arrays
+    vals = A.data.take(order)
+    return (vals[:n_top], ix_t, ip_t), (vals[n_top:], ix_b, ip_b)
 
 
 _BY_STRUCTURE: dict[tuple[int, int, str], tuple[object, tuple]] = {}

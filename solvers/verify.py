@@ -91,7 +91,9 @@ def _soc_distance(blk: np.ndarray) -> np.ndarray:
     polar = nx <= -t  # in −K*: projection 0; neither: onto the boundary
     a = 0.5 * (t + nx)
     proj_t = np.where(inside, t, np.where(polar, 0.0, a))
-    scale = np.where(inside, 1.0, np.where(polar, 0.0, np.divide(a, nx, out=np.zeros_like(a), where=nx > 0)))
+    with np.errstate(invalid="ignore"):  # inf/inf from a diverged solver: the check fails on it anyway
+        ratio = np.divide(a, nx, out=np.zeros_like(a), where=nx > 0)
+    scale = np.where(inside, 1.0, np.where(polar, 0.0, ratio))
     out = np.empty_like(blk)
     out[:, 0] = t - proj_t
     out[:, 1:] = x * (1.0 - scale)[:, None]
