@@ -36,7 +36,7 @@ from formulations.cone import ConeData
 from .base import Settings, Solution, dist_version
 from .profiles import native_options
 from .reuse import MAX_NNZ, SolverCache
-from .row_split import split_arrays
+from .row_split import split_plan
 
 NAME = "qoco"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
@@ -94,46 +94,55 @@ def _settings(ext, opts: dict[str, object], verbose: bool):
     return st
 
 
+def _reuse_key(data: ConeData, A: sp.csc_matrix, Pu: sp.csc_matrix | None, opts: dict[str, object],
+               verbose: bool) -> tuple:
+    """What makes two solves interchangeable for one kept solver: A's sparsity (``ConeData.structure``
+    where the data carry it, else A's index arrays), the cone split, P's sparsity, options, verbosity."""
+    cones = data.cones
+    shape = data.structure if data.structure is not None else (A.shape, A.indices.tobytes(), A.indptr.tobytes())
+    p_shape = None if Pu is None else (Pu.indices.tobytes(), Pu.indptr.tobytes())
+    soc = cones.soc if data.structure is None else None  # implied by the structure
+    return shape, cones.zero, cones.nonneg, soc, p_shape, _options_key(opts), bool(verbose)
+
+
 def solve(data: ConeData, settings: Settings) -> Solution:
     ext, codes = _ext()
     t0 = time.perf_counter()
     k = data.cones.zero
     A = data.A if data.A.has_sorted_indices else data.A.sorted_indices()
     m, n = A.shape[0] - k, A.shape[1]
-    (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k, np.int32, data.structure)
     c = np.ascontiguousarray(data.c, dtype=float)
     b = np.ascontiguousarray(data.b, dtype=float)
     opts, notes = native_options(NAME, settings)
     Pu = sp.triu(data.P, format="csc") if data.P is not None else None
-    # The split's index arrays are cached per structure (same objects for the same structure); the entry
-    # holds them, so their ids identify the structure for as long as the entry lives.
-    key = (n, m, k, int(data.cones.nonneg), data.cones.soc, id(Ai), id(Ap), id(Gi), id(Gp),
-           None if Pu is None else (Pu.indices.tobytes(), Pu.indptr.tobytes()),
-           _options_key(opts), bool(settings.verbose))
     # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
     # answer (by up to 4e-5 in x, measured): no reuse then.
     reuse = settings.reuse and not opts.get("ruiz_iters") and len(A.indices) <= MAX_NNZ
+    key = _reuse_key(data, A, Pu, opts, settings.verbose) if reuse else None
     entry = CACHE.get(key) if reuse else None
     reused = entry is not None
     vectors = c.tobytes() + b.tobytes()
-    if reused:
-        solver = entry[0]
-        solver.update_matrix_data(None if Pu is None else Pu.data.astype(float), Ad if k else None,
-                                  Gd if m else None)
-        if vectors != entry[5]:  # c and b are often the same from one problem to the next (L∞: always)
+    if reused:  # the hot path: the kept solver takes the new values
+        solver, (order, n_top) = entry[0], entry[1]
+        vals = A.data.take(order)
+        solver.update_matrix_data(None if Pu is None else Pu.data.astype(float), vals[:n_top] if k else None,
+                                  vals[n_top:] if m else None)
+        if vectors != entry[2]:  # c and b are often the same from one problem to the next (L∞: always)
             solver.update_vector_data(c, b[:k].copy() if k else None, b[k:].copy() if m else None)
     else:
+        plan, (Ap, Ai), (Gp, Gi) = split_plan(A, k, np.int32, data.structure)
+        vals = A.data.take(plan[0])
         st = _settings(ext, opts, settings.verbose)
         if Pu is not None:
             P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
         else:
             P = ext.CSC(None)
-        Am = _csc(ext, Ad, Ai, Ap, (k, n)) if k else ext.CSC(None)
-        Gm = _csc(ext, Gd, Gi, Gp, (m, n)) if m else ext.CSC(None)
+        Am = _csc(ext, vals[:plan[1]], Ai, Ap, (k, n)) if k else ext.CSC(None)
+        Gm = _csc(ext, vals[plan[1]:], Gi, Gp, (m, n)) if m else ext.CSC(None)
         q = np.asarray(data.cones.soc, dtype=np.int32)
         solver = ext.QOCOSolver(n, m, k, P, c, Am, b[:k].copy(), Gm, b[k:].copy(), int(data.cones.nonneg), len(q),
                                 q, st)
-        entry = [solver, Ai, Ap, Gi, Gp, vectors]
+        entry = [solver, plan, vectors]
     solver.solve()
     wall = time.perf_counter() - t0
     res = solver.solution
@@ -148,7 +157,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
         if status != "optimal":
             CACHE.drop(key)  # a failed solve is not kept
         elif reused:
-            entry[5] = vectors
+            entry[2] = vectors
         else:
             CACHE.keep(key, entry)
     return Solution(NAME, status, raw, x, float(res.obj) + data.offset, int(res.iters),

@@ -35,20 +35,26 @@ def _split_structure(shape: tuple[int, int], k: int, dtype: str, indptr: bytes, 
     return tuple(out)
 
 
+def split_plan(A: sp.csc_matrix, k: int, index_dtype: type = np.int64, structure: object | None = None
+               ) -> tuple[tuple[np.ndarray, int], tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """The cached split of A's structure at row k: ``((order, n_top), (indptr_top, indices_top),
+    (indptr_rest, indices_rest))``, where ``A.data.take(order)`` lists the values of rows < k (the first
+    ``n_top``) and then those of the other rows, each in CSC order. Index arrays are in ``index_dtype``
+    (ECOS takes int64, QOCO int32) and read-only. ``structure`` (``ConeData.structure``) identifies A's
+    sparsity without hashing its index arrays."""
+    if structure is not None:
+        return _split_of(structure, k, np.dtype(index_dtype).str, A)
+    indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
+    return _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(), indices.tobytes(),
+                            np.dtype(index_dtype).str)
+
+
 def split_arrays(A: sp.csc_matrix, k: int, index_dtype: type = np.int64, structure: object | None = None
                  ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]:
-    """CSC arrays (data, indices, indptr) of rows < k and of rows ≥ k, by one vectorised mask: no
-    densification, no re-sorting (filtering keeps each column's row order), O(nnz); the index structure
-    (in ``index_dtype``: ECOS takes int64, QOCO int32) is cached per sparsity, so a repeated shape only
-    gathers values. ``structure`` (``ConeData.structure``) identifies A's sparsity without hashing its
-    index arrays; the same structure then always gives the same (read-only) index arrays."""
-    if structure is not None:
-        masks, top_arrays, bottom_arrays = _split_of(structure, k, np.dtype(index_dtype).str, A)
-    else:
-        indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
-        masks, top_arrays, bottom_arrays = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
-                                                            indices.tobytes(), np.dtype(index_dtype).str)
-    (order, n_top), (ip_t, ix_t), (ip_b, ix_b) = masks, top_arrays, bottom_arrays
+    """CSC arrays (data, indices, indptr) of rows < k and of rows ≥ k, by one vectorised gather: no
+    densification, no re-sorting (filtering keeps each column's row order), O(nnz); the index structure is
+    cached per sparsity (:func:`split_plan`), so a repeated shape only gathers values."""
+    (order, n_top), (ip_t, ix_t), (ip_b, ix_b) = split_plan(A, k, index_dtype, structure)
     vals = A.data.take(order)
     return (vals[:n_top], ix_t, ip_t), (vals[n_top:], ix_b, ip_b)
 
