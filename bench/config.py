@@ -183,6 +183,13 @@ class _Ctx:
         raise HandEyeError(f"{self.path}: {where}: {msg}" if where else f"{self.path}: {msg}")
 
 
+def _skip_or_fail(ctx: _Ctx, where: str, skip: bool, skipped: list[str], note: str, error: str) -> None:
+    """An unavailable method or solver: noted in ``skipped`` with ``skip_unavailable``, else an error."""
+    if not skip:
+        ctx.fail(where, f"{error}; set skip_unavailable = true to skip it")
+    skipped.append(note)
+
+
 def resolve_config_path(name: str | os.PathLike) -> Path:
     """A config path, or the name of a built-in config (``paper``, ``quick``)."""
     p = Path(name)
@@ -370,11 +377,10 @@ def _study(ctx: _Ctx, where: str, name: str, st: dict, scenarios: dict, repeats:
         if m not in METHODS:
             ctx.fail(f"{where}.methods", f"unknown method {m!r} (known: {', '.join(METHODS)})")
         if not METHODS[m].available():
-            if skip:
-                skipped.append(f"study {name!r}: method {m!r} unavailable (missing optional dependency)")
-                continue
-            ctx.fail(f"{where}.methods", f"method {m!r} is not available here (missing optional dependency); "
-                                         "set skip_unavailable = true to skip it")
+            _skip_or_fail(ctx, f"{where}.methods", skip, skipped,
+                          f"study {name!r}: method {m!r} unavailable (missing optional dependency)",
+                          f"method {m!r} is not available here (missing optional dependency)")
+            continue
         kept_methods.append(m)
     if len(set(methods)) != len(methods):
         ctx.fail(f"{where}.methods", "duplicate method")
@@ -389,11 +395,9 @@ def _study(ctx: _Ctx, where: str, name: str, st: dict, scenarios: dict, repeats:
                 known = ", ".join(_solver_registry())
                 ctx.fail(f"{where}.solvers", f"unknown solver {s!r} (known: {known})")
             if not solver_pkg.is_available(s):
-                if skip:
-                    skipped.append(f"study {name!r}: solver {s!r} not installed")
-                    continue
-                ctx.fail(f"{where}.solvers", f"solver {s!r} is not installed; set skip_unavailable = true to "
-                                             "skip it")
+                _skip_or_fail(ctx, f"{where}.solvers", skip, skipped, f"study {name!r}: solver {s!r} not installed",
+                              f"solver {s!r} is not installed")
+                continue
             kept.append(s)
         solv = tuple(kept)
     profiles = _str_list(ctx, f"{where}.profiles", st.get("profiles", ["default"]))

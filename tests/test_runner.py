@@ -20,7 +20,7 @@ from bench.config import load_config
 from bench.runner import run
 from bench.store import ACCURACY_COLUMNS, load_runs, load_tasks
 
-REPO = Path(__file__).resolve().parents[1]
+from .conftest import REPO
 
 MATRIX = """
 [run]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import re
 import sqlite3
-from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -16,7 +15,8 @@ from bench.store import ACCURACY_COLUMNS, RUN_COLUMNS, TASK_COLUMNS, Store, load
 from bench.tasks import expand, failure_record
 from formulations.errors import HandEyeError
 
-REPO = Path(__file__).resolve().parents[1]
+from .conftest import REPO
+
 CONFIG = """
 [run]
 seed = 3

@@ -6,11 +6,11 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+from .conftest import REPO
+
 KEYS = ("wall_median_s", "wall_p10_s", "wall_p90_s", "solver_median_s", "build_median_s", "repeats", "method",
         "solver", "motions")
 
