@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -70,6 +71,19 @@ class Settings:
     def __post_init__(self) -> None:
         if self.profile not in PROFILES:
             raise ValueError(f"unknown settings profile {self.profile!r}: use one of {sorted(PROFILES)}")
+
+    @cached_property
+    def cache_key(self) -> tuple | None:
+        """A hashable key of everything that decides a solver's options (profile, limits, verbosity,
+        options; not ``reuse``), or None when an option value is unhashable. Keys the per-settings caches
+        of the backends (option tables, Clarabel settings objects, kept solvers); computed once per
+        Settings (they are frozen, their options not to be changed)."""
+        key = (self.profile, self.time_limit, self.max_iter, self.verbose, tuple(self.options.items()))
+        try:
+            hash(key)
+        except TypeError:
+            return None
+        return key
 
     @property
     def tolerance(self) -> Tolerance | None:

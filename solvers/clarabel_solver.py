@@ -18,7 +18,7 @@ from formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options
-from .reuse import MAX_NNZ, SolverCache
+from .reuse import MAX_NNZ, SolverCache, structure_key
 
 NAME = "clarabel"
 PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
@@ -48,11 +48,8 @@ def make_settings(settings: Settings):
     Cached per distinct ``Settings`` (Clarabel copies them into each solver), since building the settings
     object costs about as much as a small solve's setup.
     """
-    try:
-        key = (settings.profile, settings.time_limit, settings.verbose, getattr(settings, "max_iter", None),
-               tuple(sorted(settings.options.items())))
-        hash(key)
-    except TypeError:  # unhashable option values: build afresh
+    key = settings.cache_key
+    if key is None:  # unhashable option values: build afresh
         return _build_settings(settings)
     if key not in _SETTINGS:
         if len(_SETTINGS) > 32:
@@ -113,7 +110,8 @@ def _reusable(settings: Settings) -> bool:
     # Clarabel's update keeps the equilibration it computed from the first data, which moved answers by
     # up to 3.4e-6 depending on the order of the data (measured); with ``equilibrate_enable = False`` an
     # updated solver gives the bits of a fresh one (tested). Reuse is therefore opt-in through that option.
-    return settings.reuse and settings.options.get("equilibrate_enable", True) is False
+    return (settings.reuse and settings.options.get("equilibrate_enable", True) is False
+            and settings.cache_key is not None)
 
 
 def solve(data: ConeData, settings: Settings) -> Solution:
@@ -122,12 +120,8 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     t0 = time.perf_counter()
     P, c, b = p_upper(data), np.asarray(data.c, dtype=float), np.asarray(data.b, dtype=float)
     reuse = _reusable(settings) and len(data.A.indices) <= MAX_NNZ
-    key = solver = None
-    if reuse:
-        A = data.A
-        key = (A.shape, A.indices.tobytes(), A.indptr.tobytes(), P.indices.tobytes(), P.indptr.tobytes(),
-               data.cones, id(make_settings(settings)))
-        solver = CACHE.take(key)
+    key = (structure_key(data, data.A, P), settings.cache_key) if reuse else None
+    solver = CACHE.get(key) if reuse else None
     reused = solver is not None
     if reused:
         solver.update(P=P, q=c, A=data.A, b=b) if data.P is not None else solver.update(q=c, A=data.A, b=b)
@@ -144,6 +138,9 @@ def solve(data: ConeData, settings: Settings) -> Solution:
         NAME, status, raw, np.array(sol.x), float(sol.obj_val) + data.offset, int(sol.iterations),
         float(setup) if setup is not None else t1 - t0, float(sol.solve_time), wall,
         y=np.array(sol.z), s=np.array(sol.s), message="reused solver" if reused else "")
-    if reuse and status == "optimal" and solver.is_data_update_allowed():
-        CACHE.keep(key, solver)
+    if reuse:
+        if status != "optimal" or not solver.is_data_update_allowed():
+            CACHE.drop(key)  # a failed solve is not kept
+        elif not reused:
+            CACHE.keep(key, solver)
     return out

@@ -90,12 +90,11 @@ def native_options(solver: str, settings: Settings) -> tuple[dict[str, object], 
 
     Memoised per (solver, profile, limits, verbosity, options), since every solve asks; the caller gets
     its own copies to change."""
-    try:
-        key = (solver, settings.profile, settings.time_limit, settings.max_iter, settings.verbose,
-               tuple(settings.options.items()))
-        hit = _MEMO.get(key)
-    except TypeError:  # unhashable option values
+    skey = settings.cache_key
+    if skey is None:  # unhashable option values
         return _native_options(solver, settings)
+    key = (solver, skey)
+    hit = _MEMO.get(key)
     if hit is None:
         if len(_MEMO) >= 256:
             _MEMO.clear()

@@ -35,7 +35,7 @@ from formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options
-from .reuse import MAX_NNZ, SolverCache
+from .reuse import MAX_NNZ, SolverCache, structure_key
 from .row_split import split_plan
 
 NAME = "qoco"
@@ -73,16 +73,6 @@ def clear_cache() -> None:
     CACHE.clear()
 
 
-def _options_key(opts: dict[str, object]) -> tuple:
-    # native_options builds the dict in a fixed order, so its items are a key as they are
-    items = tuple(opts.items())
-    try:
-        hash(items)
-    except TypeError:
-        return tuple((k, repr(v)) for k, v in items)
-    return items
-
-
 def _settings(ext, opts: dict[str, object], verbose: bool):
     st = ext.QOCOSettings()
     ext.set_default_settings(st)
@@ -92,17 +82,6 @@ def _settings(ext, opts: dict[str, object], verbose: bool):
             raise AttributeError(f"QOCO has no setting {key!r}")
         setattr(st, key, value)
     return st
-
-
-def _reuse_key(data: ConeData, A: sp.csc_matrix, Pu: sp.csc_matrix | None, opts: dict[str, object],
-               verbose: bool) -> tuple:
-    """What makes two solves interchangeable for one kept solver: A's sparsity (``ConeData.structure``
-    where the data carry it, else A's index arrays), the cone split, P's sparsity, options, verbosity."""
-    cones = data.cones
-    shape = data.structure if data.structure is not None else (A.shape, A.indices.tobytes(), A.indptr.tobytes())
-    p_shape = None if Pu is None else (Pu.indices.tobytes(), Pu.indptr.tobytes())
-    soc = cones.soc if data.structure is None else None  # implied by the structure
-    return shape, cones.zero, cones.nonneg, soc, p_shape, _options_key(opts), bool(verbose)
 
 
 def solve(data: ConeData, settings: Settings) -> Solution:
@@ -117,8 +96,9 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     Pu = sp.triu(data.P, format="csc") if data.P is not None else None
     # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
     # answer (by up to 4e-5 in x, measured): no reuse then.
-    reuse = settings.reuse and not opts.get("ruiz_iters") and len(A.indices) <= MAX_NNZ
-    key = _reuse_key(data, A, Pu, opts, settings.verbose) if reuse else None
+    skey = settings.cache_key
+    reuse = settings.reuse and skey is not None and not opts.get("ruiz_iters") and len(A.indices) <= MAX_NNZ
+    key = (structure_key(data, A, Pu), skey) if reuse else None
     entry = CACHE.get(key) if reuse else None
     reused = entry is not None
     vectors = c.tobytes() + b.tobytes()

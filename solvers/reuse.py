@@ -12,10 +12,28 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Hashable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
+
+    from formulations.cone import ConeData
 
 #: Largest problem (non-zeros of A) whose solver is kept: reuse pays where setup is a real share of a
 #: small solve, and a kept solver of a large problem would hold tens of MB per entry for little gain.
 MAX_NNZ = 200_000
+
+
+def structure_key(data: ConeData, A: sp.csc_matrix, P: sp.csc_matrix | None) -> tuple:
+    """What makes two problems interchangeable for one kept solver, apart from settings: A's sparsity
+    (``ConeData.structure`` where the data carry it, else A's shape and index arrays), the cone sizes, and
+    the sparsity of P as the backend passes it (None for LP/SOCP)."""
+    cones = data.cones
+    if data.structure is not None:  # it fixes A's shape and the SOC sizes; not how its k rows split
+        shape: object = (data.structure, cones.zero, cones.nonneg)
+    else:
+        shape = (A.shape, A.indices.tobytes(), A.indptr.tobytes(), cones)
+    return shape, None if P is None else (P.indices.tobytes(), P.indptr.tobytes())
 
 
 class SolverCache:
@@ -30,10 +48,6 @@ class SolverCache:
         if entries is None:
             entries = self._local.entries = OrderedDict()
         return entries
-
-    def take(self, key: Hashable):
-        """Remove and return the entry for ``key`` (None if there is none): a taken solver is in use."""
-        return self._entries().pop(key, None)
 
     def get(self, key: Hashable):
         """The entry for ``key`` (None if there is none), made the most recent; it stays cached, so the

@@ -1,7 +1,7 @@
 """Split canonical cone data's A at row k into its zero-cone rows and the rest, as two CSC matrices.
 
 ECOS and QOCO take equalities ``A x = b`` and cone rows ``G x + s = h`` as separate matrices; the
-canonical form (:mod:`formulations.cone`) stacks them. The split is one vectorised row mask over CSC (no
+canonical form (:mod:`formulations.cone`) stacks them. The split is one vectorised gather over CSC (no
 densification, no re-sorting: filtering keeps each column's row order); its index structure is cached per
 sparsity structure, so repeated solves of one shape only gather values.
 """
@@ -59,27 +59,17 @@ def split_arrays(A: sp.csc_matrix, k: int, index_dtype: type = np.int64, structu
     return (vals[:n_top], ix_t, ip_t), (vals[n_top:], ix_b, ip_b)
 
 
-_BY_STRUCTURE: dict[tuple[int, int, str], tuple[object, tuple]] = {}
+_BY_STRUCTURE: dict[tuple[object, int, str], tuple] = {}
 
 
 def _split_of(structure: object, k: int, out_dtype: str, A: sp.csc_matrix) -> tuple:
-    # keyed by the structure object's id; the entry holds the object, so the id cannot be reused meanwhile
-    key = (id(structure), k, out_dtype)
+    # the structure object hashes by identity, and the dict holds it, so a key cannot outlive its object
+    key = (structure, k, out_dtype)
     hit = _BY_STRUCTURE.get(key)
     if hit is None:
         if len(_BY_STRUCTURE) >= 64:
             _BY_STRUCTURE.clear()
         indptr, indices = A.indptr, A.indices.astype(A.indptr.dtype, copy=False)
-        hit = _BY_STRUCTURE[key] = (structure, _split_structure(
-            A.shape, k, indptr.dtype.str, indptr.tobytes(), indices.tobytes(), out_dtype))
-    return hit[1]
-
-
-def split_rows(A: sp.csc_matrix, k: int) -> tuple[sp.csc_matrix, sp.csc_matrix]:
-    """:func:`split_arrays` as two scipy CSC matrices."""
-    parts = []
-    for (d, ix, ip), rows in zip(split_arrays(A, k), (k, A.shape[0] - k), strict=True):
-        M = sp.csc_matrix((d, ix, ip), shape=(rows, A.shape[1]))
-        M.has_sorted_indices = True
-        parts.append(M)
-    return parts[0], parts[1]
+        hit = _BY_STRUCTURE[key] = _split_structure(A.shape, k, indptr.dtype.str, indptr.tobytes(),
+                                                    indices.tobytes(), out_dtype)
+    return hit
