@@ -11,15 +11,17 @@ The Python package's ``QOCO.setup`` converts every matrix with ``astype`` and re
 of P (about 0.1 ms at N = 10, a third of the solve); this module hands QOCO's extension the CSC arrays
 directly, with the row split's index structure cached per shape (:mod:`solvers.row_split`).
 
-Reuse (``Settings.reuse``, on by default): QOCO can take new matrix values and vectors on a fixed
-structure (``update_matrix_data`` / ``update_vector_data``). With its default ``ruiz_iters = 0`` it keeps
-no data-dependent scaling between solves and starts every solve from its own initial point, so a
-solver object updated to new data returns the same bits as a fresh one (tested over random orders in
-``tests/test_backends.py``). With Ruiz equilibration switched on (option ``ruiz_iters > 0``) the first
-data's scaling would persist and the answers move, so no solver is reused then. Each thread keeps its
-last 8 solvers (:data:`CACHE`, see :mod:`solvers.reuse`), keyed by sparsity structure, dimensions and
-options; a failed solve drops its solver, and problems above :data:`solvers.reuse.MAX_NNZ` non-zeros
-are not kept. A reused solve runs no setup, so it reports ``setup_s = 0``.
+Reuse (``Settings.reuse``, on by default, LP and SOCP): QOCO can take new matrix values and vectors on a
+fixed structure (``update_matrix_data`` / ``update_vector_data``). With its default ``ruiz_iters = 0`` it
+keeps no data-dependent scaling between solves and starts every solve from its own initial point, so a
+solver object updated to new data returns the same bits (answer, duals, iterations) as a fresh one
+(tested over random orders in ``tests/test_backends.py``). No solver is reused with Ruiz equilibration
+on (option ``ruiz_iters > 0``: the first data's scaling would persist and the answers move), nor for
+problems with a P (the L2 QPs: an updated solver's iteration count could differ from a fresh one's, same
+answer, different record). Each thread keeps its last 8 solvers (:data:`CACHE`, see
+:mod:`solvers.reuse`), keyed by sparsity structure, dimensions and options; a failed solve drops its
+solver, and problems above :data:`solvers.reuse.MAX_NNZ` non-zeros are not kept. A reused solve runs no
+setup, so it reports ``setup_s = 0``.
 """
 
 from __future__ import annotations
@@ -97,7 +99,10 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
     # answer (by up to 4e-5 in x, measured): no reuse then.
     skey = settings.cache_key
-    reuse = settings.reuse and skey is not None and not opts.get("ruiz_iters") and len(A.indices) <= MAX_NNZ
+    # QPs are not reused: an updated QOCO solver reported 1 iteration where a fresh one reported 0 on 42
+    # of 96 L2 problems at ``high`` (same x and duals, but a different record), measured.
+    reuse = (settings.reuse and skey is not None and not opts.get("ruiz_iters") and data.P is None
+             and len(A.indices) <= MAX_NNZ)
     key = (structure_key(data, A, Pu), skey) if reuse else None
     entry = CACHE.get(key) if reuse else None
     reused = entry is not None

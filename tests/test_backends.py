@@ -419,23 +419,30 @@ def test_native_backends_are_bit_reproducible_across_processes() -> None:
 @pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
 @pytest.mark.parametrize("form", FORMS)
 def test_qoco_reuse_gives_the_bits_of_a_fresh_solve(form: str) -> None:
-    """A QOCO solver updated to new data on the same structure returns exactly what a fresh solver does,
-    in any order of the data (SOCPs at four noise levels, then the L2 QPs), and really is reused."""
+    """A QOCO solver updated to new data on the same structure returns exactly what a fresh solver does
+    (answer, duals, iterations), in any order of the data (SOCPs at four noise levels and three profiles),
+    and really is reused; the L2 QPs are never reused (their iteration counts differed when they were)."""
     from solvers import qoco_solver
 
-    items = [linf_socp(FORMULATIONS[form](synthetic_motions(10, s, s, seed=seed).motions))
+    socps = [linf_socp(FORMULATIONS[form](synthetic_motions(10, s, s, seed=seed).motions))
              for s in (0.0, 0.001, 0.01, 0.1) for seed in range(3)]
-    items += [l2_qp(FORMULATIONS[form](synthetic_motions(10, 0.01, 0.01, seed=seed).motions)) for seed in range(3)]
-    fresh = [solvers.solve(d, "qoco", Settings(reuse=False)).z for d in items]
+    qps = [l2_qp(FORMULATIONS[form](synthetic_motions(10, s, 0.1 * s, seed=seed).motions))
+           for s in (0.01, 0.05) for seed in range(3)]
+    items = socps + qps
     rng = np.random.default_rng(7)
-    qoco_solver.clear_cache()
-    reused = 0
-    for i in [*rng.permutation(len(items)), *rng.permutation(len(items))]:
-        sol = solvers.solve(items[i], "qoco", Settings())
-        reused += "reused solver" in sol.message
-        assert sol.verified, (i, sol.check)
-        assert np.array_equal(sol.z, fresh[i]), (i, np.abs(sol.z - fresh[i]).max())
-    assert reused >= 2 * len(items) - 2  # one fresh solver per structure (SOCP, QP), then updates
+    for profile in ("default", "high", "low"):
+        fresh = [solvers.solve(d, "qoco", Settings(profile, reuse=False)) for d in items]
+        qoco_solver.clear_cache()
+        reused = 0
+        for i in [*rng.permutation(len(items)), *rng.permutation(len(items))]:
+            sol = solvers.solve(items[i], "qoco", Settings(profile))
+            reused += "reused solver" in sol.message
+            assert ("reused solver" in sol.message) <= (i < len(socps)), i  # QPs: never
+            assert sol.verified, (i, sol.check)
+            assert np.array_equal(sol.z, fresh[i].z), (i, np.abs(sol.z - fresh[i].z).max())
+            assert np.array_equal(sol.y, fresh[i].y), i
+            assert sol.iterations == fresh[i].iterations, (i, sol.iterations, fresh[i].iterations)
+        assert reused >= 2 * len(socps) - 1  # one fresh solver for the SOCP structure, then updates
 
 
 @pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
@@ -472,12 +479,14 @@ def test_clarabel_reuses_only_without_equilibration() -> None:
         assert "reused" not in solvers.solve(d, "clarabel", Settings()).message
     assert len(clarabel_solver.CACHE) == 0
     off = Settings(options={"equilibrate_enable": False})
-    fresh = [solvers.solve(d, "clarabel", Settings(options=off.options, reuse=False)).z for d in items]
+    fresh = [solvers.solve(d, "clarabel", Settings(options=off.options, reuse=False)) for d in items]
     reused = 0
     for i in [*np.random.default_rng(3).permutation(len(items)), *range(len(items))]:
         sol = solvers.solve(items[i], "clarabel", off)
         reused += "reused" in sol.message
-        assert np.array_equal(sol.z, fresh[i]), i
+        assert np.array_equal(sol.z, fresh[i].z), i
+        assert np.array_equal(sol.y, fresh[i].y), i
+        assert sol.iterations == fresh[i].iterations, i
     assert reused >= 2 * len(items) - 3  # one fresh solver per structure (dq, kron, QP)
 
 
