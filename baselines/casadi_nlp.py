@@ -26,12 +26,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.geometry import matrix_from_quat, quat_from_matrix
+from handeye_bench.formulations.motions import Motions
+from handeye_bench.formulations.result import Estimate, failed
 from scipy.spatial.transform import Rotation
-
-from formulations.errors import HandEyeError
-from formulations.geometry import matrix_from_quat, quat_from_matrix
-from formulations.motions import Motions
-from formulations.result import Estimate, failed
 
 DEFAULT_MAX_ITER = 3000
 DEFAULT_TOL = 1e-12  # tight: the exactness tests need 1e-6 on X, the cost near 0 has tiny gradients

@@ -17,13 +17,12 @@ from collections.abc import Callable, Mapping
 from typing import Any, Literal
 
 import numpy as np
+from handeye_bench.formulations import dualquat, kron
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.geometry import matrix_from_quat, project_so3, skew
+from handeye_bench.formulations.motions import Motions
+from handeye_bench.formulations.result import Estimate
 from scipy.spatial.transform import Rotation
-
-from formulations import dualquat, kron
-from formulations.errors import HandEyeError
-from formulations.geometry import matrix_from_quat, project_so3, skew
-from formulations.motions import Motions
-from formulations.result import Estimate
 
 Orientation = Literal["robot", "camera"]
 Solver = Callable[..., tuple[np.ndarray, np.ndarray]]

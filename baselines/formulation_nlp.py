@@ -22,12 +22,11 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-
-from formulations import ENCODERS, FORMULATIONS
-from formulations.blocks import Blocks
-from formulations.errors import HandEyeError
-from formulations.motions import Motions
-from formulations.result import Estimate, failed
+from handeye_bench.formulations import ENCODERS, FORMULATIONS
+from handeye_bench.formulations.blocks import Blocks
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.motions import Motions
+from handeye_bench.formulations.result import Estimate, failed
 
 from .casadi_nlp import IpoptLimits, cached_problem, solve
 

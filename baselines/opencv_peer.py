@@ -20,9 +20,8 @@ from functools import cache
 from typing import Any
 
 import numpy as np
-
-from formulations.motions import Motions
-from formulations.result import Estimate, failed
+from handeye_bench.formulations.motions import Motions
+from handeye_bench.formulations.result import Estimate, failed
 
 METHODS = ("tsai", "park", "horaud", "andreff", "daniilidis")
 

@@ -12,7 +12,7 @@ import importlib
 import sys
 import warnings
 
-from formulations.errors import HandEyeError
+from handeye_bench.formulations.errors import HandEyeError
 
 #: Subcommand modules in display order; adding a command is one module and one entry here.
 COMMANDS = ("calibrate", "solvers", "run", "export", "report", "reproduce", "time")
@@ -22,9 +22,9 @@ def _load_commands() -> list:
     mods = []
     for name in COMMANDS:
         try:
-            mods.append(importlib.import_module(f"bench.commands.{name}"))
+            mods.append(importlib.import_module(f"handeye_bench.bench.commands.{name}"))
         except ModuleNotFoundError as exc:
-            if exc.name != f"bench.commands.{name}":
+            if exc.name != f"handeye_bench.bench.commands.{name}":
                 raise
     return mods
 

@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from formulations.errors import HandEyeError
+from handeye_bench.formulations.errors import HandEyeError
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
@@ -351,9 +351,10 @@ def _dataset(ctx: _Ctx, where: str, name: str, s: dict, cpath: Path) -> Scenario
 
 def _study(ctx: _Ctx, where: str, name: str, st: dict, scenarios: dict, repeats: int, time_limit: float,
            debug: bool, skipped: list[str]) -> Study:
-    import solvers as solver_pkg
-    from bench.methods import METHODS
-    from solvers.base import PROFILES
+    from handeye_bench.bench.methods import METHODS
+    from handeye_bench.solvers.base import PROFILES
+
+    from handeye_bench import solvers as solver_pkg
 
     _keys(ctx, where, st, STUDY_KEYS)
     scen = _str_list(ctx, f"{where}.scenarios", st.get("scenarios", [k for k in scenarios]))
@@ -425,7 +426,7 @@ def _study(ctx: _Ctx, where: str, name: str, st: dict, scenarios: dict, repeats:
 
 def _solver_registry() -> dict:
     """Every backend name: ``solvers.BACKENDS`` plus ``cvxpy-<name>`` for each solver CVXPY has installed."""
-    import solvers as solver_pkg
+    from handeye_bench import solvers as solver_pkg
 
     reg = getattr(solver_pkg, "registry", None)
     try:

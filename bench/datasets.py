@@ -25,10 +25,9 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.geometry import make_transform
 from scipy.spatial.transform import Rotation
-
-from formulations.errors import HandEyeError
-from formulations.geometry import make_transform
 
 FORMATS = ("opencv-yaml", "moveit-json", "csv")
 UNIT_TOL = 1e-6

@@ -14,7 +14,7 @@ from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as dist_version
 from pathlib import Path
 
-from bench.config import source_root
+from handeye_bench.bench.config import source_root
 
 #: Distributions whose versions matter for results or timings.
 PACKAGES = ("numpy", "scipy", "clarabel", "ecos", "scs", "qoco", "cvxpy", "cvxpy-base", "proxsuite", "casadi",
@@ -33,7 +33,7 @@ def _version(dist: str) -> str | None:
 
 def solver_versions() -> dict[str, str | None]:
     """Every registered backend → its version (None when not installed)."""
-    import solvers
+    from handeye_bench import solvers
 
     try:
         names = list(solvers.registry()) if hasattr(solvers, "registry") else list(solvers.BACKENDS)

@@ -12,13 +12,14 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import solvers
-from baselines import registry as baseline_registry
-from formulations import FORMULATIONS, l2_qp, linf_socp
-from formulations.errors import HandEyeError
-from formulations.motions import DEFAULT_MIN_KAPPA, Motions
-from formulations.result import Estimate, failed
-from solvers.base import Settings
+from handeye_bench.baselines import registry as baseline_registry
+from handeye_bench.formulations import FORMULATIONS, l2_qp, linf_socp
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, Motions
+from handeye_bench.formulations.result import Estimate, failed
+from handeye_bench.solvers.base import Settings
+
+from handeye_bench import solvers
 
 FORMULATION_OF = {"kron": "kron", "dq": "dq", "screw": "screw"}
 
@@ -58,11 +59,11 @@ def solve_conic(motions: Motions, formulation: str, form: str, opts: MethodOptio
     solve; ``opts.extra["strategy"] == "active-set"`` solves the L∞ problem by constraint generation.
     """
     if form == "linf" and opts.extra.get("select"):
-        from bench.selection import run_selected
+        from handeye_bench.bench.selection import run_selected
 
         return run_selected(motions, formulation, opts, method)
     if form == "linf" and opts.extra.get("strategy", "monolithic") == "active-set":
-        from bench.strategies import run_active_set
+        from handeye_bench.bench.strategies import run_active_set
 
         return run_active_set(motions, formulation, opts, method)
     if opts.extra.get("strategy", "monolithic") not in ("monolithic", "active-set"):

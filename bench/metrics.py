@@ -18,9 +18,8 @@ translation error (absolute in mm for data in metres, and relative to ‖t_Ai‖
 from __future__ import annotations
 
 import numpy as np
-
-from formulations.geometry import geodesic_deg, invert_transform, make_transform
-from formulations.motions import Motions
+from handeye_bench.formulations.geometry import geodesic_deg, invert_transform, make_transform
+from handeye_bench.formulations.motions import Motions
 
 
 def rotation_error_fro(R_est: np.ndarray, R_true: np.ndarray) -> float:

@@ -36,9 +36,9 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from bench.config import Config
-from bench.env_info import THREAD_VARS
-from formulations.errors import HandEyeError
+from handeye_bench.bench.config import Config
+from handeye_bench.bench.env_info import THREAD_VARS
+from handeye_bench.formulations.errors import HandEyeError
 
 MAX_BATCH = 50
 #: Seconds a fresh worker may take to import everything and announce its first task.
@@ -55,7 +55,7 @@ def pin_threads() -> None:
 def _context():
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["bench.tasks", "bench.methods", "bench.metrics", "bench.store"])
+        ctx.set_forkserver_preload([f"handeye_bench.bench.{m}" for m in ("tasks", "methods", "metrics", "store")])
         return ctx
     return mp.get_context("spawn")
 
@@ -92,7 +92,7 @@ def _worker_main(conn) -> None:
         threadpool_limits(1)
     except Exception:  # noqa: BLE001
         pass
-    from bench import tasks as T
+    from handeye_bench.bench import tasks as T
 
     name = T.worker_name()
     while True:
@@ -179,7 +179,7 @@ class Slot:
 
     def _read(self, records: list[dict]) -> bool:
         """Handle every available message; False when the pipe broke (worker gone)."""
-        from bench.tasks import utcnow
+        from handeye_bench.bench.tasks import utcnow
 
         while self.busy:
             try:
@@ -224,7 +224,7 @@ class Slot:
         return rest
 
     def _died(self) -> dict:
-        from bench.tasks import failure_record
+        from handeye_bench.bench.tasks import failure_record
 
         self.proc.join(timeout=5)
         why = _signal_name(self.proc.exitcode)
@@ -238,7 +238,7 @@ class Slot:
 
     def kill_expired(self) -> tuple[list[dict], list]:
         """Kill the worker past its deadline; the current task becomes a ``time_limit`` record."""
-        from bench.tasks import failure_record
+        from handeye_bench.bench.tasks import failure_record
 
         records: list[dict] = []
         alive = self._read(records)  # it may have finished just in time
@@ -352,7 +352,7 @@ def run_batch_isolated(batch: list) -> list[dict]:
     process pool (falls back to running in this thread where the worker may not start children)."""
     global _ISOLATED
     if mp.current_process().daemon:
-        from bench.tasks import execute_batch
+        from handeye_bench.bench.tasks import execute_batch
 
         return execute_batch(batch)
     if _ISOLATED is None:
@@ -419,7 +419,7 @@ def run_dask(tasks: list, sink: Sink, workers: int = 2, scheduler: str | None = 
             try:
                 sink(fut.result())
             except Exception as exc:  # noqa: BLE001 — a lost Dask worker fails its batch, not the run
-                from bench.tasks import failure_record
+                from handeye_bench.bench.tasks import failure_record
 
                 sink([failure_record(t, "error", f"dask batch failed: {type(exc).__name__}: {exc}", "dask")
                       for t in futures[fut]])
@@ -491,9 +491,9 @@ def run(cfg: Config, store_path: str | os.PathLike, workers: int = 2, executor: 
     """Expand ``cfg`` (every check before any task runs), skip stored tasks, run the rest into the store."""
     import json
 
-    from bench import env_info
-    from bench.store import Store
-    from bench.tasks import expand, utcnow
+    from handeye_bench.bench import env_info
+    from handeye_bench.bench.store import Store
+    from handeye_bench.bench.tasks import expand, utcnow
 
     if workers < 1:
         raise HandEyeError(f"--workers must be >= 1, got {workers}")

@@ -17,9 +17,8 @@ import sys
 from collections.abc import Iterable, Sequence
 
 import pandas as pd
-
-from bench.synthetic import synthetic_motions
-from bench.timing import DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, time_method
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.bench.timing import DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, time_method
 
 DEFAULT_MOTIONS = (10, 100, 1000, 10_000, 100_000, 1_000_000)
 DEFAULT_SOLVERS = ("clarabel", "ecos", "scs", "qoco")
@@ -51,7 +50,7 @@ def scaling_study(motions: Iterable[int] = DEFAULT_MOTIONS, solvers: Sequence[st
     """Time ``method`` per (solver, strategy, N); see the module docstring. ``max_monolithic`` overrides
     :data:`MONOLITHIC_CAP` for every backend; ``repeats`` overrides :func:`repeats_for`. Backends that
     are not installed are left out."""
-    import solvers as solver_registry
+    from handeye_bench import solvers as solver_registry
 
     available = [s for s in solvers if s in solver_registry.available_solvers]
     rows = []

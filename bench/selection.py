@@ -13,14 +13,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from handeye_bench.formulations import FORMULATIONS, linf_socp
+from handeye_bench.formulations.blocks import Blocks
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, Motions
+from handeye_bench.formulations.result import Estimate, failed
+from handeye_bench.formulations.selection import MODES, select_motions
 
-import solvers
-from formulations import FORMULATIONS, linf_socp
-from formulations.blocks import Blocks
-from formulations.errors import HandEyeError
-from formulations.motions import DEFAULT_MIN_KAPPA, Motions
-from formulations.result import Estimate, failed
-from formulations.selection import MODES, select_motions
+from handeye_bench import solvers
 
 
 class _SolveFailed(Exception):

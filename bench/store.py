@@ -17,7 +17,7 @@ import os
 import sqlite3
 from pathlib import Path
 
-from formulations.errors import HandEyeError
+from handeye_bench.formulations.errors import HandEyeError
 
 SCHEMA_VERSION = 1
 

@@ -15,11 +15,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from handeye_bench.formulations import active_set, fast_residuals, linf_socp
+from handeye_bench.formulations.blocks import Blocks
+from handeye_bench.formulations.result import Estimate, failed
 
-import solvers
-from formulations import active_set, fast_residuals, linf_socp
-from formulations.blocks import Blocks
-from formulations.result import Estimate, failed
+from handeye_bench import solvers
 
 #: ``info["kept"]`` and ``info["working_set"]`` are listed up to this many motions (None beyond: a list of
 #: 10⁶ indices costs more than the whole active-set solve).

@@ -15,10 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from handeye_bench.formulations.geometry import invert_transform, make_transform
+from handeye_bench.formulations.motions import Motions
 from scipy.spatial.transform import Rotation
-
-from formulations.geometry import invert_transform, make_transform
-from formulations.motions import Motions
 
 T_X_NORM = 0.1  # m
 T_B_SCALE = 0.3  # m

@@ -33,8 +33,7 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-
-from bench.config import DEBUG_METHODS, Config
+from handeye_bench.bench.config import DEBUG_METHODS, Config
 
 SCHEMA_VERSION = 1
 FAILED_STATUSES = ("infeasible", "max_iter", "time_limit", "error")
@@ -81,14 +80,14 @@ def seed_of(*parts: Any) -> int:
 def _method_info(name: str):
     if name in DEBUG_METHODS:
         return "debug", None
-    from bench.methods import METHODS
+    from handeye_bench.bench.methods import METHODS
 
     m = METHODS[name]
     return m.family, m
 
 
 def _solver_ok(solver: str, problem_class: str) -> bool:
-    import solvers
+    from handeye_bench import solvers
 
     try:
         return problem_class in solvers.backend(solver).PROBLEM_CLASSES
@@ -135,7 +134,7 @@ def _points(sc) -> list[dict]:
                 for s in sc.sigmas]
     n_poses, n_motions = _dataset_size(sc.path, sc.format, sc.n_poses)
     if n_motions - sc.fit_motions < 1:
-        from formulations.errors import HandEyeError
+        from handeye_bench.formulations.errors import HandEyeError
 
         raise HandEyeError(f"scenario {sc.name!r}: {sc.path} gives {n_motions} consecutive motions; "
                            f"fit_motions = {sc.fit_motions} leaves none to predict")
@@ -186,7 +185,7 @@ def utcnow() -> str:
 
 @lru_cache(maxsize=16)
 def _load_poses(path: str, fmt: str):
-    from bench.datasets import load_poses
+    from handeye_bench.bench.datasets import load_poses
 
     return load_poses(path, fmt)
 
@@ -201,7 +200,7 @@ class _Data:
 
 @lru_cache(maxsize=4)
 def _synthetic_arrays(n_motions: int, sigma: float, sigma_t: float, seed: int):
-    from bench.synthetic import synthetic_motions
+    from handeye_bench.bench.synthetic import synthetic_motions
 
     s = synthetic_motions(n_motions, sigma, sigma_t, seed)
     m = s.motions
@@ -212,11 +211,11 @@ def make_data(task: Task) -> _Data:
     """The task's motions (fresh objects; the arrays of the last few trials are cached per process)."""
     p = task.inputs["data"]
     if p["kind"] == "synthetic":
-        from formulations.motions import Motions
+        from handeye_bench.formulations.motions import Motions
 
         RA, tA, RB, tB, R_X, t_X = _synthetic_arrays(p["n_motions"], p["sigma"], p["sigma_t"], task.data_seed)
         return _Data(Motions(RA.copy(), tA.copy(), RB.copy(), tB.copy()), None, R_X, t_X)
-    from formulations.motions import motions_from_poses
+    from handeye_bench.formulations.motions import motions_from_poses
 
     ps = _load_poses(task.labels["path"], p["format"])
     n = p["n_poses"]
@@ -226,8 +225,8 @@ def make_data(task: Task) -> _Data:
 
 
 def _options(task: Task):
-    from bench.methods import MethodOptions
-    from solvers.base import Settings
+    from handeye_bench.bench.methods import MethodOptions
+    from handeye_bench.solvers.base import Settings
 
     inp = task.inputs
     settings = Settings(profile=inp["profile"], time_limit=inp["time_limit"])
@@ -238,7 +237,7 @@ def _options(task: Task):
 
 
 def _run_debug(task: Task, data: _Data):
-    from formulations.result import Estimate
+    from handeye_bench.formulations.result import Estimate
 
     m = task.inputs["method"]
     if not task.debug:
@@ -259,7 +258,7 @@ def _run_debug(task: Task, data: _Data):
 def _estimate_once(task: Task, data: _Data, opts):
     if task.inputs["method"] in DEBUG_METHODS:
         return _run_debug(task, data)
-    from bench.methods import estimate
+    from handeye_bench.bench.methods import estimate
 
     return estimate(data.fit, task.inputs["method"], opts, min_kappa=task.inputs["min_kappa"])
 
@@ -294,7 +293,7 @@ def execute(task: Task, worker: str | None = None) -> dict:
             caught = sorted({str(w.message) for w in wlist})
         _fill_estimate(rec, task, data, ests)
     except Exception as exc:  # noqa: BLE001 — a failing task is a record, not a crash
-        from formulations.errors import HandEyeError
+        from handeye_bench.formulations.errors import HandEyeError
 
         rec["status"] = "error"
         rec["ok"] = 0
@@ -309,7 +308,7 @@ def execute(task: Task, worker: str | None = None) -> dict:
 
 
 def _fill_estimate(rec: dict, task: Task, data: _Data, ests: list) -> None:
-    from bench import metrics
+    from handeye_bench.bench import metrics
 
     est = ests[0][0]
     rec["status"] = est.status
@@ -371,7 +370,7 @@ def _fill_estimate(rec: dict, task: Task, data: _Data, ests: list) -> None:
 
 def base_record(task: Task) -> dict:
     """The input columns of a task's record (every other column None)."""
-    from bench.store import TASK_COLUMNS
+    from handeye_bench.bench.store import TASK_COLUMNS
 
     rec = dict.fromkeys(TASK_COLUMNS)
     inp = task.inputs

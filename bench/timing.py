@@ -25,11 +25,10 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-
-from bench.methods import MethodOptions, estimate, get_method
-from bench.synthetic import synthetic_motions
-from formulations.motions import Motions
-from solvers.base import Settings
+from handeye_bench.bench.methods import MethodOptions, estimate, get_method
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.formulations.motions import Motions
+from handeye_bench.solvers.base import Settings
 
 DEFAULT_SIGMA_R = 0.01  # rad
 DEFAULT_SIGMA_T = 0.01  # m
@@ -79,7 +78,7 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
     if m.family == "linf":
         ex["strategy"] = strategy
     elif strategy != "monolithic":
-        from formulations.errors import HandEyeError
+        from handeye_bench.formulations.errors import HandEyeError
 
         raise HandEyeError(f"--strategy {strategy} applies to the L-infinity methods only, not {method!r}")
     opts = MethodOptions(solver=solver, settings=settings or Settings(), extra=ex)
@@ -194,8 +193,9 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", 
     solve** (``native_over_reported_total``): the wall time the solver itself accounts for, so that this
     ratio is what the suite adds. Clarabel reports no setup time; there both ratios are the same.
     """
-    import solvers
-    from formulations import FORMULATIONS, linf_socp
+    from handeye_bench.formulations import FORMULATIONS, linf_socp
+
+    from handeye_bench import solvers
 
     data = linf_socp(FORMULATIONS[form](synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions))
     mod, st = solvers.backend(solver), Settings()
@@ -225,7 +225,7 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", 
 
 
 def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
-    """Issue 7's targets P1–P3 measured side by side in one run (``python -m bench.timing``)."""
+    """Issue 7's targets P1–P3 measured side by side in one run (``python -m handeye_bench.bench.timing``)."""
     out: dict[str, Any] = {"blas": blas_record()}
     small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
     specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in ("clarabel", "ecos", "qoco")}

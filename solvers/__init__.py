@@ -15,8 +15,8 @@ import importlib
 from functools import cache
 from typing import Any
 
-from formulations.cone import ConeData
-from formulations.errors import HandEyeError, ProblemClassError
+from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.errors import HandEyeError, ProblemClassError
 
 from .base import PROFILES, STATUSES, Settings, Solution, failure, guarded
 

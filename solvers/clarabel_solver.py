@@ -13,8 +13,7 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
-
-from formulations.cone import ConeData
+from handeye_bench.formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options

@@ -32,8 +32,7 @@ from functools import cache
 
 import numpy as np
 import scipy.sparse as sp
-
-from formulations.cone import ConeData, Cones
+from handeye_bench.formulations.cone import ConeData, Cones
 
 from .base import Settings, Solution, dist_version
 from .profiles import names_for, native_options

@@ -20,8 +20,7 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
-
-from formulations.cone import ConeData
+from handeye_bench.formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options

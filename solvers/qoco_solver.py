@@ -32,8 +32,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import scipy.sparse as sp
-
-from formulations.cone import ConeData
+from handeye_bench.formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options

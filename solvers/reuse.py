@@ -16,8 +16,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     import scipy.sparse as sp
-
-    from formulations.cone import ConeData
+    from handeye_bench.formulations.cone import ConeData
 
 #: Largest problem (non-zeros of A) whose solver is kept: reuse pays where setup is a real share of a
 #: small solve, and a kept solver of a large problem would hold tens of MB per entry for little gain.

@@ -20,8 +20,7 @@ import time
 from functools import lru_cache
 
 import numpy as np
-
-from formulations.cone import ConeData, Cones
+from handeye_bench.formulations.cone import ConeData, Cones
 
 from .base import Settings, Solution, dist_version
 from .profiles import native_options

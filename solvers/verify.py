@@ -28,8 +28,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-
-from formulations.cone import ConeData, Cones
+from handeye_bench.formulations.cone import ConeData, Cones
 
 from .base import Settings, Solution, Tolerance
 

@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from bench.methods import MethodOptions, estimate
-from bench.synthetic import synthetic_motions
-from formulations import FORMULATIONS, active_set, dualquat, fast_residuals
-from formulations.errors import HandEyeError
+from handeye_bench.bench.methods import MethodOptions, estimate
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.formulations import FORMULATIONS, active_set, dualquat, fast_residuals
+from handeye_bench.formulations.errors import HandEyeError
 
 ACTIVE = MethodOptions(extra={"strategy": "active-set"})
 
@@ -126,9 +125,8 @@ def test_unknown_strategy_refused():
 # The lean native path the active set and the benchmarks rely on: same numbers as the plain formulas.
 
 def test_quaternions_match_scipy_on_every_path():
+    from handeye_bench.formulations.geometry import CHUNK, dq_from_rt, hamilton, quat_from_matrix
     from scipy.spatial.transform import Rotation
-
-    from formulations.geometry import CHUNK, dq_from_rt, hamilton, quat_from_matrix
 
     rng = np.random.default_rng(3)
     R = Rotation.random(2 * CHUNK + 5, random_state=4).as_matrix()  # chunked path
@@ -148,7 +146,7 @@ def test_quaternions_match_scipy_on_every_path():
 
 
 def test_linf_socp_layout_matches_dense_definition(motions):
-    from formulations import linf_socp
+    from handeye_bench.formulations import linf_socp
 
     for form in ("kron", "dq", "screw"):
         blocks = FORMULATIONS[form](motions.subset(np.arange(7)))

@@ -12,13 +12,13 @@ from functools import cache
 
 import numpy as np
 import pytest
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
+from handeye_bench.formulations.errors import HandEyeError, ProblemClassError
+from handeye_bench.solvers.base import STATUSES, Settings
+from handeye_bench.solvers.profiles import names_for
 
-import solvers
-from bench.synthetic import synthetic_motions
-from formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
-from formulations.errors import HandEyeError, ProblemClassError
-from solvers.base import STATUSES, Settings
-from solvers.profiles import names_for
+from handeye_bench import solvers
 
 FORMS = ("kron", "dq", "screw")
 SEEDS = (0, 1, 2)
@@ -370,7 +370,7 @@ def test_cvxpy_compiles_once_per_shape(name: str) -> None:
 def test_solvers_command(capsys) -> None:
     import json
 
-    from bench.cli import main
+    from handeye_bench.bench.cli import main
 
     assert main(["solvers", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
@@ -384,9 +384,9 @@ def test_solvers_command(capsys) -> None:
 
 _SAME_BITS = """
 import hashlib, solvers
-from solvers import Settings
-from bench.synthetic import synthetic_motions
-from formulations import FORMULATIONS, l2_qp, linf_socp
+from handeye_bench.solvers import Settings
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.formulations import FORMULATIONS, l2_qp, linf_socp
 out = []
 for name in ("clarabel", "ecos", "scs", "proxsuite"):
     h = hashlib.sha256()
@@ -422,7 +422,7 @@ def test_qoco_reuse_gives_the_bits_of_a_fresh_solve(form: str) -> None:
     """A QOCO solver updated to new data on the same structure returns exactly what a fresh solver does
     (answer, duals, iterations), in any order of the data (SOCPs at four noise levels and three profiles),
     and really is reused; the L2 QPs are never reused (their iteration counts differed when they were)."""
-    from solvers import qoco_solver
+    from handeye_bench.solvers import qoco_solver
 
     socps = [linf_socp(FORMULATIONS[form](synthetic_motions(10, s, s, seed=seed).motions))
              for s in (0.0, 0.001, 0.01, 0.1) for seed in range(3)]
@@ -447,7 +447,7 @@ def test_qoco_reuse_gives_the_bits_of_a_fresh_solve(form: str) -> None:
 
 @pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
 def test_qoco_reuse_keys_on_options_and_drops_failures() -> None:
-    from solvers import qoco_solver
+    from handeye_bench.solvers import qoco_solver
 
     data = socp("dq", 0)
     qoco_solver.clear_cache()
@@ -471,7 +471,7 @@ def test_qoco_reuse_keys_on_options_and_drops_failures() -> None:
 def test_clarabel_reuses_only_without_equilibration() -> None:
     """Clarabel's update keeps the first data's equilibration: no reuse by default; with equilibration off
     the updated solver is reused and gives the bits of a fresh one, in any order."""
-    from solvers import clarabel_solver
+    from handeye_bench.solvers import clarabel_solver
 
     items = [socp(form, seed) for form in ("dq", "kron") for seed in SEEDS] + [qp("dq", s) for s in SEEDS]
     clarabel_solver.CACHE.clear()
@@ -492,7 +492,7 @@ def test_clarabel_reuses_only_without_equilibration() -> None:
 
 @pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
 def test_large_problems_are_not_kept(monkeypatch) -> None:
-    from solvers import qoco_solver
+    from handeye_bench.solvers import qoco_solver
 
     data = socp("dq", 1)
     monkeypatch.setattr(qoco_solver, "MAX_NNZ", data.A.nnz - 1)

@@ -2,8 +2,7 @@
 
 import numpy as np
 import pandas as pd
-
-from bench.report import claims
+from handeye_bench.bench.report import claims
 
 SIG = [0.0, 0.02, 0.05, 0.1]
 

@@ -6,11 +6,11 @@ import sys
 
 import numpy as np
 import pytest
+from handeye_bench.bench.cli import main
+from handeye_bench.bench.synthetic import synthetic_poses
+from handeye_bench.formulations.geometry import make_transform
 from scipy.spatial.transform import Rotation
 
-from bench.cli import main
-from bench.synthetic import synthetic_poses
-from formulations.geometry import make_transform
 from tests.test_datasets import write_csv
 
 from .conftest import REPO
@@ -94,9 +94,9 @@ def test_cli_errors_are_one_line_with_nonzero_exit(tmp_path, capsys):
 
 def test_console_entry_point_subprocess(tmp_path):
     """The real process: exit code and a one-line message, no traceback."""
-    r = subprocess.run([sys.executable, "-m", "bench.cli", "calibrate", str(tmp_path / "x.yml")],
+    r = subprocess.run([sys.executable, "-m", "handeye_bench.bench.cli", "calibrate", str(tmp_path / "x.yml")],
                        capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
-    r = subprocess.run([sys.executable, "-m", "bench.cli", "calibrate", "--demo"], capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "handeye_bench.bench.cli", "calibrate", "--demo"], capture_output=True,
                        text=True, cwd=REPO)
     assert r.returncode == 0 and "demo: error vs the true X" in r.stdout

@@ -5,11 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-from bench import cli
-from bench.config import load_config
-from bench.tasks import expand
-from formulations.errors import HandEyeError
+from handeye_bench.bench import cli
+from handeye_bench.bench.config import load_config
+from handeye_bench.bench.tasks import expand
+from handeye_bench.formulations.errors import HandEyeError
 
 GOOD = """
 [run]
@@ -145,7 +144,7 @@ def test_dry_run_counts(tmp_path, capsys):
 def test_datasets_root_of_an_installed_package_is_found_from_the_checkout(tmp_path, monkeypatch):
     """A plain ``pip install .`` puts the package in site-packages; ``@datasets/`` must then resolve beside
     the checkout the user runs from, not beside site-packages."""
-    import bench.config as config
+    import handeye_bench.bench.config as config
 
     monkeypatch.delenv("HANDEYE_DATASETS", raising=False)
     site = tmp_path / "venv" / "site-packages"

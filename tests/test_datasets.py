@@ -4,11 +4,10 @@ import json
 
 import numpy as np
 import pytest
+from handeye_bench.bench.datasets import CSV_COLUMNS, load_poses
+from handeye_bench.bench.synthetic import synthetic_poses
+from handeye_bench.formulations.errors import HandEyeError
 from scipy.spatial.transform import Rotation
-
-from bench.datasets import CSV_COLUMNS, load_poses
-from bench.synthetic import synthetic_poses
-from formulations.errors import HandEyeError
 
 
 def write_csv(path, hand, eye, extra_col=True, order=None):

@@ -4,15 +4,15 @@ import warnings
 
 import numpy as np
 import pytest
+from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
+from handeye_bench.formulations import ENCODERS, FORMULATIONS, l2_qp, linf_socp, motions_from_poses
+from handeye_bench.formulations.errors import DegenerateMotionError
+from handeye_bench.formulations.geometry import invert_transform, make_transform, skew
+from handeye_bench.formulations.motions import Motions, kappa_t
+from handeye_bench.solvers import Settings
 from scipy.spatial.transform import Rotation
 
-import solvers
-from bench.synthetic import synthetic_motions, synthetic_poses
-from formulations import ENCODERS, FORMULATIONS, l2_qp, linf_socp, motions_from_poses
-from formulations.errors import DegenerateMotionError
-from formulations.geometry import invert_transform, make_transform, skew
-from formulations.motions import Motions, kappa_t
-from solvers import Settings
+from handeye_bench import solvers
 
 NAMES = list(FORMULATIONS)
 
@@ -145,7 +145,7 @@ def test_sign_pairing_near_pi():
     # The naive rule (both scalar parts ≥ 0) flips b for this motion:
     assert b[-1, 0] < 0
     naive_b, naive_bd = -b[-1], -bd[-1]
-    from formulations.dualquat import screw_blocks
+    from handeye_bench.formulations.dualquat import screw_blocks
 
     naive = screw_blocks(a[-1:, 1:], ad[-1:, 1:], naive_b[None, 1:], naive_bd[None, 1:])
     naive_r = np.linalg.norm(naive[0] @ x)

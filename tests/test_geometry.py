@@ -1,11 +1,7 @@
 """Geometry facts of spec §1 and §4, checked on the project's own functions."""
 
 import numpy as np
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation
-
-from formulations.geometry import (
+from handeye_bench.formulations.geometry import (
     dq_from_rt,
     hamilton,
     invert_transform,
@@ -17,6 +13,9 @@ from formulations.geometry import (
     screw_params,
     skew,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 seeds = st.integers(min_value=0, max_value=2**31 - 1)
 

@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from baselines import opencv_peer, registry
-from bench.methods import MethodOptions, estimate
-from bench.synthetic import synthetic_motions, synthetic_poses
-from formulations import motions_from_poses
-from formulations.geometry import invert_transform
+from handeye_bench.baselines import opencv_peer, registry
+from handeye_bench.bench.methods import MethodOptions, estimate
+from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
+from handeye_bench.formulations import motions_from_poses
+from handeye_bench.formulations.geometry import invert_transform
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*rotate by more than pi")
 

@@ -5,10 +5,9 @@ import subprocess
 import sys
 
 import pytest
-
-from bench.config import load_config
-from bench.report import render
-from bench.runner import run as run_matrix
+from handeye_bench.bench.config import load_config
+from handeye_bench.bench.report import render
+from handeye_bench.bench.runner import run as run_matrix
 
 from .conftest import REPO
 
@@ -59,6 +58,9 @@ def store(tmp_path_factory):
     return path
 
 
+CLI = (sys.executable, "-m", "handeye_bench.bench.cli")
+
+
 def test_render_is_deterministic_and_store_driven(store, tmp_path):
     a = render(store, tmp_path / "a").read_text()
     b = render(store, tmp_path / "b").read_text()
@@ -83,9 +85,9 @@ def test_figures_are_png(store, tmp_path):
 
 
 def test_report_cli_errors_and_success(store, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "bench.cli", "report", str(tmp_path / "none.sqlite"), "--out",
+    r = subprocess.run([*CLI, "report", str(tmp_path / "none.sqlite"), "--out",
                         str(tmp_path)], capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 2 and "results store not found" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "bench.cli", "report", str(store), "--out", str(tmp_path / "o")],
+    r = subprocess.run([*CLI, "report", str(store), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 0 and (tmp_path / "o" / "report.md").exists()

@@ -15,10 +15,9 @@ import time
 from pathlib import Path
 
 import pytest
-
-from bench.config import load_config
-from bench.runner import run
-from bench.store import ACCURACY_COLUMNS, load_runs, load_tasks
+from handeye_bench.bench.config import load_config
+from handeye_bench.bench.runner import run
+from handeye_bench.bench.store import ACCURACY_COLUMNS, load_runs, load_tasks
 
 from .conftest import REPO
 
@@ -77,7 +76,7 @@ def count(path: Path) -> int:
 
 def cli_run(config: Path, store: Path, *extra: str) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    return subprocess.Popen([sys.executable, "-m", "bench.cli", "run", str(config), "--store", str(store),
+    return subprocess.Popen([sys.executable, "-m", "handeye_bench.bench.cli", "run", str(config), "--store", str(store),
                              "--no-progress", *extra], cwd=REPO, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 

@@ -5,15 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from handeye_bench.baselines.formulation_nlp import l2_start
+from handeye_bench.bench.methods import MethodOptions, estimate
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.formulations import FORMULATIONS, linf_socp, motions_from_poses
+from handeye_bench.formulations.errors import DegenerateMotionError, HandEyeError
+from handeye_bench.formulations.motions import Motions
+from handeye_bench.formulations.selection import select_motions
 from scipy.spatial.transform import Rotation
-
-from baselines.formulation_nlp import l2_start
-from bench.methods import MethodOptions, estimate
-from bench.synthetic import synthetic_motions
-from formulations import FORMULATIONS, linf_socp, motions_from_poses
-from formulations.errors import DegenerateMotionError, HandEyeError
-from formulations.motions import Motions
-from formulations.selection import select_motions
 
 OUTLIERS = (2, 7)
 
@@ -94,7 +93,7 @@ def test_missing_or_bad_threshold_and_mode_are_clear_errors():
 
 def test_core_is_solver_agnostic():
     # any callable blocks -> z works; here the L2 answer (numpy) and the L-infinity SOCP (Clarabel)
-    import solvers
+    from handeye_bench import solvers
 
     m, _ = _with_outliers()
     build = FORMULATIONS["dq"]
@@ -107,7 +106,7 @@ def test_core_is_solver_agnostic():
 
 @pytest.mark.dataset
 def test_camodocal_support_removes_motions_and_reduces_the_max_residual(camodocal_file):
-    from bench.datasets import load_poses
+    from handeye_bench.bench.datasets import load_poses
 
     ps = load_poses(camodocal_file)
     m = motions_from_poses(ps.hand, ps.eye, "eye-to-hand")
@@ -120,7 +119,7 @@ def test_camodocal_support_removes_motions_and_reduces_the_max_residual(camodoca
 
 @pytest.mark.dataset
 def test_camodocal_batch_behaviour(camodocal_file):
-    from bench.datasets import load_poses
+    from handeye_bench.bench.datasets import load_poses
 
     ps = load_poses(camodocal_file)
     m = motions_from_poses(ps.hand, ps.eye, "eye-to-hand")

@@ -7,13 +7,12 @@ import sqlite3
 
 import pandas as pd
 import pytest
-
-from bench import cli
-from bench.config import load_config
-from bench.runner import run
-from bench.store import ACCURACY_COLUMNS, RUN_COLUMNS, TASK_COLUMNS, Store, load_runs, load_tasks
-from bench.tasks import expand, failure_record
-from formulations.errors import HandEyeError
+from handeye_bench.bench import cli
+from handeye_bench.bench.config import load_config
+from handeye_bench.bench.runner import run
+from handeye_bench.bench.store import ACCURACY_COLUMNS, RUN_COLUMNS, TASK_COLUMNS, Store, load_runs, load_tasks
+from handeye_bench.bench.tasks import expand, failure_record
+from handeye_bench.formulations.errors import HandEyeError
 
 from .conftest import REPO
 

@@ -17,7 +17,7 @@ KEYS = ("wall_median_s", "wall_p10_s", "wall_p90_s", "solver_median_s", "build_m
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    return subprocess.run([sys.executable, "-m", "bench.cli", "time", *args], cwd=REPO, env=env,
+    return subprocess.run([sys.executable, "-m", "handeye_bench.bench.cli", "time", *args], cwd=REPO, env=env,
                           capture_output=True, text=True, timeout=120)
 
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
+from handeye_bench.solvers.base import Settings, Tolerance
+from handeye_bench.solvers.verify import Check, check, cone_distance
 
-import solvers
-from bench.synthetic import synthetic_motions
-from formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
-from solvers.base import Settings, Tolerance
-from solvers.verify import Check, check, cone_distance
+from handeye_bench import solvers
 
 
 def test_cone_distance_zero_nonneg_soc() -> None:

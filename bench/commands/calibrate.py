@@ -8,17 +8,16 @@ import sys
 import warnings
 
 import numpy as np
+from handeye_bench.bench.datasets import FORMATS, load_poses
+from handeye_bench.bench.methods import METHODS, MethodOptions, estimate
+from handeye_bench.bench.synthetic import synthetic_poses
+from handeye_bench.formulations import ENCODERS, FORMULATIONS
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.geometry import geodesic_deg, invert_transform, make_transform
+from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
+from handeye_bench.formulations.result import Estimate
+from handeye_bench.solvers.base import PROFILES, Settings
 from scipy.spatial.transform import Rotation
-
-from bench.datasets import FORMATS, load_poses
-from bench.methods import METHODS, MethodOptions, estimate
-from bench.synthetic import synthetic_poses
-from formulations import ENCODERS, FORMULATIONS
-from formulations.errors import HandEyeError
-from formulations.geometry import geodesic_deg, invert_transform, make_transform
-from formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
-from formulations.result import Estimate
-from solvers.base import PROFILES, Settings
 
 NAME = "calibrate"
 HELP = "estimate X from one pose file (hand = gripper2base, eye = target2cam)"

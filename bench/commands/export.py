@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from formulations.errors import HandEyeError
+from handeye_bench.formulations.errors import HandEyeError
 
 NAME = "export"
 HELP = "export a results store's task table (one row per task, sorted by task id) to CSV or Parquet"
@@ -17,7 +17,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bench.store import export
+    from handeye_bench.bench.store import export
 
     if not args.csv and not args.parquet:
         raise HandEyeError("export needs --csv FILE and/or --parquet FILE")

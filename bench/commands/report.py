@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from formulations.errors import HandEyeError
+from handeye_bench.formulations.errors import HandEyeError
 
 NAME = "report"
 HELP = "render the Markdown + PNG report of a results store"
@@ -17,7 +17,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bench.report import render
+    from handeye_bench.bench.report import render
 
     if not Path(args.store).is_file():
         raise HandEyeError(f"{args.store}: results store not found")

@@ -33,9 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bench.config import load_config
-    from bench.report import render
-    from bench.runner import run as run_matrix
+    from handeye_bench.bench.config import load_config
+    from handeye_bench.bench.report import render
+    from handeye_bench.bench.runner import run as run_matrix
 
     t0 = time.perf_counter()
     cfg = load_config("quick" if args.quick else "paper")
@@ -63,18 +63,18 @@ def _export(store: Path, parquet: Path) -> None:
         import pyarrow  # noqa: F401
     except ImportError:
         return
-    from bench.store import export
+    from handeye_bench.bench.store import export
 
     export(store, parquet=parquet)
 
 
 def _scaling(store: Path, grid: tuple[int, ...]) -> None:
     try:
-        from bench.scaling import scaling_study
+        from handeye_bench.bench.scaling import scaling_study
     except ImportError:  # the scaling module is optional for the report
         print("handeye-bench: note: scaling study unavailable", file=sys.stderr)
         return
-    from bench.report.scaling_store import load_scaling, save_scaling
+    from handeye_bench.bench.report.scaling_store import load_scaling, save_scaling
 
     have = load_scaling(store)
     if have is not None and sorted(set(have["motions"])) == sorted(grid):

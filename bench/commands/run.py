@@ -31,9 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bench.config import load_config
-    from bench.runner import run as run_matrix
-    from bench.tasks import expand
+    from handeye_bench.bench.config import load_config
+    from handeye_bench.bench.runner import run as run_matrix
+    from handeye_bench.bench.tasks import expand
 
     cfg = load_config(args.config)
     for note in cfg.skipped:

@@ -15,7 +15,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import solvers
+    from handeye_bench import solvers
 
     rows = solvers.solver_table()
     if args.json:

@@ -11,15 +11,15 @@ from __future__ import annotations
 import argparse
 import json
 
-from formulations.errors import HandEyeError
-from solvers.base import PROFILES, Settings
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.solvers.base import PROFILES, Settings
 
 NAME = "time"
 HELP = "time one method in-process on seeded synthetic data (median, p10/p90 of wall and solver time)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from bench.timing import DEFAULT_SIGMA_R, DEFAULT_SIGMA_T
+    from handeye_bench.bench.timing import DEFAULT_SIGMA_R, DEFAULT_SIGMA_T
 
     p.add_argument("--method", required=True, metavar="M", help="method name (see 'handeye-bench calibrate')")
     p.add_argument("--solver", default=None, metavar="S", help="backend for conic methods (default clarabel)")
@@ -41,8 +41,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bench.methods import METHODS
-    from bench.timing import time_method
+    from handeye_bench.bench.methods import METHODS
+    from handeye_bench.bench.timing import time_method
 
     if args.method not in METHODS:
         raise HandEyeError(f"unknown method {args.method!r}: known methods are {', '.join(METHODS)}")

@@ -11,8 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-
-from bench.store import load_runs, load_tasks
+from handeye_bench.bench.store import load_runs, load_tasks
 
 from . import claims, figures, summary
 from .markdown import fmt, table

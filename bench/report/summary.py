@@ -13,9 +13,8 @@ import json
 
 import numpy as np
 import pandas as pd
-
-from bench.metrics import paper_e_R, rms
-from bench.store import ACCURACY_COLUMNS
+from handeye_bench.bench.metrics import paper_e_R, rms
+from handeye_bench.bench.store import ACCURACY_COLUMNS
 
 #: Shift of the shifted geometric mean (s), as in qpbenchmark-style solver comparisons.
 SGM_SHIFT_S = 0.010

@@ -22,8 +22,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 
 def pytest_benchmark_update_machine_info(config, machine_info: dict) -> None:
-    from bench import env_info
-    from bench.timing import blas_record
+    from handeye_bench.bench import env_info
+    from handeye_bench.bench.timing import blas_record
 
     machine_info["solvers"] = env_info.solver_versions()
     machine_info["packages"] = {p: env_info._version(p) for p in env_info.PACKAGES}

@@ -14,13 +14,13 @@ from functools import cache
 
 import numpy as np
 import pytest
+from handeye_bench.bench.methods import METHODS, MethodOptions, estimate
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.bench.timing import fresh
+from handeye_bench.formulations import FORMULATIONS, linf_socp
+from handeye_bench.solvers.base import Settings
 
-import solvers
-from bench.methods import METHODS, MethodOptions, estimate
-from bench.synthetic import synthetic_motions
-from bench.timing import fresh
-from formulations import FORMULATIONS, linf_socp
-from solvers.base import Settings
+from handeye_bench import solvers
 
 SIZES = (10, 100, 1000)
 FORMS = ("kron", "dq", "screw")
