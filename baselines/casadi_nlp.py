@@ -14,7 +14,7 @@ Units: rotation terms are unitless, translation terms are squared lengths in the
 
 Each ``nlpsol`` is built once per problem shape (method, N, Ipopt limits) with all motion data as the
 parameter vector ``p`` and reused: ``build_s`` is the CasADi construction time (0 on a cache hit,
-``info["cache_hit"]``), ``solve_s`` is the solver's own wall time from ``solver.stats()``.
+``Estimate.cache_hit``), ``solve_s`` is the solver's own wall time from ``solver.stats()``.
 """
 
 from __future__ import annotations
@@ -296,25 +296,23 @@ def _run(method: str, m: Motions, options: Mapping[str, Any], default_start: str
     except Exception as exc:  # noqa: BLE001 — a solver crash is a failed estimate, not a crash
         return failed(method, "ipopt", "error", f"{type(exc).__name__}: {exc}", build_s=build_s,
                       total_s=time.perf_counter() - t_start)
+    violation = None
     if method == "hd":
         q = res.x[:4]
         R = matrix_from_quat(q)  # scipy normalises; |q| = 1 holds to Ipopt's tolerance anyway
-        info_extra = {"q_norm": float(np.linalg.norm(q))}
+        violation = abs(float(np.linalg.norm(q)) - 1.0)
     else:
         R = matrix_from_euler(res.x[:3])
-        info_extra = {"euler_xyz": res.x[:3].tolist()}
     t = res.x[4:] if method == "hd" else res.x[3:]
     rot, tr = hd_cost_terms(m, R, t) if method == "hd" else _zs_terms(m, R, t)
     total = time.perf_counter() - t_start
-    info = {"cache_hit": hit, "raw_status": res.raw_status, "start": start, "lambda": lam,
-            "lambda_unit": "1/length^2 (1 m^-2 for metres)", "max_iter": limits.max_iter,
-            "time_limit": limits.time_limit, "kept": list(range(n)), **info_extra}
     if not np.all(np.isfinite(R)) or not np.all(np.isfinite(t)):
         return failed(method, "ipopt", "error", f"Ipopt returned non-finite values ({res.raw_status})",
                       build_s=build_s, solve_s=res.solve_s, total_s=total)
     return Estimate(R, np.asarray(t, dtype=float), method, "ipopt", res.status, objective=res.f,
                     iterations=res.iterations, build_s=build_s, solve_s=res.solve_s, total_s=total,
-                    residuals=np.sqrt(rot**2 + lam * tr**2), info=info)
+                    residuals=np.sqrt(rot**2 + lam * tr**2), raw_status=res.raw_status, kept=np.arange(n),
+                    cache_hit=hit, start=start, constraint_violation=violation)
 
 
 def _zs_terms(m: Motions, R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

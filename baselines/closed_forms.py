@@ -167,6 +167,5 @@ def run(name: str, motions: Motions, options: Mapping[str, Any] | None = None) -
     R, t = solve_closed_form(name, motions, options.get("orientation") or "robot", **kwargs)
     dt = time.perf_counter() - t0
     ok = bool(np.all(np.isfinite(R)) and np.all(np.isfinite(t)))
-    return Estimate(R, t, name, "closed-form", "optimal" if ok else "error", solve_s=dt, total_s=dt,
-                    info={"orientation": options.get("orientation") or "robot", **kwargs})
+    return Estimate(R, t, name, "closed-form", "optimal" if ok else "error", solve_s=dt, total_s=dt)
 

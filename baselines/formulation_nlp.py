@@ -1,6 +1,6 @@
-"""Formulation-derived L2 NLPs on CasADi + Ipopt: ``nlp-kron``, ``nlp-dq``, ``nlp-screw``.
+"""Formulation-derived L2 NLPs on CasADi + Ipopt: ``nlp-<f>`` for every declared formulation f.
 
-Each takes the very ``Blocks`` the conic backends get (``FORMULATIONS[name](motions)``) and solves
+Each takes the very ``Blocks`` the conic backends get (``declaration.build(motions)``) and solves
 
     min_x Σ_i ‖C_i x − d_i‖²   subject to the exact manifold of the formulation:
 
@@ -22,15 +22,16 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from handeye_bench.formulations import ENCODERS, FORMULATIONS
 from handeye_bench.formulations.blocks import Blocks
+from handeye_bench.formulations.declaration import Formulation
 from handeye_bench.formulations.errors import HandEyeError
 from handeye_bench.formulations.motions import Motions
 from handeye_bench.formulations.result import Estimate, failed
 
 from .casadi_nlp import IpoptLimits, cached_problem, solve
 
-NAMES = {"nlp-kron": "kron", "nlp-dq": "dq", "nlp-screw": "screw"}
+#: Starting points: the projected L2 QP answer (default) or X = I.
+STARTS = ("l2", "identity")
 
 
 def _build(n_rows: int, n_vars: int, manifold: str, limits: IpoptLimits):
@@ -71,33 +72,41 @@ def l2_start(blocks: Blocks) -> np.ndarray:
     return np.linalg.lstsq(K, rhs, rcond=None)[0][:n]
 
 
-def project(blocks: Blocks, formulation: str, x: np.ndarray) -> np.ndarray:
+def project(blocks: Blocks, decl: Formulation, x: np.ndarray) -> np.ndarray:
     """Nearest-in-spirit point of the manifold: encode the recovered (R, t) (a rotation / unit dual
     quaternion exactly)."""
     R, t = blocks.recover(x)
-    return ENCODERS[formulation](R, t)
+    return decl.encode(R, t)
 
 
-def run(name: str, motions: Motions, options: Mapping[str, Any] | None = None) -> Estimate:
-    """Estimate of ``nlp-<formulation>``; options: ``formulation`` (build options), ``start``
-    ("l2" default, or "identity"), ``max_iter``, ``time_limit``."""
+def manifold_violation(manifold: str, x: np.ndarray) -> float:
+    """Largest violation of the exact constraints at x: ``‖RᵀR − I‖_max`` (orthonormal) or
+    ``max(| |q|² − 1 |, |q·q'|)`` (unit dual quaternion)."""
+    if manifold == "orthonormal":
+        R = np.asarray(x[:9]).reshape(3, 3)
+        return float(np.abs(R.T @ R - np.eye(3)).max())
+    q, qd = np.asarray(x[:4]), np.asarray(x[4:8])
+    return float(max(abs(q @ q - 1.0), abs(q @ qd)))
+
+
+def run(decl: Formulation, motions: Motions, options: Mapping[str, Any] | None = None) -> Estimate:
+    """Estimate of ``nlp-<decl.name>``; options: ``formulation`` (build options), ``start``
+    ("l2" default, or "identity"), ``max_iter``, ``tol``, ``time_limit``."""
     options = options or {}
-    formulation = NAMES[name]
+    name = f"nlp-{decl.name}"
     t_start = time.perf_counter()
-    t0 = time.perf_counter()
-    blocks = FORMULATIONS[formulation](motions, **dict(options.get("formulation") or {}))
+    blocks = decl.build(motions, **dict(options.get("formulation") or {}))
     start = options.get("start") or "l2"
     if start == "l2":
-        x0 = project(blocks, formulation, l2_start(blocks))
+        x0 = project(blocks, decl, l2_start(blocks))
     elif start == "identity":
-        x0 = ENCODERS[formulation](np.eye(3), np.zeros(3))
+        x0 = decl.encode(np.eye(3), np.zeros(3))
     else:
         raise HandEyeError(f"unknown start {start!r} for {name}: use 'l2' or 'identity'")
     N, r, n = blocks.C.shape
     C = blocks.C.reshape(N * r, n)
     p = np.concatenate([C.ravel(order="F"), blocks.d.reshape(-1)])
     limits = IpoptLimits.from_options(options)
-    assembly_s = time.perf_counter() - t0
     prob, hit = cached_problem((name, N * r, n, limits), lambda: _build(N * r, n, blocks.manifold, limits))
     build_s = 0.0 if hit else prob.build_s  # CasADi construction only, as for hd/zs
     try:
@@ -106,9 +115,7 @@ def run(name: str, motions: Motions, options: Mapping[str, Any] | None = None) -
         return failed(name, "ipopt", "error", f"{type(exc).__name__}: {exc}", build_s=build_s,
                       total_s=time.perf_counter() - t_start)
     R, t = blocks.recover(res.x)
-    info = {"cache_hit": hit, "raw_status": res.raw_status, "start": start, "kept": blocks.kept.tolist(),
-            "formulation": formulation, "assembly_s": assembly_s, "max_iter": limits.max_iter,
-            "time_limit": limits.time_limit}
     return Estimate(R, t, name, "ipopt", res.status, objective=res.f, iterations=res.iterations,
                     build_s=build_s, solve_s=res.solve_s, total_s=time.perf_counter() - t_start,
-                    residuals=blocks.residuals(res.x), info=info)
+                    residuals=blocks.residuals(res.x), raw_status=res.raw_status, kept=blocks.kept,
+                    cache_hit=hit, start=start, constraint_violation=manifold_violation(blocks.manifold, res.x))

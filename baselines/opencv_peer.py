@@ -69,6 +69,4 @@ def run(name: str, motions: Motions, options: Mapping[str, Any] | None = None) -
     ty = np.asarray(ty, dtype=float).reshape(3)
     R, t = Ry.T, -Ry.T @ ty
     ok = bool(np.all(np.isfinite(R)) and np.all(np.isfinite(t)))
-    return Estimate(R, t, method, "opencv", "optimal" if ok else "error", solve_s=dt, total_s=dt,
-                    info={"opencv_version": version(), "n_poses": int(len(A_abs)),
-                          "pairs": "all pose pairs (OpenCV)"})
+    return Estimate(R, t, method, "opencv", "optimal" if ok else "error", solve_s=dt, total_s=dt)

@@ -1,76 +1,74 @@
 """One registry of every hand-eye method, used by ``calibrate``, the benchmark matrix and ``time``.
 
-Conic methods (``linf-*`` SOCPs and ``l2-*`` QPs) are built here from a formulation's blocks and a backend
-of :mod:`solvers`; baselines (closed forms, CasADi/Ipopt, OpenCV) come from :func:`baselines.registry`.
-Every method maps ``Motions`` to an :class:`formulations.result.Estimate` of X = C_T_E.
+Conic methods (``linf-<f>`` SOCPs and ``l2-<f>`` QPs) are generated from each formulation declaration of
+:data:`formulations.REGISTRY` and run on a backend of :mod:`solvers`; baselines (closed forms,
+CasADi/Ipopt including the generated ``nlp-<f>``, OpenCV) come from :func:`baselines.registry`. Every
+method maps ``Motions`` and typed :class:`~bench.options.MethodOptions` to an
+:class:`formulations.result.Estimate` of X = C_T_E.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
 
+import numpy as np
 from handeye_bench.baselines import registry as baseline_registry
-from handeye_bench.formulations import FORMULATIONS, l2_qp, linf_socp
+from handeye_bench.bench.options import ActiveSet, MethodOptions, Selection, validate
+from handeye_bench.formulations import REGISTRY, Formulation, formulation, l2_qp, linf_socp
 from handeye_bench.formulations.errors import HandEyeError
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, Motions
+from handeye_bench.formulations.options import Schema
 from handeye_bench.formulations.result import Estimate, failed
-from handeye_bench.solvers.base import Settings
 
 from handeye_bench import solvers
 
-FORMULATION_OF = {"kron": "kron", "dq": "dq", "screw": "screw"}
-
-
-@dataclass(frozen=True)
-class MethodOptions:
-    """What a caller may set for one method call.
-
-    ``solver`` (backend name; None = the method's default), ``settings`` (profile, time limit, solver
-    options), ``formulation`` (options of the formulation's ``build``, e.g. ``refit_t`` for kron),
-    ``extra`` (method-specific: ``start``, ``seed``, ``select``, ``threshold``, ``strategy``, ...).
-    """
-
-    solver: str | None = None
-    settings: Settings = field(default_factory=Settings)
-    formulation: Mapping[str, Any] = field(default_factory=dict)
-    extra: Mapping[str, Any] = field(default_factory=dict)
+__all__ = ["METHODS", "Method", "MethodOptions", "estimate", "get_method", "solve_conic"]
 
 
 @dataclass(frozen=True)
 class Method:
+    """One method: ``family`` is "linf" | "l2" | "nlp" | "nonlinear" | "closed-form" | "opencv";
+    ``problem_class`` "SOCP" | "QP" for conic methods (they take ``--solver``); ``starts`` the start kinds
+    a local method takes (``default_start`` when none is given); ``params`` the method's own options."""
+
     name: str
-    family: str  # "linf" | "l2" | "nlp" | "nonlinear" | "closed-form" | "opencv"
+    family: str
     default_solver: str
     run: Callable[[Motions, MethodOptions], Estimate]
     available: Callable[[], bool]
     formulation: str | None = None
-    problem_class: str | None = None  # "SOCP" | "QP" for conic methods
+    problem_class: str | None = None
     description: str = ""
+    starts: tuple[str, ...] = ()
+    default_start: str | None = None
+    params: Schema = ()
 
 
-def solve_conic(motions: Motions, formulation: str, form: str, opts: MethodOptions,
-                method: str) -> Estimate:
+def default_solver(problem_class: str) -> str:
+    """The backend a conic method uses when none is given (:func:`solvers.default_solver` where it exists)."""
+    fn = getattr(solvers, "default_solver", None)
+    return fn(problem_class) if fn is not None else "clarabel"
+
+
+def solve_conic(motions: Motions, decl: Formulation, form: str, opts: MethodOptions, method: str) -> Estimate:
     """Formulation blocks → cone data (``form`` = "linf" or "l2") → backend → recovered X.
 
-    ``opts.extra["select"]`` (``batch``/``support``, with ``threshold``) runs Algorithm 1 around the L∞
-    solve; ``opts.extra["strategy"] == "active-set"`` solves the L∞ problem by constraint generation.
+    ``opts.strategy``: :class:`~bench.options.Selection` runs Algorithm 1 around the L∞ solve,
+    :class:`~bench.options.ActiveSet` solves the L∞ problem by constraint generation.
     """
-    if form == "linf" and opts.extra.get("select"):
+    if isinstance(opts.strategy, Selection):
         from handeye_bench.bench.selection import run_selected
 
-        return run_selected(motions, formulation, opts, method)
-    if form == "linf" and opts.extra.get("strategy", "monolithic") == "active-set":
+        return run_selected(motions, decl, opts, method)
+    if isinstance(opts.strategy, ActiveSet):
         from handeye_bench.bench.strategies import run_active_set
 
-        return run_active_set(motions, formulation, opts, method)
-    if opts.extra.get("strategy", "monolithic") not in ("monolithic", "active-set"):
-        raise HandEyeError(f"unknown strategy {opts.extra['strategy']!r}: use 'monolithic' or 'active-set'")
-    solver = opts.solver or "clarabel"
+        return run_active_set(motions, decl, opts, method)
+    solver = opts.solver or default_solver("SOCP" if form == "linf" else "QP")
     t0 = time.perf_counter()
-    blocks = FORMULATIONS[formulation](motions, **dict(opts.formulation))
+    blocks = decl.build(motions, **opts.formulation)
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
     t1 = time.perf_counter()
     sol = solvers.solve(data, solver, opts.settings, check=False)
@@ -79,62 +77,109 @@ def solve_conic(motions: Motions, formulation: str, form: str, opts: MethodOptio
                       solve_s=sol.solver_time_s, total_s=time.perf_counter() - t0)
     R, t = data.recover(sol.z)
     total = time.perf_counter() - t0
-    # The independent check verifies the answer; it is not part of data → X, so it runs after the timer.
-    sol = solvers.attach_check(data, sol, opts.settings)
-    if not sol.ok:
-        return failed(method, solver, sol.status, sol.message, build_s=t1 - t0, solve_s=sol.solve_s or 0.0,
-                      total_s=total)
-    info = {"kept": blocks.kept.tolist(), "raw_status": sol.raw_status, "wall_solver_s": sol.wall_s,
-            "setup_s": sol.setup_s, "compile_s": sol.compile_s, "check": sol.check}
+    check_s = None
+    if opts.check:
+        # The independent check verifies the answer; it is not part of data → X, so it runs after the timer.
+        t2 = time.perf_counter()
+        sol = solvers.attach_check(data, sol, opts.settings)
+        check_s = time.perf_counter() - t2
+        if not sol.ok:
+            return failed(method, solver, sol.status, sol.message, build_s=t1 - t0, solve_s=sol.solve_s or 0.0,
+                          total_s=total)
     return Estimate(R, t, method, solver, sol.status, objective=sol.objective, iterations=sol.iterations,
-                    build_s=t1 - t0, solve_s=sol.solver_time_s,
-                    total_s=total, residuals=blocks.residuals(sol.z), info=info)
+                    build_s=t1 - t0, solve_s=sol.solver_time_s, total_s=total, residuals=blocks.residuals(sol.z),
+                    raw_status=sol.raw_status, kept=blocks.kept, wall_solver_s=sol.wall_s, setup_s=sol.setup_s,
+                    compile_s=sol.compile_s, check=sol.check, check_s=check_s)
 
 
-def _conic(name: str, formulation: str, form: str) -> Method:
+def _conic(decl: Formulation, form: str) -> Method:
+    name = f"{form}-{decl.name}"
+
     def run(motions: Motions, opts: MethodOptions) -> Estimate:
-        return solve_conic(motions, formulation, form, opts, name)
+        return solve_conic(motions, decl, form, opts, name)
 
     kind = "SOCP" if form == "linf" else "QP"
-    return Method(name, form, "clarabel", run, lambda: True, formulation, kind,
-                  f"{'L-infinity' if form == 'linf' else 'least squares'} over the {formulation} blocks ({kind})")
+    words = "L-infinity" if form == "linf" else "least squares"
+    return Method(name, form, default_solver(kind), run, lambda: True, decl.name, kind,
+                  f"{words} over the {decl.name} blocks ({kind})")
 
 
 def _from_baseline(b) -> Method:
     def run(motions: Motions, opts: MethodOptions) -> Estimate:
-        return b.run(motions, {**dict(opts.extra), "settings": opts.settings, "solver": opts.solver,
+        # the baselines take plain values; only options that were set (None = the baseline's default)
+        options = {k: v for k, v in opts.params.items() if v is not None}
+        if opts.start is not None:
+            options.update(start=opts.start.kind, seed=opts.start.seed)
+        return b.run(motions, {**options, "settings": opts.settings, "solver": opts.solver,
                                "formulation": dict(opts.formulation)})
 
-    return Method(b.name, b.family, b.solver, run, b.available, b.formulation, None, b.description)
+    return Method(b.name, b.family, b.solver, run, b.available, b.formulation, None, b.description, b.starts,
+                  b.default_start, b.params)
 
 
 def _build_registry() -> dict[str, Method]:
     methods: dict[str, Method] = {}
     for form in ("linf", "l2"):
-        for short, formulation in (("kron", "kron"), ("dq", "dq"), ("screw", "screw")):
-            m = _conic(f"{form}-{short}", formulation, form)
+        for decl in REGISTRY:
+            m = _conic(decl, form)
             methods[m.name] = m
     for name, b in baseline_registry().items():
         methods[name] = _from_baseline(b)
     return methods
 
 
-METHODS: dict[str, Method] = _build_registry()
+class _Registry(Mapping[str, Method]):
+    """Every method by name, regenerated whenever :data:`formulations.REGISTRY` changes (so a formulation
+    registered at run time has its methods at once)."""
+
+    def __init__(self) -> None:
+        self._key: tuple = ()
+        self._methods: dict[str, Method] = {}
+
+    def _current(self) -> dict[str, Method]:
+        key = tuple(id(f) for f in REGISTRY)
+        if key != self._key or not self._methods:
+            self._methods, self._key = _build_registry(), key
+        return self._methods
+
+    def __getitem__(self, name: str) -> Method:
+        return self._current()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._current())
+
+    def __len__(self) -> int:
+        return len(self._current())
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._current()
+
+
+METHODS: Mapping[str, Method] = _Registry()
 
 
 def get_method(name: str) -> Method:
-    if name not in METHODS:
+    m = METHODS.get(name)
+    if m is None:
         raise HandEyeError(f"unknown method {name!r}: known methods are {', '.join(METHODS)}")
-    return METHODS[name]
+    return m
 
 
 def estimate(motions: Motions, method: str, opts: MethodOptions | None = None,
              min_kappa: float = DEFAULT_MIN_KAPPA) -> Estimate:
-    """Run one method after refusing degenerate data (spec §9). Raises HandEyeError on bad input."""
-    opts = opts or MethodOptions()
+    """Run one method after refusing degenerate data (spec §9) and options that do not apply to it
+    (:func:`bench.options.validate`). Raises HandEyeError on bad input."""
     m = get_method(method)
     if not m.available():
         raise HandEyeError(f"method {method!r} is not available here (missing optional dependency)")
+    opts = validate(m, opts or MethodOptions())
     motions.check(min_kappa=min_kappa)
     return m.run(motions, opts)
 
+
+def user_residuals(est: Estimate, motions: Motions) -> np.ndarray:
+    """The method's own per-motion residuals; for methods without any, those of formulation Q at X."""
+    if est.residuals is not None:
+        return np.asarray(est.residuals, dtype=float)
+    dq = formulation("dq")
+    return dq.build(motions).residuals(dq.encode(est.R, est.t))

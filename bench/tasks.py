@@ -225,15 +225,16 @@ def make_data(task: Task) -> _Data:
 
 
 def _options(task: Task):
-    from handeye_bench.bench.methods import MethodOptions
-    from handeye_bench.solvers.base import Settings
+    """The task's typed method options, parsed from the study's raw tables (None for the debug hooks)."""
+    from handeye_bench.bench.options import from_study
 
     inp = task.inputs
-    settings = Settings(profile=inp["profile"], time_limit=inp["time_limit"])
+    if task.labels["family"] == "debug":
+        return None
     # conic methods get the task's backend; baselines use their own solver
     solver = inp["solver"] if task.labels["family"] in ("linf", "l2") else None
-    return MethodOptions(solver=solver, settings=settings, formulation=dict(inp["formulation"]),
-                         extra={**inp["options"], "seed": task.method_seed})
+    return from_study(inp["method"], inp["options"], inp["formulation"], inp["profile"], inp["time_limit"],
+                      task.method_seed, solver)
 
 
 def _run_debug(task: Task, data: _Data):
@@ -314,8 +315,7 @@ def _fill_estimate(rec: dict, task: Task, data: _Data, ests: list) -> None:
     rec["status"] = est.status
     rec["ok"] = int(bool(est.ok))
     rec["solver"] = est.solver or rec["solver"]
-    msg = est.info.get("message") if isinstance(est.info, dict) else None
-    rec["message"] = str(msg) if msg else None
+    rec["message"] = est.message or None
     rec["objective"] = _f(est.objective)
     rec["iterations"] = None if est.iterations is None else int(est.iterations)
     rec["X"] = canonical([[_f(v) for v in row] for row in est.X.tolist()]) if est.ok else None
@@ -328,24 +328,29 @@ def _fill_estimate(rec: dict, task: Task, data: _Data, ests: list) -> None:
         r = np.asarray(est.residuals, dtype=float)
         rec["residual_max"] = _f(np.max(r))
         rec["residual_rms"] = _f(np.sqrt(np.mean(r * r)))
-    kept = est.info.get("kept") if isinstance(est.info, dict) else None
+    kept = est.kept
     rec["n_kept"] = len(kept) if kept is not None else None
     try:
         rec["kappa"] = _f(data.fit.kappa)
     except Exception:  # noqa: BLE001
         pass
-    chk = est.info.get("check") if isinstance(est.info, dict) else None
-    if chk is not None:
-        rec["check"] = canonical(_jsonable(chk))
-        ok = getattr(chk, "success", getattr(chk, "ok", None))
+    if est.check is not None:
+        rec["check"] = canonical(_jsonable(est.check))
+        ok = getattr(est.check, "success", getattr(est.check, "ok", None))
         rec["check_ok"] = None if ok is None else int(bool(ok))
     detail: dict[str, Any] = {}
-    if kept is not None and (task.inputs["data"]["kind"] == "dataset"
-                             or task.inputs["options"].get("select")):
-        detail["kept"] = list(kept) if kept is not None else None
-    for k in ("lower_bound", "upper_bound", "removed", "rounds"):
-        if isinstance(est.info, dict) and k in est.info:
-            detail[k] = _jsonable(est.info[k])
+    if kept is not None and (task.inputs["data"]["kind"] == "dataset" or task.inputs["options"].get("select")):
+        detail["kept"] = [int(i) for i in kept]
+    if est.lower_bound is not None:
+        detail["lower_bound"] = _jsonable(est.lower_bound)
+        detail["upper_bound"] = _jsonable(est.upper_bound)
+    if est.removed is not None:
+        detail["removed"] = [int(i) for i in est.removed]
+    if est.selection_rounds:
+        detail["rounds"] = [{"motions": r.n_motions, "delta": r.delta, "removed": list(r.removed)}
+                            for r in est.selection_rounds]
+    elif est.rounds is not None:
+        detail["rounds"] = est.rounds
     if data.R_X is not None:
         rec.update(metrics.truth_errors(est.R, est.t, data.R_X, data.t_X))
         for k in ("e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel"):
@@ -376,18 +381,35 @@ def base_record(task: Task) -> dict:
     inp = task.inputs
     d = inp["data"]
     opts = inp["options"]
+    start, strategy = _ran(task)
     rec.update(task_id=task.task_id, study=inp["study"], scenario=inp["scenario"], kind=d["kind"],
                method=inp["method"], family=task.labels["family"], solver=inp["solver"],
                profile=inp["profile"], sigma=d.get("sigma"), sigma_t=d.get("sigma_t"),
                n_motions=d.get("n_motions"), trial=inp["trial"],
                dataset=task.labels.get("dataset"), dataset_sha256=d.get("sha256"), setup=d.get("setup"),
-               options=canonical(opts), select=opts.get("select"), start=opts.get("start"),
-               strategy=opts.get("strategy", "monolithic"), formulation=canonical(inp["formulation"]),
+               options=canonical(opts), select=opts.get("select"), start=start,
+               strategy=strategy, formulation=canonical(inp["formulation"]),
                repeats=task.repeats, time_limit=task.time_limit, data_seed=task.data_seed,
                method_seed=task.method_seed, inputs=canonical(inp), warmed=0, attempt=1)
     if d["kind"] == "dataset":
         rec["n_motions"] = d["n_poses"] - 1
     return rec
+
+
+def _ran(task: Task) -> tuple[str | None, str | None]:
+    """(start, strategy) that the task runs, for the store: the method's default start when the study set
+    none, None where the method takes no start or no strategy."""
+    if task.labels["family"] == "debug":
+        return task.inputs["options"].get("start"), task.inputs["options"].get("strategy")
+    from handeye_bench.bench.methods import METHODS
+    from handeye_bench.bench.options import start_label, strategy_label
+
+    m = METHODS[task.inputs["method"]]
+    try:
+        opts = _options(task)
+    except Exception:  # noqa: BLE001 — refused options: the record says why; nothing ran
+        return None, None
+    return start_label(m, opts), strategy_label(m, opts)
 
 
 def failure_record(task: Task, status: str, message: str, worker: str, started_at: str | None = None,

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 from handeye_bench.bench.methods import MethodOptions, estimate, get_method
+from handeye_bench.bench.options import ActiveSet, parse, strategy_label
 from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.formulations.motions import Motions
 from handeye_bench.solvers.base import Settings
@@ -62,7 +63,7 @@ def _pct(a: list[float], p: float) -> float:
     return float(np.percentile(np.asarray(a, dtype=float), p)) if a else float("nan")
 
 
-def time_method(method: str, *, solver: str | None = None, strategy: str = "monolithic", motions: int = 10,
+def time_method(method: str, *, solver: str | None = None, strategy: str | None = None, motions: int = 10,
                 repeats: int = 20, seed: int = 0, sigma_r: float = DEFAULT_SIGMA_R,
                 sigma_t: float = DEFAULT_SIGMA_T, warmup: int = 1, settings: Settings | None = None,
                 extra: Mapping[str, Any] | None = None, memory: bool = False,
@@ -74,14 +75,11 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
         raise ValueError("repeats must be >= 1")
     m = get_method(method)
     base = data if data is not None else synthetic_motions(motions, sigma_r, sigma_t, seed).motions
-    ex = dict(extra or {})
-    if m.family == "linf":
-        ex["strategy"] = strategy
-    elif strategy != "monolithic":
-        from handeye_bench.formulations.errors import HandEyeError
-
-        raise HandEyeError(f"--strategy {strategy} applies to the L-infinity methods only, not {method!r}")
-    opts = MethodOptions(solver=solver, settings=settings or Settings(), extra=ex)
+    settings = settings or Settings()
+    # the one validation of method options (bench.options): a strategy only where it applies
+    opts = parse(method, solver=solver, profile=settings.profile, time_limit=settings.time_limit,
+                 strategy=strategy,
+                 **dict(extra or {}))
     last = None
     for _ in range(max(warmup, 0)):
         last = estimate(fresh(base), method, opts)
@@ -106,7 +104,7 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
     rec: dict[str, Any] = {
         "method": method,
         "solver": last.solver if last is not None else (solver or m.default_solver),
-        "strategy": strategy if m.family == "linf" else None,
+        "strategy": strategy_label(m, opts),
         "motions": int(base.n),
         "repeats": repeats,
         "warmup": warmup,
@@ -125,10 +123,10 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
         "call_median_s": float(np.median(call)),
         "wall_over_solver": float(np.median(wall) / np.median(solve)) if np.median(solve) > 0 else None,
     }
-    info = last.info or {}
-    for key in ("rounds", "working_set_size", "lower_bound", "upper_bound", "converged"):
-        if key in info:
-            rec[key] = info[key]
+    if last.active_set is not None:
+        rec.update(rounds=last.rounds, working_set_size=last.active_set.working_set_size,
+                   lower_bound=last.lower_bound, upper_bound=last.upper_bound,
+                   converged=last.active_set.converged)
     if memory:
         rec["peak_mem_mib"] = peak_memory_mib(base, method, opts)
     rec.update(blas_record())
@@ -240,7 +238,7 @@ def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
                            "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
     out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in ("clarabel", "ecos", "scs", "qoco")]
     mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
-    act = MethodOptions(solver="clarabel", extra={"strategy": "active-set"})
+    act = MethodOptions(solver="clarabel", strategy=ActiveSet())
     p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver="clarabel")),
                        "active-set": ("linf-dq", act)}, mid, repeats=3, warmup=1)
     out["P3_10k"] = {**p3, "speedup": p3["monolithic"]["wall_median_s"] / p3["active-set"]["wall_median_s"]}

@@ -1,7 +1,9 @@
 """Hand-eye formulations as abstract cone data: geometry, motions, the three formulations (M, Q, S).
 
-``FORMULATIONS`` maps a formulation name to its ``build(motions, **options) -> Blocks``. Nothing here
-imports a solver.
+:data:`REGISTRY` is the list of :class:`~formulations.declaration.Formulation` declarations; every
+method over a formulation (``linf-*``, ``l2-*``, ``nlp-*``) and the validation of its options are
+generated from it. Adding a formulation: one module declaring a ``Formulation``, one line here. Nothing
+here imports a solver.
 """
 
 from __future__ import annotations
@@ -9,13 +11,26 @@ from __future__ import annotations
 from . import dualquat, kron, screw
 from .blocks import Blocks
 from .cone import ConeData, Cones, l2_qp, linf_socp
+from .declaration import Formulation
 from .errors import DegenerateMotionError, HandEyeError, ProblemClassError
 from .motions import Motions, motions_from_poses
 
-FORMULATIONS = {"kron": kron.build, "dq": dualquat.build, "screw": screw.build}
-ENCODERS = {"kron": kron.encode, "dq": dualquat.encode, "screw": dualquat.encode}
+REGISTRY: list[Formulation] = [
+    kron.FORMULATION,
+    dualquat.FORMULATION,
+    screw.FORMULATION,
+]
+
+
+def formulation(name: str) -> Formulation:
+    """The registered formulation ``name``; raises HandEyeError naming the known ones."""
+    for f in REGISTRY:
+        if f.name == name:
+            return f
+    raise HandEyeError(f"unknown formulation {name!r} (known: {', '.join(f.name for f in REGISTRY)})")
+
 
 __all__ = [
-    "FORMULATIONS", "ENCODERS", "Blocks", "ConeData", "Cones", "Motions", "motions_from_poses", "linf_socp",
-    "l2_qp", "HandEyeError", "DegenerateMotionError", "ProblemClassError",
+    "REGISTRY", "Formulation", "formulation", "Blocks", "ConeData", "Cones", "Motions", "motions_from_poses",
+    "linf_socp", "l2_qp", "HandEyeError", "DegenerateMotionError", "ProblemClassError",
 ]

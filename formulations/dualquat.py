@@ -18,8 +18,10 @@ from typing import Literal
 import numpy as np
 
 from .blocks import Blocks, LinearRows, quaternion_scale
+from .declaration import Formulation
 from .geometry import hamilton, matrix_from_unit_quat, qconj
 from .motions import Motions
+from .options import OptionSpec
 
 NAME = "dq"
 Normalisation = Literal["equality", "halfspace"]
@@ -121,3 +123,25 @@ def recover(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def translation_of(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """t = vec(2 q' q*) for a unit q (helper for callers that work on dual quaternions directly)."""
     return 2.0 * hamilton(qd, qconj(q))[..., 1:]
+
+
+#: The build options Q and S share (S adds ``theta_min``).
+OPTIONS = (
+    OptionSpec("normalisation", "choice", "equality", "q̂ᵀq = 1 (equality) or q̂ᵀq ≥ 1 (halfspace)",
+               choices=("equality", "halfspace")),
+    OptionSpec("gauge", "bool", True, "also impose q̂ᵀq' = 0 (removes the structural ray q' + βq)"),
+    OptionSpec("prior", "vector", None, "the quaternion q̂ of the normalisation (default: derived from the "
+               "rotation rows)", size=4, none_ok=True),
+)
+
+
+def residual_model(motions: Motions, **options):
+    """The hand-written residual model (:func:`formulations.fast_residuals.dq_model`)."""
+    from .fast_residuals import dq_model
+
+    return dq_model(motions, **options)
+
+
+FORMULATION = Formulation(
+    name=NAME, build=build, encode=encode, options=OPTIONS, residual_model=residual_model,
+    description="the paper's OUR2: dual quaternion, x = [q; q'] (8)")

@@ -195,9 +195,31 @@ def kron_model(motions: Motions, refit_t: bool = False) -> ResidualModel:
                          unit_scale, None, {"refit_t": refit_t})
 
 
-MODELS: dict[str, Callable[..., ResidualModel]] = {"kron": kron_model, "dq": dq_model, "screw": screw_model}
+# ---------------------------------------------------------------------------------------------------------
+# Any formulation: the model derived from its blocks
+
+def blocks_model(blocks: Blocks) -> ResidualModel:
+    """The residual model of any formulation, derived from the blocks of all its motions: residuals are
+    ``‖C_i x − d_i‖`` over the materialised blocks, and the blocks of a subset are the rows of these blocks
+    (same prior and normalisation rows, so the subset problem is a relaxation of the full one). Exact for
+    every formulation; the hand-written models above only save the memory of materialising N blocks."""
+    C, d = blocks.C, blocks.d
+    n_vars = blocks.n_vars
+
+    def raw_residuals(x: np.ndarray) -> np.ndarray:
+        r = np.einsum("nij,j->ni", C, np.asarray(x, dtype=float)[:n_vars]) - d
+        return np.linalg.norm(r, axis=1)
+
+    def subset(idx: np.ndarray) -> Blocks:
+        idx = np.asarray(idx)
+        return dataclasses.replace(blocks, C=C[idx], d=d[idx], kept=blocks.kept[idx])
+
+    return ResidualModel(blocks.name, blocks.n_motions, n_vars, np.asarray(blocks.kept), raw_residuals, subset,
+                         blocks.recover, blocks.scale_fn, blocks.prior)
 
 
 def model(formulation: str, motions: Motions, **options) -> ResidualModel:
-    """The residual model of ``formulation`` ("kron", "dq", "screw") with that formulation's options."""
-    return MODELS[formulation](motions, **options)
+    """The residual model of the registered formulation ``formulation`` with that formulation's options."""
+    from . import formulation as declaration
+
+    return declaration(formulation).model(motions, **options)

@@ -15,8 +15,10 @@ from functools import partial
 import numpy as np
 
 from .blocks import Blocks, LinearRows, unit_scale
+from .declaration import Formulation
 from .geometry import project_so3
 from .motions import Motions
+from .options import OptionSpec
 
 NAME = "kron"
 
@@ -56,3 +58,17 @@ def recover(x: np.ndarray, refit: tuple[np.ndarray, np.ndarray, np.ndarray] | No
     M = (np.eye(3) - RA).reshape(-1, 3)
     rhs = (tA - tB @ R.T).reshape(-1)
     return R, np.linalg.lstsq(M, rhs, rcond=None)[0]
+
+
+def residual_model(motions: Motions, **options):
+    """The hand-written residual model (:func:`formulations.fast_residuals.kron_model`)."""
+    from .fast_residuals import kron_model
+
+    return kron_model(motions, **options)
+
+
+FORMULATION = Formulation(
+    name=NAME, build=build, encode=encode, residual_model=residual_model,
+    options=(OptionSpec("refit_t", "bool", False,
+                        "after projecting R onto SO(3), re-solve t by least squares (not in the paper)"),),
+    description="the paper's OUR1: orthonormal matrix + Kronecker product, x = [vec_r(R); t] (12)")

@@ -16,9 +16,11 @@ import numpy as np
 
 from . import dualquat
 from .blocks import Blocks
+from .declaration import Formulation
 from .errors import DegenerateMotionError
 from .geometry import rt_from_dq
 from .motions import Motions
+from .options import OptionSpec
 
 NAME = "screw"
 #: Motions rotating less than this (rad, ≈ 2.9°) are dropped: cot(θ/2) amplifies noise in the moment.
@@ -54,3 +56,17 @@ def plucker(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     cot = 1.0 / np.tan(np.where(s > 0, theta, 1.0) / 2)
     m = 0.5 * (txl + cot[:, None] * np.cross(l, txl))
     return sign[:, None] * l, sign[:, None] * m, theta
+
+
+def residual_model(motions: Motions, **options):
+    """The hand-written residual model (:func:`formulations.fast_residuals.screw_model`)."""
+    from .fast_residuals import screw_model
+
+    return screw_model(motions, **options)
+
+
+FORMULATION = Formulation(
+    name=NAME, build=build, encode=dualquat.encode, residual_model=residual_model,
+    options=(OptionSpec("theta_min", "float", DEFAULT_THETA_MIN,
+                        "motions rotating less than this (rad) are dropped", lo=0.0),) + dualquat.OPTIONS,
+    description="screw motion (Plücker lines), x = [q; q'] (8); drops motions rotating < theta_min")

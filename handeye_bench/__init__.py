@@ -1,6 +1,15 @@
 """handeye-bench: solver-comparison benchmark and reproducibility package for hand-eye calibration (AX = XB).
 
-The folders ``formulations/``, ``solvers/``, ``baselines/`` and ``bench/`` of the repository install as
+The public Python API::
+
+    import handeye_bench
+    hand, eye = handeye_bench.load_poses("poses.yaml")          # (N, 4, 4): gripper2base, target2cam
+    cal = handeye_bench.calibrate(hand, eye, setup="eye-in-hand", method="linf-dq")
+    cal.X                                                      # camera in the end-effector (cam2gripper)
+
+:func:`calibrate` (see :func:`handeye_bench.bench.calibration.calibrate`) returns a :class:`Calibration`;
+every bad input raises :class:`HandEyeError` with the message the command line prints. The folders
+``formulations/``, ``solvers/``, ``baselines/`` and ``bench/`` of the repository install as
 ``handeye_bench.formulations``, ``handeye_bench.solvers``, ``handeye_bench.baselines`` and
 ``handeye_bench.bench``.
 """
@@ -8,10 +17,26 @@ The folders ``formulations/``, ``solvers/``, ``baselines/`` and ``bench/`` of th
 from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 try:
     __version__ = version("handeye-bench")
 except PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0+unknown"
 
-__all__ = ["__version__"]
+__all__ = ["__version__", "calibrate", "load_poses", "Calibration", "Timings", "HandEyeError"]
+
+#: Imported on first use, so that ``import handeye_bench`` (e.g. for ``__version__``) stays cheap.
+_LAZY = {"calibrate": "handeye_bench.bench.calibration", "load_poses": "handeye_bench.bench.calibration",
+         "Calibration": "handeye_bench.bench.calibration", "Timings": "handeye_bench.bench.calibration",
+         "HandEyeError": "handeye_bench.formulations.errors"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'handeye_bench' has no attribute {name!r}")

@@ -10,11 +10,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from handeye_bench.bench.methods import MethodOptions, estimate
+from handeye_bench.bench.options import ActiveSet, parse
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import FORMULATIONS, active_set, dualquat, fast_residuals
+from handeye_bench.formulations import active_set, dualquat, fast_residuals, formulation
 from handeye_bench.formulations.errors import HandEyeError
 
-ACTIVE = MethodOptions(extra={"strategy": "active-set"})
+ACTIVE = MethodOptions(strategy=ActiveSet())
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +25,7 @@ def motions():
 
 @pytest.mark.parametrize("form", ["kron", "dq", "screw"])
 def test_model_matches_blocks(motions, form):
-    blocks = FORMULATIONS[form](motions)
+    blocks = formulation(form).build(motions)
     model = fast_residuals.model(form, motions)
     x = np.random.default_rng(1).normal(size=blocks.n_vars)
     np.testing.assert_allclose(model.residuals(x), blocks.residuals(x), rtol=1e-12, atol=1e-13)
@@ -45,53 +46,52 @@ def test_same_x_as_monolithic(form, n):
     mono = estimate(m, f"linf-{form}")
     act = estimate(m, f"linf-{form}", ACTIVE)
     assert mono.ok and act.ok
-    info = act.info
-    assert info["strategy"] == "active-set" and info["converged"]
+    assert act.active_set.converged
     tol = 1e-6
-    lo, up = info["lower_bound"], info["upper_bound"]
+    lo, up = act.lower_bound, act.upper_bound
     assert lo <= up <= lo * (1 + tol) + 1e-9
     # the monolithic optimum lies between the bounds (up to the solvers' own accuracy, ~1e-8 relative)
     assert lo * (1 - 1e-7) <= mono.objective <= up * (1 + 1e-7)
-    assert info["working_set_size"] < n
-    assert info["rounds"] >= 1
+    assert act.active_set.working_set_size < n
+    assert act.rounds >= 1
     # same X within the default profile's accuracy
     assert np.linalg.norm(act.R - mono.R) < 1e-5
     assert np.linalg.norm(act.t - mono.t) < 1e-5
     # residuals in the convention of Blocks.residuals, for every kept motion
     assert act.residuals.shape == mono.residuals.shape
     np.testing.assert_allclose(act.residuals.max(), mono.residuals.max(), rtol=1e-5)
-    assert info["kept"] == mono.info["kept"]
+    np.testing.assert_array_equal(act.kept, mono.kept)
 
 
 def test_noise_free_recovers_truth():
     sm = synthetic_motions(300, 0.0, 0.0, seed=2)
     est = estimate(sm.motions, "linf-dq", ACTIVE)
-    assert est.ok and est.info["converged"]
+    assert est.ok and est.active_set.converged
     assert np.linalg.norm(est.R - sm.R_X) < 1e-6
     assert np.linalg.norm(est.t - sm.t_X) < 1e-6
-    assert est.info["upper_bound"] < 1e-6
+    assert est.upper_bound < 1e-6
 
 
 def test_small_n_is_one_round():
     m = synthetic_motions(12, 0.01, 0.01, seed=4).motions
     est = estimate(m, "linf-dq", ACTIVE)
     mono = estimate(m, "linf-dq")
-    assert est.info["rounds"] == 1 and est.info["working_set_size"] == 12
+    assert est.rounds == 1 and est.active_set.working_set_size == 12
     assert np.linalg.norm(est.R - mono.R) < 1e-6
 
 
 def test_options_and_history():
     m = synthetic_motions(500, 0.01, 0.01, seed=5).motions
-    est = estimate(m, "linf-dq", MethodOptions(extra={"strategy": "active-set", "initial": 4, "batch": 2}))
-    assert est.ok and est.info["converged"]
-    hist = est.info["history"]
+    est = estimate(m, "linf-dq", MethodOptions(strategy=ActiveSet(initial=4, batch=2)))
+    assert est.ok and est.active_set.converged
+    hist = est.active_set.history
     sizes = [h[0] for h in hist]
     assert sizes[0] == 4 and all(b - a <= 2 for a, b in zip(sizes, sizes[1:], strict=False))
     lows = [h[1] for h in hist]
     assert all(b >= a * (1 - 1e-7) for a, b in zip(lows, lows[1:], strict=False))  # δ_W does not decrease
     assert all(h[1] <= h[2] * (1 + 1e-7) for h in hist)  # each round: lower ≤ upper
     with pytest.raises(HandEyeError):
-        estimate(m, "linf-dq", MethodOptions(extra={"strategy": "active-set", "initial": 1}))
+        estimate(m, "linf-dq", MethodOptions(strategy=ActiveSet(initial=1)))
 
 
 def test_initial_set_and_violators():
@@ -116,9 +116,8 @@ def test_solver_failure_is_reported():
 
 
 def test_unknown_strategy_refused():
-    m = synthetic_motions(20, 0.01, 0.01, seed=7).motions
-    with pytest.raises(HandEyeError):
-        estimate(m, "linf-dq", MethodOptions(extra={"strategy": "bogus"}))
+    with pytest.raises(HandEyeError, match="unknown strategy 'bogus'"):
+        parse("linf-dq", strategy="bogus")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -149,7 +148,7 @@ def test_linf_socp_layout_matches_dense_definition(motions):
     from handeye_bench.formulations import linf_socp
 
     for form in ("kron", "dq", "screw"):
-        blocks = FORMULATIONS[form](motions.subset(np.arange(7)))
+        blocks = formulation(form).build(motions.subset(np.arange(7)))
         data = linf_socp(blocks)
         N, r, n = blocks.C.shape
         top = np.vstack([blocks.eq.D, -blocks.ineq.D])

@@ -13,7 +13,7 @@ from functools import cache
 import numpy as np
 import pytest
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
+from handeye_bench.formulations import ConeData, Cones, formulation, l2_qp, linf_socp
 from handeye_bench.formulations.errors import HandEyeError, ProblemClassError
 from handeye_bench.solvers.base import STATUSES, Settings
 from handeye_bench.solvers.profiles import names_for
@@ -42,18 +42,18 @@ def motions(seed: int, noisy: bool = True):
 
 @cache
 def socp(form: str, seed: int, noisy: bool = True) -> ConeData:
-    return linf_socp(FORMULATIONS[form](motions(seed, noisy).motions))
+    return linf_socp(formulation(form).build(motions(seed, noisy).motions))
 
 
 @cache
 def qp(form: str, seed: int, noisy: bool = True) -> ConeData:
-    return l2_qp(FORMULATIONS[form](motions(seed, noisy).motions))
+    return l2_qp(formulation(form).build(motions(seed, noisy).motions))
 
 
 @cache
 def lp(form: str, seed: int) -> ConeData:
     """Element-wise L∞ (an LP): min δ s.t. −δ ≤ (C_i x − d_i)_j ≤ δ, plus the formulation's linear rows."""
-    blocks = FORMULATIONS[form](motions(seed).motions)
+    blocks = formulation(form).build(motions(seed).motions)
     N, r, n = blocks.C.shape
     C = blocks.C.reshape(N * r, n)
     d = blocks.d.reshape(-1)
@@ -235,9 +235,9 @@ def test_qp_noise_free_recovers_x(name: str) -> None:
 @pytest.mark.parametrize("name", QP)
 def test_qp_with_inequality_rows(name: str) -> None:
     """The half-space normalisation q̂ᵀq ≥ 1 gives a nonnegative row; it is active, so the KKT answer holds."""
-    blocks = FORMULATIONS["dq"](motions(0).motions, normalisation="halfspace")
+    blocks = formulation("dq").build(motions(0).motions, normalisation="halfspace")
     data = l2_qp(blocks)
-    eq = l2_qp(FORMULATIONS["dq"](motions(0).motions))
+    eq = l2_qp(formulation("dq").build(motions(0).motions))
     sol = solvers.solve(data, name, Settings("high"))
     assert sol.z is not None, sol.status
     z_star = kkt_solution(eq)
@@ -386,13 +386,13 @@ _SAME_BITS = """
 import hashlib, solvers
 from handeye_bench.solvers import Settings
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import FORMULATIONS, l2_qp, linf_socp
+from handeye_bench.formulations import formulation, l2_qp, linf_socp
 out = []
 for name in ("clarabel", "ecos", "scs", "proxsuite"):
     h = hashlib.sha256()
     for f in ("dq", "kron", "screw"):
         for seed in range(4):
-            b = FORMULATIONS[f](synthetic_motions(10, 0.05, 0.005, seed=seed).motions)
+            b = formulation(f).build(synthetic_motions(10, 0.05, 0.005, seed=seed).motions)
             data = l2_qp(b) if name == "proxsuite" else linf_socp(b)
             h.update(solvers.solve(data, name, Settings("default")).z.tobytes())
     out.append(name + ":" + h.hexdigest()[:16])
@@ -424,9 +424,9 @@ def test_qoco_reuse_gives_the_bits_of_a_fresh_solve(form: str) -> None:
     and really is reused; the L2 QPs are never reused (their iteration counts differed when they were)."""
     from handeye_bench.solvers import qoco_solver
 
-    socps = [linf_socp(FORMULATIONS[form](synthetic_motions(10, s, s, seed=seed).motions))
+    socps = [linf_socp(formulation(form).build(synthetic_motions(10, s, s, seed=seed).motions))
              for s in (0.0, 0.001, 0.01, 0.1) for seed in range(3)]
-    qps = [l2_qp(FORMULATIONS[form](synthetic_motions(10, s, 0.1 * s, seed=seed).motions))
+    qps = [l2_qp(formulation(form).build(synthetic_motions(10, s, 0.1 * s, seed=seed).motions))
            for s in (0.01, 0.05) for seed in range(3)]
     items = socps + qps
     rng = np.random.default_rng(7)

@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from handeye_bench.baselines import casadi_nlp, closed_forms, formulation_nlp, registry
-from handeye_bench.bench.methods import METHODS, MethodOptions, estimate
+from handeye_bench.bench.methods import METHODS, estimate
+from handeye_bench.bench.options import parse
 from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
-from handeye_bench.formulations import FORMULATIONS, motions_from_poses
+from handeye_bench.formulations import formulation, motions_from_poses
 from handeye_bench.formulations.geometry import geodesic_deg, invert_transform
 from scipy.spatial.transform import Rotation
 
@@ -41,7 +42,7 @@ def test_noise_free_recovery_both_setups(name, setup):
     p = synthetic_poses(11, 0.0, 0.0, seed=5, setup=setup)
     m = motions_from_poses(p.hand, p.eye, setup)
     est = estimate(m, name)
-    assert est.ok and est.status == "optimal", est.info
+    assert est.ok and est.status == "optimal", est.message
     assert _user_error(est, p.X_true) <= 1e-6
 
 
@@ -55,8 +56,8 @@ def test_zs_noise_free_recovery_from_a_good_start(setup):
         assert _user_error(estimate(m, "zs"), p.X_true) <= 1e-6
     p = synthetic_poses(11, 0.0, 0.0, seed=5, setup=setup)
     m = motions_from_poses(p.hand, p.eye, setup)
-    est = estimate(m, "zs", MethodOptions(extra={"start": "daniilidis"}))
-    assert est.info["start"] == "daniilidis" and _user_error(est, p.X_true) <= 1e-6
+    est = estimate(m, "zs", parse("zs", start="daniilidis"))
+    assert est.start == "daniilidis" and _user_error(est, p.X_true) <= 1e-6
 
 
 def test_zs_from_identity_can_end_in_a_genuine_local_minimum():
@@ -68,7 +69,7 @@ def test_zs_from_identity_can_end_in_a_genuine_local_minimum():
     X = invert_transform(p.X_true)
     assert est.status == "optimal" and est.objective > 1.0
     assert geodesic_deg(est.R, X[:3, :3]) > 170.0
-    good = estimate(m, "zs", MethodOptions(extra={"start": "daniilidis"}))
+    good = estimate(m, "zs", parse("zs", start="daniilidis"))
     assert good.objective < 1e-12
 
 
@@ -78,18 +79,18 @@ def test_hd_zs_cache_and_separate_timings():
     for name in ("hd", "zs"):
         first = estimate(s.motions, name)
         second = estimate(synthetic_motions(9, 0.01, 0.001, seed=3).motions, name)
-        assert first.info["cache_hit"] is False and first.build_s > 0
-        assert second.info["cache_hit"] is True and second.build_s == 0.0
+        assert first.cache_hit is False and first.build_s > 0
+        assert second.cache_hit is True and second.build_s == 0.0
         assert 0 < second.solve_s < second.total_s and second.iterations is not None
         assert first.solver == "ipopt" and first.status == "optimal"
     other = estimate(synthetic_motions(7, 0.01, 0.001, seed=2).motions, "hd")
-    assert other.info["cache_hit"] is False  # another N is another problem shape
+    assert other.cache_hit is False  # another N is another problem shape
 
 
 def test_ipopt_limits_and_status_mapping():
     s = synthetic_motions(10, 0.05, 0.005, seed=4)
-    est = estimate(s.motions, "zs", MethodOptions(extra={"max_iter": 1}))
-    assert est.status == "max_iter" and est.info["raw_status"] == "Maximum_Iterations_Exceeded"
+    est = estimate(s.motions, "zs", parse("zs", max_iter=1))
+    assert est.status == "max_iter" and est.raw_status == "Maximum_Iterations_Exceeded"
     assert casadi_nlp.ipopt_status("Solve_Succeeded") == "optimal"
     assert casadi_nlp.ipopt_status("Solved_To_Acceptable_Level") == "inaccurate"
     assert casadi_nlp.ipopt_status("Maximum_WallTime_Exceeded") == "time_limit"
@@ -100,11 +101,11 @@ def test_ipopt_limits_and_status_mapping():
 def test_hd_start_options_and_random_seed_reproducible():
     s = synthetic_motions(10, 0.02, 0.002, seed=6)
     d = estimate(s.motions, "hd")
-    assert d.info["start"] == "daniilidis"
-    r1 = estimate(s.motions, "hd", MethodOptions(extra={"start": "random", "seed": 11}))
-    r2 = estimate(s.motions, "hd", MethodOptions(extra={"start": "random", "seed": 11}))
-    assert np.array_equal(r1.R, r2.R) and r1.info["start"] == "random"
-    i = estimate(s.motions, "hd", MethodOptions(extra={"start": "identity"}))
+    assert d.start == "daniilidis"
+    r1 = estimate(s.motions, "hd", parse("hd", start="random", seed=11))
+    r2 = estimate(s.motions, "hd", parse("hd", start="random", seed=11))
+    assert np.array_equal(r1.R, r2.R) and r1.start == "random"
+    i = estimate(s.motions, "hd", parse("hd", start="identity"))
     assert i.ok
     # the objective at Daniilidis' start is a local optimum: no start found a lower cost
     assert d.objective <= min(r1.objective, i.objective) + 1e-9
@@ -115,31 +116,32 @@ def test_hd_matches_its_own_cost_definition():
     est = estimate(s.motions, "hd")
     rot, tr = casadi_nlp.hd_cost_terms(s.motions, est.R, est.t)
     assert est.objective == pytest.approx(np.sum(rot**2) + np.sum(tr**2), rel=1e-8)
-    assert abs(est.info["q_norm"] - 1.0) < 1e-8
+    assert est.constraint_violation < 1e-8
 
 
 @pytest.mark.parametrize("name", ["nlp-kron", "nlp-dq", "nlp-screw"])
 def test_nlp_uses_the_formulation_blocks_and_manifold(name):
     s = synthetic_motions(10, 0.02, 0.002, seed=1)
     est = estimate(s.motions, name)
-    blocks = FORMULATIONS[formulation_nlp.NAMES[name]](s.motions)
-    x = np.asarray(formulation_nlp.ENCODERS[formulation_nlp.NAMES[name]](est.R, est.t))
+    decl = formulation(name.removeprefix("nlp-"))
+    blocks = decl.build(s.motions)
+    x = np.asarray(decl.encode(est.R, est.t))
     # the reported objective is the blocks' L2 cost at the (manifold) answer
     assert est.objective == pytest.approx(float(np.sum(blocks.residuals(x) ** 2)), rel=1e-5)
     # and no worse than the conic L2 QP answer (which satisfies only the linear rows) pushed to the manifold
-    start = formulation_nlp.project(blocks, formulation_nlp.NAMES[name], formulation_nlp.l2_start(blocks))
+    start = formulation_nlp.project(blocks, decl, formulation_nlp.l2_start(blocks))
     assert est.objective <= float(np.sum(blocks.residuals(start) ** 2)) + 1e-12
-    assert est.info["start"] == "l2" and est.solver == "ipopt"
+    assert est.start == "l2" and est.solver == "ipopt" and est.constraint_violation < 1e-8
 
 
 def test_closed_form_orientation_camera_also_exact_and_andreff_refit_option():
     s = synthetic_motions(10, 0.0, 0.0, seed=7)
     for name in CLOSED:
-        est = estimate(s.motions, name, MethodOptions(extra={"orientation": "camera"}))
+        est = estimate(s.motions, name, parse(name, orientation="camera"))
         assert np.linalg.norm(est.R - s.R_X) < 1e-9 and np.linalg.norm(est.t - s.t_X) < 1e-9
     noisy = synthetic_motions(10, 0.05, 0.005, seed=7).motions
     a = estimate(noisy, "andreff")
-    b = estimate(noisy, "andreff", MethodOptions(extra={"refit_t": False}))
+    b = estimate(noisy, "andreff", parse("andreff", refit_t=False))
     assert np.allclose(a.R, b.R) and not np.allclose(a.t, b.t)
 
 
@@ -160,7 +162,7 @@ def _moveit_errors(moveit_file, name: str, extra: dict | None = None) -> tuple[f
 
     ps = load_poses(moveit_file)
     m = motions_from_poses(ps.hand, ps.eye, "eye-to-hand")
-    X = invert_transform(estimate(m, name, MethodOptions(extra=extra or {})).X)
+    X = invert_transform(estimate(m, name, parse(name, **(extra or {}))).X)
     R_ref, t_ref = _moveit_reference()
     dt = np.linalg.norm(X[:3, 3] - t_ref) / np.linalg.norm(t_ref)
     return float(dt), float(geodesic_deg(X[:3, :3], R_ref))

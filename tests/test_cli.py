@@ -38,7 +38,7 @@ def test_noise_free_recovery_through_cli(tmp_path, capsys, setup, method):
     for key in ("method", "solver", "status", "n_motions", "objective", "residuals", "kappa", "setup", "timings"):
         assert key in out
     assert out["n_motions"] == 9 and len(out["residuals"]) == 9 and max(out["residuals"]) < 1e-7
-    assert set(out["timings"]) == {"build_s", "solve_s", "total_s"}
+    assert set(out["timings"]) == {"build_s", "solve_s", "total_s", "check_s"}  # check_s: the independent check
     if setup == "eye-to-hand":
         np.testing.assert_allclose(out["target_in_hand"], p.target_in_hand, atol=1e-6)
     else:
@@ -81,7 +81,7 @@ def test_cli_errors_are_one_line_with_nonzero_exit(tmp_path, capsys):
         ([str(deg)], "degenerate motions: kappa_t = "),
         (["--demo", "--method", "nope"], "unknown method 'nope'"),
         (["--demo", "--solver", "nope"], "unknown solver 'nope'"),
-        (["--demo", "--select", "support"], "--select needs --threshold"),
+        (["--demo", "--select", "support"], "needs threshold (--threshold E)"),
     ]
     for argv, pattern in cases:
         rc = main(["calibrate", *argv])

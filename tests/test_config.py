@@ -87,7 +87,7 @@ BAD = [
      "scenario[0] 's'.sigma[1]: noise level -0.05 < 0"),
     (GOOD.replace("trials = 3", "trials = 0"), "scenario[0] 's'.trials: must be >= 1"),
     (GOOD.replace("n_motions = 10", "n_motions = 10\ncolour = 1"), "scenario[0] 's'.colour: unknown key"),
-    (GOOD.replace('name = "a"', 'name = "a"\noptions = { start = "moon" }'), "options.start: 'moon'"),
+    (GOOD.replace('name = "a"', 'name = "a"\noptions = { start = "moon" }'), "study[0] 'a': start (--start): unknown start 'moon'"),
     (GOOD.replace('"linf-dq"]', '"debug-hang"]'), "unknown method 'debug-hang'"),  # test hook off
     (GOOD + '[[scenario]]\nname = "r"\nkind = "dataset"\npath = "nowhere/poses.json"\n',
      "scenario[1] 'r'.path: dataset file not found"),
@@ -144,15 +144,14 @@ def test_dry_run_counts(tmp_path, capsys):
 def test_datasets_root_of_an_installed_package_is_found_from_the_checkout(tmp_path, monkeypatch):
     """A plain ``pip install .`` puts the package in site-packages; ``@datasets/`` must then resolve beside
     the checkout the user runs from, not beside site-packages."""
-    import handeye_bench.bench.config as config
+    import handeye_bench.bench.config.paths as config
 
     monkeypatch.delenv("HANDEYE_DATASETS", raising=False)
     site = tmp_path / "venv" / "site-packages"
     (site / "bench").mkdir(parents=True)
     checkout = tmp_path / "work" / "main"
-    (checkout / "bench").mkdir(parents=True)
+    (checkout / "bench" / "configs").mkdir(parents=True)
     (checkout / "pyproject.toml").write_text("[project]\nname = 'handeye-bench'\n")
-    (checkout / "bench" / "config.py").write_text("")
     monkeypatch.setattr(config, "REPO", site)
     assert config.datasets_root(cwd=checkout) == tmp_path / "work" / "shared" / "datasets"
     assert config.datasets_root(cwd=tmp_path) == tmp_path / "venv" / "shared" / "datasets"  # not a checkout

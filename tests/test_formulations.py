@@ -5,7 +5,7 @@ import warnings
 import numpy as np
 import pytest
 from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
-from handeye_bench.formulations import ENCODERS, FORMULATIONS, l2_qp, linf_socp, motions_from_poses
+from handeye_bench.formulations import REGISTRY, formulation, l2_qp, linf_socp, motions_from_poses
 from handeye_bench.formulations.errors import DegenerateMotionError
 from handeye_bench.formulations.geometry import invert_transform, make_transform, skew
 from handeye_bench.formulations.motions import Motions, kappa_t
@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from handeye_bench import solvers
 
-NAMES = list(FORMULATIONS)
+NAMES = [f.name for f in REGISTRY]
 
 
 def _rel(t, t_true):
@@ -25,15 +25,15 @@ def _rel(t, t_true):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_zero_residual_at_truth(name, seed):
     s = synthetic_motions(12, 0.0, 0.0, seed)
-    blocks = FORMULATIONS[name](s.motions)
-    assert blocks.residuals(ENCODERS[name](s.R_X, s.t_X)).max() <= 1e-12
+    blocks = formulation(name).build(s.motions)
+    assert blocks.residuals(formulation(name).encode(s.R_X, s.t_X)).max() <= 1e-12
 
 
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("form", ["linf", "l2"])
 def test_noise_free_recovery(name, form):
     s = synthetic_motions(10, 0.0, 0.0, seed=7)
-    blocks = FORMULATIONS[name](s.motions)
+    blocks = formulation(name).build(s.motions)
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
     sol = solvers.solve(data, "clarabel", Settings("high"))
     assert sol.status == "optimal"
@@ -47,7 +47,7 @@ def test_noise_free_recovery(name, form):
 def test_noise_free_recovery_from_poses(setup, name):
     p = synthetic_poses(12, 0.0, 0.0, seed=4, setup=setup)
     m = motions_from_poses(p.hand, p.eye, setup)
-    data = linf_socp(FORMULATIONS[name](m))
+    data = linf_socp(formulation(name).build(m))
     sol = solvers.solve(data, "clarabel", Settings("high"))
     X_user = invert_transform(make_transform(*data.recover(sol.z)))
     assert np.linalg.norm(X_user[:3, :3] - p.X_true[:3, :3]) <= 1e-6
@@ -58,7 +58,7 @@ def test_all_pairs_gives_n_choose_2_motions_and_exact_recovery():
     p = synthetic_poses(6, 0.0, 0.0, seed=1)
     m = motions_from_poses(p.hand, p.eye, pairs="all")
     assert m.n == 15
-    data = linf_socp(FORMULATIONS["dq"](m))
+    data = linf_socp(formulation("dq").build(m))
     X_user = invert_transform(make_transform(*data.recover(solvers.solve(data, "clarabel").z)))
     np.testing.assert_allclose(X_user, p.X_true, atol=1e-6)
 
@@ -66,7 +66,7 @@ def test_all_pairs_gives_n_choose_2_motions_and_exact_recovery():
 def test_kron_blocks_are_row_major_and_column_major_reading_fails():
     """Spec §2.1: the paper's C_i needs the row-major vec; a column-major vec gives a large residual."""
     s = synthetic_motions(5, 0.0, 0.0, seed=3)
-    blocks = FORMULATIONS["kron"](s.motions)
+    blocks = formulation("kron").build(s.motions)
     x_row = np.concatenate([s.R_X.reshape(-1), s.t_X])
     x_col = np.concatenate([s.R_X.reshape(-1, order="F"), s.t_X])
     assert blocks.residuals(x_row).max() < 1e-12
@@ -76,8 +76,8 @@ def test_kron_blocks_are_row_major_and_column_major_reading_fails():
 def test_eq15_typo_is_not_reproduced():
     """Spec §3.1: row 2, column 1 is a⃗' − b⃗'; the printed a⃗ − b⃗' does not vanish at the truth."""
     s = synthetic_motions(8, 0.0, 0.0, seed=5)
-    blocks = FORMULATIONS["dq"](s.motions)
-    x = ENCODERS["dq"](s.R_X, s.t_X)
+    blocks = formulation("dq").build(s.motions)
+    x = formulation("dq").encode(s.R_X, s.t_X)
     a, ad, b, bd = s.motions.dual_quaternions
     np.testing.assert_allclose(blocks.C[:, 3:, 0], ad[:, 1:] - bd[:, 1:], atol=0)
     typo = blocks.C.copy()
@@ -89,18 +89,18 @@ def test_eq15_typo_is_not_reproduced():
 def test_dual_quaternion_stack_has_nullity_two():
     """Spec §3.3: the stacked 6N×8 system has a 2-dimensional null space spanned by [q; q'] and [0; q]."""
     s = synthetic_motions(10, 0.0, 0.0, seed=2)
-    C = FORMULATIONS["dq"](s.motions).C.reshape(-1, 8)
+    C = formulation("dq").build(s.motions).C.reshape(-1, 8)
     sv = np.linalg.svd(C, compute_uv=False)
     assert sv[-1] < 1e-12 and sv[-2] < 1e-12 and sv[-3] > 1e-3
-    x = ENCODERS["dq"](s.R_X, s.t_X)
+    x = formulation("dq").encode(s.R_X, s.t_X)
     assert np.abs(C @ np.concatenate([np.zeros(4), x[:4]])).max() < 1e-12
 
 
 def test_screw_relation_to_dual_quaternion_blocks():
     """Spec §4: C^Q = [[s I, 0], [(d/2) c I, s I]] C^S with s = sin θ/2, c = cos θ/2."""
     s = synthetic_motions(6, 0.0, 0.0, seed=9)
-    cq = FORMULATIONS["dq"](s.motions).C
-    cs = FORMULATIONS["screw"](s.motions).C
+    cq = formulation("dq").build(s.motions).C
+    cs = formulation("screw").build(s.motions).C
     a, ad, _, _ = s.motions.dual_quaternions
     sn = np.linalg.norm(a[:, 1:], axis=1)
     c = a[:, 0]
@@ -139,8 +139,8 @@ def test_sign_pairing_near_pi():
         warnings.simplefilter("always")
         a, ad, b, bd = noisy.dual_quaternions
     assert any("pi" in str(x.message) for x in w)
-    x = ENCODERS["dq"](s.R_X, s.t_X)
-    blocks = FORMULATIONS["dq"](noisy)
+    x = formulation("dq").encode(s.R_X, s.t_X)
+    blocks = formulation("dq").build(noisy)
     paired = blocks.residuals(x)[-1]
     # The naive rule (both scalar parts ≥ 0) flips b for this motion:
     assert b[-1, 0] < 0
@@ -181,13 +181,13 @@ def test_too_few_motions_refused():
 
 def test_cone_data_layout():
     s = synthetic_motions(4, 0.01, 0.001, seed=0)
-    d = linf_socp(FORMULATIONS["dq"](s.motions))
+    d = linf_socp(formulation("dq").build(s.motions))
     assert d.cones.zero == 2 and d.cones.nonneg == 0 and d.cones.soc == (7,) * 4
     assert d.A.shape == (2 + 28, 9) and d.problem_class == "SOCP"
-    k = linf_socp(FORMULATIONS["kron"](s.motions))
+    k = linf_socp(formulation("kron").build(s.motions))
     assert k.cones.soc == (13,) * 4 and k.A.shape == (52, 13)
     # The matrix built column by column equals the dense stacked definition of spec §5.
-    blocks = FORMULATIONS["kron"](s.motions)
+    blocks = formulation("kron").build(s.motions)
     dense = np.zeros((52, 13))
     for i in range(4):
         dense[13 * i, 12] = -1
@@ -200,8 +200,8 @@ def test_cone_data_layout():
 def test_halfspace_normalisation_is_equivalent_to_equality(gauge):
     """Spec §3.4: q̂ᵀq ≥ 1 is active at the optimum, so it gives the same X as q̂ᵀq = 1."""
     s = synthetic_motions(10, 0.01, 0.001, seed=4)
-    eq = linf_socp(FORMULATIONS["dq"](s.motions, gauge=gauge))
-    hs = linf_socp(FORMULATIONS["dq"](s.motions, normalisation="halfspace", gauge=gauge))
+    eq = linf_socp(formulation("dq").build(s.motions, gauge=gauge))
+    hs = linf_socp(formulation("dq").build(s.motions, normalisation="halfspace", gauge=gauge))
     assert hs.cones.nonneg == 1 and hs.cones.zero == int(gauge)
     Re, te = eq.recover(solvers.solve(eq, "clarabel", Settings("high")).z)
     Rh, th = hs.recover(solvers.solve(hs, "clarabel", Settings("high")).z)
@@ -210,8 +210,8 @@ def test_halfspace_normalisation_is_equivalent_to_equality(gauge):
 
 def test_kron_refit_t_reduces_translation_error_at_small_scale():
     s = synthetic_motions(10, 0.02, 0.0005, seed=1)
-    base = linf_socp(FORMULATIONS["kron"](s.motions))
-    refit = linf_socp(FORMULATIONS["kron"](s.motions, refit_t=True))
+    base = linf_socp(formulation("kron").build(s.motions))
+    refit = linf_socp(formulation("kron").build(s.motions, refit_t=True))
     z = solvers.solve(base, "clarabel").z
     assert np.array_equal(base.recover(z)[0], refit.recover(z)[0])
     assert not np.allclose(base.recover(z)[1], refit.recover(z)[1])
@@ -220,6 +220,6 @@ def test_kron_refit_t_reduces_translation_error_at_small_scale():
 def test_skew_pattern_matches_blocks():
     s = synthetic_motions(3, 0.01, 0.01, seed=0)
     for name in NAMES:
-        b = FORMULATIONS[name](s.motions)
+        b = formulation(name).build(s.motions)
         assert np.all(b.C[:, ~b.pattern] == 0), name
     np.testing.assert_array_equal(skew(np.ones(3)).diagonal(), np.zeros(3))

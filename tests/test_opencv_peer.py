@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from handeye_bench.baselines import opencv_peer, registry
-from handeye_bench.bench.methods import MethodOptions, estimate
+from handeye_bench.bench.methods import estimate
+from handeye_bench.bench.options import parse
 from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
 from handeye_bench.formulations import motions_from_poses
 from handeye_bench.formulations.geometry import invert_transform
@@ -49,7 +50,7 @@ def test_andreff_rotation_agrees_translation_differs_because_opencv_keeps_the_jo
     dr, dt = _diff(ours, cv)
     assert dr <= 1e-6  # same Kronecker LS, same det rescaling and SVD projection
     assert dt > 1e-4  # we re-solve t with the projected R; OpenCV keeps t of the unprojected LS
-    joint = estimate(m, "andreff", MethodOptions(extra={"refit_t": False}))
+    joint = estimate(m, "andreff", parse("andreff", refit_t=False))
     assert max(_diff(joint, cv)) <= 1e-6  # with refit_t off we reproduce OpenCV exactly
 
 
@@ -80,4 +81,4 @@ def test_adapter_on_motions_without_poses_uses_an_exact_chain():
 def test_too_few_poses_is_an_error_estimate_not_a_crash():
     s = synthetic_motions(1, 0.0, 0.0, seed=3)  # 2 poses: OpenCV needs at least 3
     est = opencv_peer.run("park", s.motions)
-    assert est.status == "error" and not est.ok and "cv2.error" in est.info["message"]
+    assert est.status == "error" and not est.ok and "cv2.error" in est.message

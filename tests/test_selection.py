@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from handeye_bench.baselines.formulation_nlp import l2_start
-from handeye_bench.bench.methods import MethodOptions, estimate
+from handeye_bench.bench.methods import estimate
+from handeye_bench.bench.options import parse
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import FORMULATIONS, linf_socp, motions_from_poses
+from handeye_bench.formulations import formulation, linf_socp, motions_from_poses
 from handeye_bench.formulations.errors import DegenerateMotionError, HandEyeError
 from handeye_bench.formulations.motions import Motions
 from handeye_bench.formulations.selection import select_motions
@@ -29,7 +30,7 @@ def _with_outliers():
 
 
 def _select(m, method, mode, e):
-    return estimate(m, method, MethodOptions(extra={"select": mode, "threshold": e}))
+    return estimate(m, method, parse(method, select=mode, threshold=e))
 
 
 @pytest.mark.parametrize("method", ["linf-kron", "linf-dq"])
@@ -37,10 +38,10 @@ def test_support_removes_the_outliers_and_reaches_the_threshold(method):
     m, s = _with_outliers()
     full = estimate(m, method)
     est = _select(m, method, "support", 0.02)
-    assert set(OUTLIERS) <= set(est.info["removed"])
-    assert sorted(est.info["kept"] + est.info["removed"]) == list(range(m.n))
-    rounds = est.info["rounds"]
-    assert len(rounds) >= 2 and rounds[-1]["delta"] <= 0.02 < rounds[0]["delta"]
+    assert set(OUTLIERS) <= set(est.removed.tolist())
+    assert sorted(est.kept.tolist() + est.removed.tolist()) == list(range(m.n))
+    rounds = est.selection_rounds
+    assert est.rounds == len(rounds) >= 2 and rounds[-1].delta <= 0.02 < rounds[0].delta
     assert est.residuals.max() <= 0.02 < full.residuals.max()
     assert np.linalg.norm(est.R - s.R_X) < 0.01 < np.linalg.norm(full.R - s.R_X)
 
@@ -59,8 +60,8 @@ def test_outlier_free_data_runs_once_and_removes_nothing():
     m = synthetic_motions(12, 0.002, 0.0005, seed=3).motions
     for mode in ("batch", "support"):
         est = _select(m, "linf-dq", mode, 0.02)
-        assert est.info["removed"] == [] and len(est.info["rounds"]) == 1
-        assert est.info["kept"] == list(range(12)) and est.objective <= 0.02
+        assert est.removed.tolist() == [] and est.rounds == 1
+        assert est.kept.tolist() == list(range(12)) and est.objective <= 0.02
 
 
 def test_threshold_below_the_noise_refuses_with_the_count_left():
@@ -76,7 +77,7 @@ def test_degenerate_remaining_set_is_refused_before_solving():
     RB = Rotation.from_rotvec(np.outer(rng.uniform(0.5, 2.0, 6), axis)).as_matrix()
     RX = Rotation.random(random_state=rng).as_matrix()
     m = Motions(RX @ RB @ RX.T, rng.normal(size=(6, 3)) * 0.1, RB, rng.normal(size=(6, 3)) * 0.1)
-    build = FORMULATIONS["kron"]
+    build = formulation("kron").build
     with pytest.raises(DegenerateMotionError, match=r"only 6 motions left and they are degenerate"):
         select_motions(m, build, lambda b: np.zeros(b.n_vars), 0.1, "support")
 
@@ -84,8 +85,8 @@ def test_degenerate_remaining_set_is_refused_before_solving():
 def test_missing_or_bad_threshold_and_mode_are_clear_errors():
     m = synthetic_motions(8, 0.01, 0.001, seed=1).motions
     with pytest.raises(HandEyeError, match="--threshold"):
-        estimate(m, "linf-dq", MethodOptions(extra={"select": "support"}))
-    with pytest.raises(HandEyeError, match="must be a number"):
+        parse("linf-dq", select="support")
+    with pytest.raises(HandEyeError, match="must be a finite number"):
         _select(m, "linf-dq", "support", "abc")
     with pytest.raises(HandEyeError, match="batch' or 'support"):
         _select(m, "linf-dq", "nope", 0.1)
@@ -96,7 +97,7 @@ def test_core_is_solver_agnostic():
     from handeye_bench import solvers
 
     m, _ = _with_outliers()
-    build = FORMULATIONS["dq"]
+    build = formulation("dq").build
     res_l2 = select_motions(m, build, l2_start, 0.02, "support")
     res_inf = select_motions(m, build, lambda b: solvers.solve(linf_socp(b), "clarabel").z, 0.02, "support")
     for res in (res_l2, res_inf):
@@ -112,9 +113,9 @@ def test_camodocal_support_removes_motions_and_reduces_the_max_residual(camodoca
     m = motions_from_poses(ps.hand, ps.eye, "eye-to-hand")
     full = estimate(m, "linf-dq")
     est = _select(m, "linf-dq", "support", 0.05)
-    assert 0 < len(est.info["removed"]) < m.n // 2
+    assert 0 < len(est.removed) < m.n // 2
     assert est.residuals.max() <= 0.05 < full.residuals.max()
-    assert est.info["rounds"][0]["delta"] == pytest.approx(full.residuals.max(), rel=1e-5)
+    assert est.selection_rounds[0].delta == pytest.approx(full.residuals.max(), rel=1e-5)
 
 
 @pytest.mark.dataset
@@ -130,5 +131,5 @@ def test_camodocal_batch_behaviour(camodocal_file):
     # on Q with e = 0.05 the batch rule survives but discards about half the recording in one step
     est = _select(m, "linf-dq", "batch", 0.05)
     support = _select(m, "linf-dq", "support", 0.05)
-    assert len(est.info["removed"]) > len(support.info["removed"])
+    assert len(est.removed) > len(support.removed)
     assert est.residuals.max() <= 0.05

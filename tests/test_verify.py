@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
+from handeye_bench.formulations import ConeData, Cones, formulation, l2_qp, linf_socp
 from handeye_bench.solvers.base import Settings, Tolerance
 from handeye_bench.solvers.verify import Check, check, cone_distance
 
@@ -39,7 +39,7 @@ def _clarabel(data: ConeData):
 
 @pytest.mark.parametrize("form", ["kron", "dq"])
 def test_optimal_answer_passes_and_perturbed_fails(form: str) -> None:
-    data = linf_socp(FORMULATIONS[form](synthetic_motions(10, 0.01, 0.001, 0).motions))
+    data = linf_socp(formulation(form).build(synthetic_motions(10, 0.01, 0.001, 0).motions))
     sol = _clarabel(data)
     settings = Settings("high")
     good = check(data, sol.z, sol.y, settings)
@@ -60,7 +60,7 @@ def test_optimal_answer_passes_and_perturbed_fails(form: str) -> None:
 
 def test_gap_detected() -> None:
     """A feasible but suboptimal z with the optimal y: residuals fine, duality gap not."""
-    data = linf_socp(FORMULATIONS["dq"](synthetic_motions(10, 0.01, 0.001, 1).motions))
+    data = linf_socp(formulation("dq").build(synthetic_motions(10, 0.01, 0.001, 1).motions))
     sol = _clarabel(data)
     z = sol.z.copy()
     z[-1] += 1e-4  # a larger δ stays feasible
@@ -71,7 +71,7 @@ def test_gap_detected() -> None:
 
 
 def test_qp_dual_residual_uses_p() -> None:
-    data = l2_qp(FORMULATIONS["dq"](synthetic_motions(10, 0.01, 0.001, 0).motions))
+    data = l2_qp(formulation("dq").build(synthetic_motions(10, 0.01, 0.001, 0).motions))
     sol = _clarabel(data)
     c = check(data, sol.z, sol.y, Settings("high"))
     assert c.success
@@ -80,7 +80,7 @@ def test_qp_dual_residual_uses_p() -> None:
 
 
 def test_without_duals_only_primal_feasibility() -> None:
-    data = linf_socp(FORMULATIONS["kron"](synthetic_motions(10, 0.01, 0.001, 0).motions))
+    data = linf_socp(formulation("kron").build(synthetic_motions(10, 0.01, 0.001, 0).motions))
     sol = _clarabel(data)
     c = check(data, sol.z, None, Settings("high"))
     assert c.success and not c.certified
@@ -97,7 +97,7 @@ def test_non_finite_or_missing_z_fails() -> None:
 
 
 def test_solve_attaches_check() -> None:
-    data = linf_socp(FORMULATIONS["screw"](synthetic_motions(10, 0.01, 0.001, 2).motions))
+    data = linf_socp(formulation("screw").build(synthetic_motions(10, 0.01, 0.001, 2).motions))
     sol = solvers.solve(data, "clarabel", Settings("low"))
     assert sol.check is not None and sol.verified
     assert sol.check.tolerance == Tolerance(1e-3, 1e-3)

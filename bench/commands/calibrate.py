@@ -8,16 +8,15 @@ import sys
 import warnings
 
 import numpy as np
+from handeye_bench.bench.calibration import Calibration, request
+from handeye_bench.bench.calibration import run as calibrate_poses
 from handeye_bench.bench.datasets import FORMATS, load_poses
-from handeye_bench.bench.methods import METHODS, MethodOptions, estimate
+from handeye_bench.bench.methods import METHODS
 from handeye_bench.bench.synthetic import synthetic_poses
-from handeye_bench.formulations import ENCODERS, FORMULATIONS
 from handeye_bench.formulations.errors import HandEyeError
-from handeye_bench.formulations.geometry import geodesic_deg, invert_transform, make_transform
-from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
-from handeye_bench.formulations.result import Estimate
-from handeye_bench.solvers.base import PROFILES, Settings
-from scipy.spatial.transform import Rotation
+from handeye_bench.formulations.geometry import geodesic_deg
+from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA
+from handeye_bench.solvers.base import PROFILES
 
 NAME = "calibrate"
 HELP = "estimate X from one pose file (hand = gripper2base, eye = target2cam)"
@@ -40,109 +39,69 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-limit", type=float, default=None, metavar="SECONDS")
     p.add_argument("--pairs", default="consecutive", choices=("consecutive", "all"),
                    help="motions from consecutive poses (default) or from every pair of poses")
-    p.add_argument("--select", choices=("batch", "support"), default=None,
-                   help="Algorithm 1 motion selection (L-infinity methods; needs --threshold)")
+    p.add_argument("--select", default=None, metavar="MODE",
+                   help="Algorithm 1 motion selection, batch or support (L-infinity methods; needs --threshold)")
     p.add_argument("--threshold", type=float, default=None, metavar="E",
                    help="Algorithm 1 threshold on the per-motion residual (units of the formulation)")
-    p.add_argument("--strategy", choices=("monolithic", "active-set"), default="monolithic")
-    p.add_argument("--start", choices=("daniilidis", "identity", "random"), default=None,
-                   help="starting point of the nonlinear methods (hd, zs)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the demo data and of --start random")
+    p.add_argument("--strategy", default=None, metavar="S",
+                   help="conic methods: monolithic (default) or active-set (L-infinity; with --select it "
+                        "solves every round)")
+    p.add_argument("--start", default=None, metavar="START",
+                   help="starting point of the local methods: daniilidis | identity | random (hd, zs), "
+                        "l2 | identity (nlp-*)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of the demo data (default 0) and of --start random")
     p.add_argument("--min-kappa", type=float, default=DEFAULT_MIN_KAPPA,
                    help="refuse data whose kappa_t (axis spread, 0 = all rotation axes parallel) is below "
                         "this (default %(default)s)")
     p.add_argument("--refit-t", action="store_true",
-                   help="linf-kron/l2-kron: re-solve t after projecting R (not in the paper)")
+                   help="linf-kron/l2-kron/nlp-kron: re-solve t after projecting R (not in the paper)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _options(args: argparse.Namespace) -> MethodOptions:
-    extra: dict[str, object] = {"strategy": args.strategy, "seed": args.seed}
-    if args.select:
-        if args.threshold is None:
-            raise HandEyeError("--select needs --threshold E")
-        extra.update(select=args.select, threshold=args.threshold)
-    elif args.threshold is not None:
-        raise HandEyeError("--threshold only applies with --select batch|support")
-    if args.start:
-        extra["start"] = args.start
-    method = METHODS.get(args.method)
-    if method is None:
-        raise HandEyeError(f"unknown method {args.method!r}: known methods are {', '.join(METHODS)}")
-    formulation: dict[str, object] = {}
+def _request(args: argparse.Namespace):
+    """The validated request of the command line (the same validation as ``handeye_bench.calibrate``)."""
+    options: dict[str, object] = {"time_limit": args.time_limit, "strategy": args.strategy, "select": args.select,
+                                  "threshold": args.threshold, "start": args.start}
+    options = {k: v for k, v in options.items() if v is not None}
+    if args.seed is not None and args.start == "random":
+        options["seed"] = args.seed
+    elif args.seed is not None and not args.demo:
+        raise HandEyeError("seed (--seed) applies to --demo data and to start 'random' only")
     if args.refit_t:
-        if method.formulation != "kron":
-            raise HandEyeError("--refit-t applies to the kron methods only")
-        formulation["refit_t"] = True
-    if args.solver and method.family not in ("linf", "l2") and args.solver != method.default_solver:
-        raise HandEyeError(f"method {args.method!r} runs on {method.default_solver!r}; --solver does not apply")
-    return MethodOptions(solver=args.solver, settings=Settings(args.profile, args.time_limit),
-                         formulation=formulation, extra=extra)
-
-
-def _mean_transform(T: np.ndarray) -> np.ndarray:
-    """Chordal L2 mean of rotations (scipy) and arithmetic mean of translations."""
-    return make_transform(Rotation.from_matrix(T[:, :3, :3]).mean().as_matrix(), T[:, :3, 3].mean(axis=0))
-
-
-def _residuals(est: Estimate, motions) -> list[float]:
-    """The method's own per-motion residuals; for methods without any, those of formulation Q at X."""
-    if est.residuals is not None:
-        return [float(r) for r in est.residuals]
-    blocks = FORMULATIONS["dq"](motions)
-    return [float(r) for r in blocks.residuals(ENCODERS["dq"](est.R, est.t))]
+        options["refit_t"] = True
+    return request(setup=args.setup, method=args.method, solver=args.solver, profile=args.profile,
+                   pairs=args.pairs, min_kappa=args.min_kappa, **options)
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.demo == (args.poses is not None):
-        raise HandEyeError("give a POSES file or --demo (not both)")
-    opts = _options(args)
+    if args.demo and args.poses is not None:
+        raise HandEyeError("give a POSES file or --demo, not both")
+    if not args.demo and args.poses is None:
+        raise HandEyeError("give a POSES file (or --demo for built-in synthetic poses)")
+    req = _request(args)
     truth = None
     if args.demo:
-        demo = synthetic_poses(DEMO["n_poses"], DEMO["sigma_r"], DEMO["sigma_t"], args.seed, args.setup)
+        seed = DEMO["seed"] if args.seed is None else args.seed
+        demo = synthetic_poses(DEMO["n_poses"], DEMO["sigma_r"], DEMO["sigma_t"], seed, args.setup)
         hand, eye, source, truth = demo.hand, demo.eye, "demo", demo.X_true
     else:
         ps = load_poses(args.poses, args.format)
         hand, eye, source = ps.hand, ps.eye, ps.path
-    motions = motions_from_poses(hand, eye, args.setup, args.pairs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        est = estimate(motions, args.method, opts, min_kappa=args.min_kappa)
+        cal = calibrate_poses(req, hand, eye)
     notes = [str(w.message) for w in caught]
     for n in notes:
         print(f"handeye-bench: warning: {n}", file=sys.stderr)
-    if not est.ok:
-        msg = est.info.get("message", "") if est.info else ""
-        print(f"handeye-bench: error: {args.method} on {est.solver} failed: {est.status}"
-              f"{': ' + str(msg) if msg else ''}", file=sys.stderr)
+    if not cal.ok:
+        print(f"handeye-bench: error: {args.method} on {cal.solver} failed: {cal.status}"
+              f"{': ' + cal.message if cal.message else ''}", file=sys.stderr)
         return 1
-    X_user = invert_transform(est.X)  # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
-    out: dict[str, object] = {
-        "X": X_user.tolist(),
-        "method": est.method,
-        "solver": est.solver,
-        "status": est.status,
-        "n_motions": motions.n,
-        "objective": None if not np.isfinite(est.objective) else float(est.objective),
-        "residuals": _residuals(est, motions),
-        "kappa": motions.kappa,
-        "setup": args.setup,
-        "pairs": args.pairs,
-        "profile": args.profile,
-        "source": source,
-        "X_meaning": ("pose of the camera in the end-effector frame (cam2gripper)" if args.setup == "eye-in-hand"
-                      else "pose of the camera in the robot base frame"),
-        "timings": {"build_s": est.build_s, "solve_s": est.solve_s, "total_s": est.total_s},
-        "iterations": est.iterations,
-        "warnings": notes,
-    }
-    if args.setup == "eye-to-hand":
-        # ee_T_target = (base_T_ee)⁻¹ base_T_cam cam_T_target, one per sample, averaged.
-        out["target_in_hand"] = _mean_transform(invert_transform(hand) @ X_user @ eye).tolist()
-    for key in ("kept", "removed", "rounds", "lower_bound", "upper_bound", "working_set_size", "cache_hit"):
-        if est.info and key in est.info:
-            out[key] = est.info[key]
+    out = output(cal)
+    out.update(pairs=args.pairs, profile=args.profile, source=source, warnings=notes)
     if truth is not None:
+        X_user = cal.X
         out["demo_truth"] = truth.tolist()
         out["demo_error"] = {"rotation_deg": float(geodesic_deg(X_user[:3, :3], truth[:3, :3])),
                              "translation_m": float(np.linalg.norm(X_user[:3, 3] - truth[:3, 3]))}
@@ -151,6 +110,43 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_human(out)
     return 0
+
+
+def output(cal: Calibration) -> dict[str, object]:
+    """The ``calibrate --json`` fields of one :class:`~bench.calibration.Calibration`."""
+    out: dict[str, object] = {
+        "X": cal.X.tolist(),
+        "method": cal.method,
+        "solver": cal.solver,
+        "status": cal.status,
+        "n_motions": cal.n_motions,
+        "objective": cal.objective,
+        "residuals": [float(r) for r in cal.residuals],
+        "kappa": cal.kappa,
+        "setup": cal.setup,
+        "X_meaning": ("pose of the camera in the end-effector frame (cam2gripper)" if cal.setup == "eye-in-hand"
+                      else "pose of the camera in the robot base frame"),
+        "timings": cal.timings.as_dict(),
+        "iterations": cal.iterations,
+    }
+    if cal.target_in_hand is not None:
+        out["target_in_hand"] = cal.target_in_hand.tolist()
+    est = cal.estimate
+    if cal.kept is not None:
+        out["kept"] = [int(i) for i in cal.kept]
+    if cal.removed is not None:
+        out["removed"] = [int(i) for i in cal.removed]
+        out["rounds"] = [{"motions": r.n_motions, "delta": r.delta, "removed": list(r.removed)}
+                         for r in est.selection_rounds]
+    if cal.lower_bound is not None:
+        out.update(lower_bound=cal.lower_bound, upper_bound=cal.upper_bound, rounds=est.rounds)
+    if est.active_set is not None:
+        out["working_set_size"] = est.active_set.working_set_size
+    if est.cache_hit is not None:
+        out["cache_hit"] = est.cache_hit
+    if cal.certificate is not None:
+        out["certificate"] = cal.certificate
+    return out
 
 
 def _jsonable(o: object) -> object:

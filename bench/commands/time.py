@@ -23,8 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--method", required=True, metavar="M", help="method name (see 'handeye-bench calibrate')")
     p.add_argument("--solver", default=None, metavar="S", help="backend for conic methods (default clarabel)")
-    p.add_argument("--strategy", choices=("monolithic", "active-set"), default="monolithic",
-                   help="L-infinity methods: one SOCP over all motions, or constraint generation")
+    p.add_argument("--strategy", default=None, metavar="S",
+                   help="L-infinity methods: monolithic (one SOCP over all motions, the default) or "
+                        "active-set (constraint generation)")
     p.add_argument("--motions", type=int, default=10, metavar="N", help="number of motions (default 10)")
     p.add_argument("--repeats", type=int, default=20, metavar="K", help="timed repeats (default 20)")
     p.add_argument("--warmup", type=int, default=1, metavar="W", help="untimed runs first (default 1)")
@@ -41,11 +42,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from handeye_bench.bench.methods import METHODS
+    from handeye_bench.bench.methods import get_method
     from handeye_bench.bench.timing import time_method
 
-    if args.method not in METHODS:
-        raise HandEyeError(f"unknown method {args.method!r}: known methods are {', '.join(METHODS)}")
+    get_method(args.method)
     if args.motions < 2:
         raise HandEyeError(f"--motions must be >= 2 (got {args.motions})")
     if args.repeats < 1 or args.warmup < 0:
@@ -53,9 +53,6 @@ def run(args: argparse.Namespace) -> int:
     sr, st = (args.sigma, args.sigma) if args.sigma is not None else (args.sigma_r, args.sigma_t)
     if sr < 0 or st < 0:
         raise HandEyeError("noise levels must be >= 0")
-    m = METHODS[args.method]
-    if args.solver and m.family not in ("linf", "l2") and args.solver != m.default_solver:
-        raise HandEyeError(f"method {args.method!r} runs on {m.default_solver!r}; --solver does not apply")
     rec = time_method(args.method, solver=args.solver, strategy=args.strategy, motions=args.motions,
                       repeats=args.repeats, warmup=args.warmup, seed=args.seed, sigma_r=sr, sigma_t=st,
                       settings=Settings(args.profile), memory=args.memory)

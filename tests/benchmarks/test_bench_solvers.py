@@ -15,9 +15,10 @@ from functools import cache
 import numpy as np
 import pytest
 from handeye_bench.bench.methods import METHODS, MethodOptions, estimate
+from handeye_bench.bench.options import ActiveSet, Monolithic
 from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.bench.timing import fresh
-from handeye_bench.formulations import FORMULATIONS, linf_socp
+from handeye_bench.formulations import formulation, linf_socp
 from handeye_bench.solvers.base import Settings
 
 from handeye_bench import solvers
@@ -42,7 +43,7 @@ def motions(n: int, seed: int = 0):
 
 @cache
 def cone_data(form: str, n: int):
-    return linf_socp(FORMULATIONS[form](motions(n)))
+    return linf_socp(formulation(form).build(motions(n)))
 
 
 def _cases():
@@ -85,7 +86,7 @@ def test_data_to_x(benchmark, form, n, name):
     base = motions(n)
     opts = MethodOptions(solver=name, settings=SETTINGS)
     est = benchmark(lambda: estimate(fresh(base), f"linf-{form}", opts))
-    assert est.ok, est.info
+    assert est.ok, est.message
     benchmark.extra_info.update(solver_reported_s=est.solve_s, build_s=est.build_s, kind="data-to-X")
 
 
@@ -106,7 +107,7 @@ def test_baseline(benchmark, method, n):
     benchmark.name = f"data-to-X[{method}]"
     base = motions(n)
     est = benchmark(lambda: estimate(fresh(base), method))
-    assert est.ok, est.info
+    assert est.ok, est.message
     benchmark.extra_info.update(solver_reported_s=est.solve_s, kind="data-to-X")
 
 
@@ -116,7 +117,8 @@ def test_scale_10k(benchmark, strategy):
     benchmark.group = "scale N=10000"
     benchmark.name = f"linf-dq[clarabel {strategy}]"
     base = motions(10_000)
-    opts = MethodOptions(solver="clarabel", settings=SETTINGS, extra={"strategy": strategy})
+    opts = MethodOptions(solver="clarabel", settings=SETTINGS,
+                         strategy=ActiveSet() if strategy == "active-set" else Monolithic())
     est = benchmark.pedantic(lambda: estimate(fresh(base), "linf-dq", opts), rounds=3 if strategy ==
                              "monolithic" else 10, warmup_rounds=1)
     assert est.ok
@@ -130,9 +132,9 @@ def test_scale_1m(benchmark, bench_large):
     benchmark.group = "scale N=1000000"
     benchmark.name = "linf-dq[clarabel active-set]"
     base = motions(1_000_000)
-    opts = MethodOptions(solver="clarabel", settings=SETTINGS, extra={"strategy": "active-set"})
+    opts = MethodOptions(solver="clarabel", settings=SETTINGS, strategy=ActiveSet())
     est = benchmark.pedantic(lambda: estimate(fresh(base), "linf-dq", opts), rounds=5, warmup_rounds=1)
-    assert est.ok and est.info["converged"]
-    benchmark.extra_info.update(rounds=est.info["rounds"], working_set_size=est.info["working_set_size"],
-                                lower_bound=est.info["lower_bound"], upper_bound=est.info["upper_bound"])
-    assert np.isfinite(est.info["upper_bound"])
+    assert est.ok and est.active_set.converged
+    benchmark.extra_info.update(rounds=est.rounds, working_set_size=est.active_set.working_set_size,
+                                lower_bound=est.lower_bound, upper_bound=est.upper_bound)
+    assert np.isfinite(est.upper_bound)

@@ -1,0 +1,185 @@
+"""Poses → X: the one calibration call behind ``handeye_bench.calibrate`` and ``handeye-bench calibrate``.
+
+:func:`calibrate` takes absolute poses in OpenCV's meaning (``hand`` = gripper2base, ``eye`` =
+target2cam; (N, 4, 4), metres), validates the options (:func:`bench.options.parse`) and the poses,
+forms the motions, refuses degenerate data (κ_t) and runs one method. It returns a :class:`Calibration`
+whose ``X`` is the user-facing pose: eye-in-hand, the camera in the end-effector frame (cam2gripper);
+eye-to-hand, the camera in the robot base frame (and ``target_in_hand``, the target in the end-effector
+frame). Every bad input raises one :class:`~formulations.errors.HandEyeError` line; a solver that fails
+gives a Calibration with ``ok`` False and the reason in ``message``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from handeye_bench.bench.methods import estimate, get_method, user_residuals
+from handeye_bench.bench.options import MethodOptions, parse
+from handeye_bench.bench.options import min_kappa as check_min_kappa
+from handeye_bench.formulations import formulation as formulation_of
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.geometry import invert_transform, make_transform
+from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
+from handeye_bench.formulations.result import Estimate
+from scipy.spatial.transform import Rotation
+
+SETUPS = ("eye-in-hand", "eye-to-hand")
+PAIRS = ("consecutive", "all")
+MIN_POSES = 3
+
+
+@dataclass(frozen=True)
+class Timings:
+    """Seconds: ``build_s`` problem construction, ``solve_s`` the solver's own time, ``total_s`` data → X
+    (as the method measures it), ``check_s`` the independent re-check (None when it did not run)."""
+
+    build_s: float
+    solve_s: float
+    total_s: float
+    check_s: float | None = None
+
+    def as_dict(self) -> dict[str, float]:
+        d = {"build_s": self.build_s, "solve_s": self.solve_s, "total_s": self.total_s}
+        if self.check_s is not None:
+            d["check_s"] = self.check_s
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class Calibration:
+    """The answer of one calibration (see the module docstring for the meaning of ``X``).
+
+    ``objective`` is the method's own objective (None for closed forms); ``residuals`` the per-motion
+    residuals of the method's formulation (formulation Q at X for methods without one); ``kappa`` κ_t
+    of the motions (axis spread, 0 = all rotation axes parallel). Optional fields are None where they do
+    not apply: ``target_in_hand`` (eye-to-hand), ``kept`` / ``removed`` (motion indices; selection),
+    ``lower_bound`` / ``upper_bound`` (active set), ``certificate`` (global-optimality certificate; not
+    produced yet). ``estimate`` is the method's raw :class:`~formulations.result.Estimate` of
+    X⁻¹ = C_T_E (the frame convention of the formulations).
+    """
+
+    X: np.ndarray
+    method: str
+    solver: str
+    status: str
+    objective: float | None
+    residuals: np.ndarray
+    kappa: float
+    timings: Timings
+    setup: str
+    n_motions: int
+    iterations: int | None = None
+    message: str = ""
+    target_in_hand: np.ndarray | None = None
+    kept: np.ndarray | None = None
+    removed: np.ndarray | None = None
+    lower_bound: float | None = None
+    upper_bound: float | None = None
+    certificate: object | None = None
+    estimate: Estimate | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("optimal", "inaccurate") and bool(np.all(np.isfinite(self.X)))
+
+
+def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``hand`` and ``eye`` as float (N, 4, 4) arrays of rigid transforms, N ≥ 3; raises HandEyeError
+    naming the array and the pose index of the first bad pose."""
+    from handeye_bench.bench.datasets import _check_transforms
+
+    out = []
+    for what, T in (("hand", hand), ("eye", eye)):
+        try:
+            T = np.asarray(T, dtype=float)
+        except (TypeError, ValueError):
+            raise HandEyeError(f"{what} poses must be an (N, 4, 4) array of numbers") from None
+        if T.ndim != 3 or T.shape[1:] != (4, 4):
+            raise HandEyeError(f"{what} poses must be an (N, 4, 4) array, got shape {T.shape}")
+        _check_transforms(f"{what} poses", T, what, range(len(T)))
+        out.append(T)
+    if len(out[0]) != len(out[1]):
+        raise HandEyeError(f"hand and eye must hold the same number of poses, got {len(out[0])} and {len(out[1])}")
+    if len(out[0]) < MIN_POSES:
+        raise HandEyeError(f"only {len(out[0])} pose(s); at least {MIN_POSES} are needed (2 motions)")
+    return out[0], out[1]
+
+
+def options_for(method: str, solver: str | None = None, profile: str = "default", check: bool = True,
+                **options: Any) -> MethodOptions:
+    """MethodOptions of ``method`` from the API's keyword options: ``time_limit``, ``strategy``,
+    ``select``, ``threshold``, ``start``, ``seed``, the formulation's build options (by name, e.g.
+    ``refit_t`` for kron) and the method's own options (e.g. ``max_iter``)."""
+    m = get_method(method)
+    names = {s.name for s in formulation_of(m.formulation).options} if m.formulation else set()
+    form = {k: options.pop(k) for k in list(options) if k in names}
+    return parse(method, solver=solver, profile=profile, check=check, formulation=form, **options)
+
+
+@dataclass(frozen=True)
+class Request:
+    """A validated calibration request: method, typed options, setup, pairing and κ_t threshold."""
+
+    method: str
+    options: MethodOptions
+    setup: str = "eye-in-hand"
+    pairs: str = "consecutive"
+    min_kappa: float = DEFAULT_MIN_KAPPA
+
+
+def request(*, setup: str = "eye-in-hand", method: str = "linf-dq", solver: str | None = None,
+            profile: str = "default", check: bool = True, pairs: str = "consecutive",
+            min_kappa: float = DEFAULT_MIN_KAPPA, **options: Any) -> Request:
+    """Validate everything but the poses (the arguments of :func:`calibrate`); raises HandEyeError."""
+    if setup not in SETUPS:
+        raise HandEyeError(f"setup (--setup): unknown setup {setup!r}: use 'eye-in-hand' or 'eye-to-hand'")
+    if pairs not in PAIRS:
+        raise HandEyeError(f"pairs (--pairs): unknown pairing {pairs!r}: use 'consecutive' or 'all'")
+    kappa_min = check_min_kappa(min_kappa)
+    return Request(method, options_for(method, solver, profile, check, **options), setup, pairs, kappa_min)
+
+
+def run(req: Request, hand: Any, eye: Any) -> Calibration:
+    """Calibrate the poses ``hand``, ``eye`` under a validated :class:`Request`."""
+    hand, eye = check_poses(hand, eye)
+    motions = motions_from_poses(hand, eye, req.setup, req.pairs)
+    est = estimate(motions, req.method, req.options, min_kappa=req.min_kappa)
+    X_user = invert_transform(est.X)  # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
+    target = None
+    if req.setup == "eye-to-hand" and est.ok:
+        # ee_T_target = (base_T_ee)⁻¹ base_T_cam cam_T_target, one per sample, averaged.
+        target = _mean_transform(invert_transform(hand) @ X_user @ eye)
+    residuals = user_residuals(est, motions) if est.ok else np.full(motions.n, np.nan)
+    return Calibration(
+        X=X_user, method=est.method, solver=est.solver, status=est.status,
+        objective=float(est.objective) if np.isfinite(est.objective) else None, residuals=residuals,
+        kappa=float(motions.kappa), timings=Timings(est.build_s, est.solve_s, est.total_s, est.check_s),
+        setup=req.setup, n_motions=motions.n, iterations=est.iterations, message=est.message,
+        target_in_hand=target, kept=est.kept, removed=est.removed, lower_bound=est.lower_bound,
+        upper_bound=est.upper_bound, estimate=est)
+
+
+def calibrate(hand: Any, eye: Any, *, setup: str = "eye-in-hand", method: str = "linf-dq",
+              solver: str | None = None, profile: str = "default", check: bool = True, **options: Any
+              ) -> Calibration:
+    """X from absolute poses (see the module docstring). ``options``: ``pairs`` ("consecutive" or "all"),
+    ``min_kappa`` (refuse data whose κ_t is below it), and those of :func:`options_for`. Raises
+    HandEyeError on any bad input or option that does not apply."""
+    req = request(setup=setup, method=method, solver=solver, profile=profile, check=check, **options)
+    return run(req, hand, eye)
+
+
+def _mean_transform(T: np.ndarray) -> np.ndarray:
+    """Chordal L2 mean of rotations (scipy) and arithmetic mean of translations."""
+    return make_transform(Rotation.from_matrix(T[:, :3, :3]).mean().as_matrix(), T[:, :3, 3].mean(axis=0))
+
+
+def load_poses(path, format: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """``(hand, eye)`` (N, 4, 4) arrays from a pose file (opencv-yaml, moveit-json or csv; ``auto`` by
+    extension, then content); raises HandEyeError naming the file and the line or sample."""
+    from handeye_bench.bench.datasets import load_poses as load
+
+    ps = load(path, format)
+    return ps.hand, ps.eye

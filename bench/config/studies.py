@@ -1,0 +1,116 @@
+"""``[[study]]`` tables: methods, backends, profiles and the method options of one study."""
+
+from __future__ import annotations
+
+from .model import Study
+from .readers import Ctx, boolean, check_keys, integer, number, string_list, table
+
+STUDY_KEYS = {"name", "scenarios", "methods", "solvers", "profiles", "repeats", "time_limit", "options",
+              "formulation", "min_kappa", "skip_unavailable"}
+#: Test hooks (see the package docstring); ``debug-sleep`` takes ``options.seconds``.
+DEBUG_METHODS = ("debug-hang", "debug-crash", "debug-raise", "debug-sleep")
+
+
+def _skip_or_fail(ctx: Ctx, where: str, skip: bool, skipped: list[str], note: str, error: str) -> None:
+    """An unavailable method or solver: noted in ``skipped`` with ``skip_unavailable``, else an error."""
+    if not skip:
+        ctx.fail(where, f"{error}; set skip_unavailable = true to skip it")
+    skipped.append(note)
+
+
+def study(ctx: Ctx, where: str, name: str, st: dict, scenarios: dict, repeats: int, time_limit: float,
+           debug: bool, skipped: list[str]) -> Study:
+    from handeye_bench.bench.methods import METHODS
+    from handeye_bench.solvers.base import PROFILES
+
+    from handeye_bench import solvers as solver_pkg
+
+    check_keys(ctx, where, st, STUDY_KEYS)
+    scen = string_list(ctx, f"{where}.scenarios", st.get("scenarios", [k for k in scenarios]))
+    for s in scen:
+        if s not in scenarios:
+            ctx.fail(f"{where}.scenarios", f"unknown scenario {s!r} (defined: {', '.join(scenarios)})")
+    scen = [s for s in scen if scenarios[s] is not None]
+    if "methods" not in st:
+        ctx.fail(f"{where}.methods", "missing: list the methods to run")
+    methods = string_list(ctx, f"{where}.methods", st["methods"])
+    if not methods:
+        ctx.fail(f"{where}.methods", "empty list")
+    skip = boolean(ctx, f"{where}.skip_unavailable", st.get("skip_unavailable", False))
+    kept_methods = []
+    for m in methods:
+        if m in DEBUG_METHODS:
+            if not debug:
+                ctx.fail(f"{where}.methods", f"unknown method {m!r} (known: {', '.join(METHODS)})")
+            kept_methods.append(m)
+            continue
+        if m not in METHODS:
+            ctx.fail(f"{where}.methods", f"unknown method {m!r} (known: {', '.join(METHODS)})")
+        if not METHODS[m].available():
+            _skip_or_fail(ctx, f"{where}.methods", skip, skipped,
+                          f"study {name!r}: method {m!r} unavailable (missing optional dependency)",
+                          f"method {m!r} is not available here (missing optional dependency)")
+            continue
+        kept_methods.append(m)
+    if len(set(methods)) != len(methods):
+        ctx.fail(f"{where}.methods", "duplicate method")
+    solv = None
+    if "solvers" in st:
+        solv = string_list(ctx, f"{where}.solvers", st["solvers"])
+        if not solv:
+            ctx.fail(f"{where}.solvers", "empty list")
+        kept = []
+        for s in solv:
+            if s not in solver_pkg.BACKENDS and not (s.startswith("cvxpy-") and s in _solver_registry()):
+                known = ", ".join(_solver_registry())
+                ctx.fail(f"{where}.solvers", f"unknown solver {s!r} (known: {known})")
+            if not solver_pkg.is_available(s):
+                _skip_or_fail(ctx, f"{where}.solvers", skip, skipped, f"study {name!r}: solver {s!r} not installed",
+                              f"solver {s!r} is not installed")
+                continue
+            kept.append(s)
+        solv = tuple(kept)
+    profiles = string_list(ctx, f"{where}.profiles", st.get("profiles", ["default"]))
+    for p in profiles:
+        if p not in PROFILES:
+            ctx.fail(f"{where}.profiles", f"unknown profile {p!r} (known: {', '.join(PROFILES)})")
+    rep = integer(ctx, f"{where}.repeats", st.get("repeats", repeats), lo=1)
+    tl = number(ctx, f"{where}.time_limit", st.get("time_limit", time_limit), positive=True)
+    opts = table(ctx, f"{where}.options", st.get("options", {}))
+    form = table(ctx, f"{where}.formulation", st.get("formulation", {}))
+    for m in kept_methods:
+        _check_options(ctx, where, m, opts, form, tl)
+    mk = number(ctx, f"{where}.min_kappa", st.get("min_kappa", 0.05), lo=0.0)
+    return Study(name, tuple(scen), tuple(kept_methods), solv, tuple(profiles), rep, tl, dict(opts),
+                 dict(form), mk, skip)
+
+
+def _check_options(ctx: Ctx, where: str, method: str, opts: dict, form: dict, time_limit: float) -> None:
+    """The study's ``options`` and ``formulation`` tables must apply to ``method``: parsed the way the
+    task will parse them (:func:`bench.options.from_study`), so a refusal here is the one a run would hit."""
+    from handeye_bench.bench.options import from_study
+    from handeye_bench.formulations.errors import HandEyeError
+
+    if method in DEBUG_METHODS:
+        for k, v in opts.items():
+            if k != "seconds":
+                ctx.fail(f"{where}.options.{k}", f"option {k!r} does not apply to method {method!r}")
+            number(ctx, f"{where}.options.seconds", v, lo=0.0)
+        return
+    try:
+        from_study(method, opts, form, time_limit=time_limit)
+    except HandEyeError as exc:
+        ctx.fail(where, str(exc))
+
+
+def _solver_registry() -> dict:
+    """Every backend name: ``solvers.BACKENDS`` plus ``cvxpy-<name>`` for each solver CVXPY has installed."""
+    from handeye_bench import solvers as solver_pkg
+
+    reg = getattr(solver_pkg, "registry", None)
+    try:
+        return reg() if reg is not None else dict(solver_pkg.BACKENDS)
+    except ImportError:
+        return dict(solver_pkg.BACKENDS)
+
+
