@@ -141,10 +141,10 @@ def starts_table(tasks: pd.DataFrame) -> pd.DataFrame:
     if df.empty:
         return pd.DataFrame()
     df = _default_solver_rows(df).copy()
-    default_start = {"hd": "daniilidis", "zs": "identity"}
-    df["start"] = [s if isinstance(s, str) and s else
-                   (default_start[m] + " (default)" if m in default_start else "")
-                   for m, s in zip(df["method"], df["start"], strict=True)]
+    # the store records the start that ran; the study's own options say whether it was the default
+    chosen = ["start" in json.loads(o) if isinstance(o, str) else False for o in df["options"]]
+    df["start"] = [s + ("" if c else " (default)") if isinstance(s, str) and s else ""
+                   for s, c in zip(df["start"], chosen, strict=True)]
     return df[["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"]].reset_index(drop=True)
 
 
