@@ -113,9 +113,18 @@ def options_for(method: str, solver: str | None = None, profile: str = "default"
     ``select``, ``threshold``, ``start``, ``seed``, the formulation's build options (by name, e.g.
     ``refit_t`` for kron) and the method's own options (e.g. ``max_iter``)."""
     m = get_method(method)
-    names = {s.name for s in formulation_of(m.formulation).options} if m.formulation else set()
+    names = [s.name for s in formulation_of(m.formulation).options] if m.formulation else []
     form = {k: options.pop(k) for k in list(options) if k in names}
+    own = [s.name for s in m.params]
+    for k in options:
+        if k not in own and k not in _GENERAL:
+            takes = ", ".join(names + own) or "none"
+            raise HandEyeError(f"option {k!r} does not apply to method {method!r} (its options: {takes})")
     return parse(method, solver=solver, profile=profile, check=check, formulation=form, **options)
+
+
+#: Keyword options of :func:`options_for` that every method understands (validated by bench.options.parse).
+_GENERAL = ("time_limit", "strategy", "select", "threshold", "start", "seed")
 
 
 @dataclass(frozen=True)

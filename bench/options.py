@@ -213,8 +213,9 @@ def validate(m: Method, opts: MethodOptions, strategy_given: bool | None = None)
     s = opts.strategy
     if strategy_given:
         if m.family not in ("linf", "l2"):
-            raise HandEyeError(f"{_strategy_words(s)} does not apply to method {name!r}: strategies are for "
-                               f"the conic methods (linf-*, l2-*)")
+            why = ("motion selection runs around the L-infinity methods (linf-*) only" if isinstance(s, Selection)
+                   else "strategies are for the conic methods (linf-*, l2-*)")
+            raise HandEyeError(f"{_strategy_words(s)} does not apply to method {name!r}: {why}")
         if m.family == "l2" and not isinstance(s, Monolithic):
             raise HandEyeError(f"{_strategy_words(s)} does not apply to method {name!r}: the L2 methods solve "
                                f"one QP (monolithic); active set and selection are for linf-*")

@@ -87,7 +87,8 @@ BAD = [
      "scenario[0] 's'.sigma[1]: noise level -0.05 < 0"),
     (GOOD.replace("trials = 3", "trials = 0"), "scenario[0] 's'.trials: must be >= 1"),
     (GOOD.replace("n_motions = 10", "n_motions = 10\ncolour = 1"), "scenario[0] 's'.colour: unknown key"),
-    (GOOD.replace('name = "a"', 'name = "a"\noptions = { start = "moon" }'), "study[0] 'a': start (--start): unknown start 'moon'"),
+    (GOOD.replace('name = "a"', 'name = "a"\noptions = { start = "moon" }'),
+     "study[0] 'a': start (--start): unknown start 'moon'"),
     (GOOD.replace('"linf-dq"]', '"debug-hang"]'), "unknown method 'debug-hang'"),  # test hook off
     (GOOD + '[[scenario]]\nname = "r"\nkind = "dataset"\npath = "nowhere/poses.json"\n',
      "scenario[1] 'r'.path: dataset file not found"),
