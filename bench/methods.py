@@ -47,9 +47,8 @@ class Method:
 
 
 def default_solver(problem_class: str) -> str:
-    """The backend a conic method uses when none is given (:func:`solvers.default_solver` where it exists)."""
-    fn = getattr(solvers, "default_solver", None)
-    return fn(problem_class) if fn is not None else "clarabel"
+    """The backend a conic method uses when none is given."""
+    return solvers.default_solver(problem_class)
 
 
 def solve_conic(motions: Motions, decl: Formulation, form: str, opts: MethodOptions, method: str) -> Estimate:

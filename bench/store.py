@@ -43,8 +43,9 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
     "n_pred": ("INTEGER", "motions predicted (datasets)"),
     "options": ("TEXT", "JSON of the method options (start, select, threshold, strategy, ...)"),
     "select": ("TEXT", "options.select (Algorithm 1: batch | support) or NULL"),
-    "start": ("TEXT", "options.start (nonlinear methods) or NULL"),
-    "strategy": ("TEXT", "options.strategy: monolithic | active-set"),
+    "start": ("TEXT", "start the local method ran from (its default when options.start is unset) or NULL"),
+    "strategy": ("TEXT", "solve strategy that ran (conic methods; a selection's inner one): monolithic | "
+                         "active-set, or NULL"),
     "formulation": ("TEXT", "JSON of the formulation build options"),
     "repeats": ("INTEGER", "timed estimates in this task"),
     "time_limit": ("REAL", "seconds per estimate (solver limit; kill after time_limit*repeats + grace)"),

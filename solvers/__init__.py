@@ -125,6 +125,11 @@ def solve(data: ConeData, name: str, settings: Settings | None = None, check: bo
     return attach_check(data, sol, settings) if check else sol
 
 
+def default_solver(problem_class: str) -> str:
+    """The backend a method uses for ``problem_class`` ("LP", "SOCP", "QP") when the caller names none."""
+    return "clarabel"
+
+
 def attach_check(data: ConeData, sol: Solution, settings: Settings) -> Solution:
     """``sol`` with the independent residual check of :mod:`solvers.verify` attached (never raises)."""
     from .verify import verify
@@ -146,4 +151,4 @@ def __getattr__(attr: str):
 
 
 __all__ = ["BACKENDS", "PROFILES", "STATUSES", "BackendInfo", "Settings", "Solution", "available_solvers",
-           "attach_check", "backend", "is_available", "registry", "solve", "solver_table"]
+           "attach_check", "backend", "default_solver", "is_available", "registry", "solve", "solver_table"]
