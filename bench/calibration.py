@@ -28,6 +28,8 @@ from scipy.spatial.transform import Rotation
 SETUPS = ("eye-in-hand", "eye-to-hand")
 PAIRS = ("consecutive", "all")
 MIN_POSES = 3
+#: Tolerance of the rigid-transform checks (that of the pose-file loaders).
+UNIT_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -87,9 +89,8 @@ class Calibration:
 
 def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
     """``hand`` and ``eye`` as float (N, 4, 4) arrays of rigid transforms, N ≥ 3; raises HandEyeError
-    naming the array and the pose index of the first bad pose."""
-    from handeye_bench.bench.datasets import _check_transforms
-
+    naming the array and the pose index of the first bad pose (the checks of the pose-file loaders, to
+    the same tolerance; one vectorised pass over both arrays when all is well)."""
     out = []
     for what, T in (("hand", hand), ("eye", eye)):
         try:
@@ -98,13 +99,29 @@ def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
             raise HandEyeError(f"{what} poses must be an (N, 4, 4) array of numbers") from None
         if T.ndim != 3 or T.shape[1:] != (4, 4):
             raise HandEyeError(f"{what} poses must be an (N, 4, 4) array, got shape {T.shape}")
-        _check_transforms(f"{what} poses", T, what, range(len(T)))
         out.append(T)
-    if len(out[0]) != len(out[1]):
-        raise HandEyeError(f"hand and eye must hold the same number of poses, got {len(out[0])} and {len(out[1])}")
-    if len(out[0]) < MIN_POSES:
-        raise HandEyeError(f"only {len(out[0])} pose(s); at least {MIN_POSES} are needed (2 motions)")
-    return out[0], out[1]
+    hand, eye = out
+    if len(hand) != len(eye):
+        raise HandEyeError(f"hand and eye must hold the same number of poses, got {len(hand)} and {len(eye)}")
+    if len(hand) < MIN_POSES:
+        raise HandEyeError(f"only {len(hand)} pose(s); at least {MIN_POSES} are needed (2 motions)")
+    T = np.concatenate([hand, eye])
+    R = T[:, :3, :3]
+    with np.errstate(invalid="ignore"):
+        ok = (np.isfinite(T).all()
+              and np.abs(T[:, 3, :] - _LAST_ROW).max() <= UNIT_TOL
+              and np.abs(np.matmul(R.transpose(0, 2, 1), R) - _EYE3).max() <= UNIT_TOL
+              and np.linalg.det(R).min() > 0)
+    if not ok:  # find and name the first bad pose, with the loaders' messages
+        from handeye_bench.bench.datasets import _check_transforms
+
+        _check_transforms("hand poses", hand, "hand", range(len(hand)))
+        _check_transforms("eye poses", eye, "eye", range(len(eye)))
+    return hand, eye
+
+
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_EYE3 = np.eye(3)
 
 
 def options_for(method: str, solver: str | None = None, profile: str = "default", check: bool = True,
