@@ -178,6 +178,9 @@ def run(req: Request, hand: Any, eye: Any) -> Calibration:
         # ee_T_target = (base_T_ee)⁻¹ base_T_cam cam_T_target, one per sample, averaged.
         target = _mean_transform(invert_transform(hand) @ X_user @ eye)
     residuals = user_residuals(est, motions) if est.ok else np.full(motions.n, np.nan)
+    for a in (X_user, residuals, target):  # a frozen result: its arrays are read-only too
+        if a is not None:
+            a.flags.writeable = False
     return Calibration(
         X=X_user, method=est.method, solver=est.solver, status=est.status,
         objective=float(est.objective) if np.isfinite(est.objective) else None, residuals=residuals,
