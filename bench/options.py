@@ -16,6 +16,7 @@ spelling with the command-line flag in brackets, e.g. ``min_kappa (--min-kappa)`
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
@@ -93,8 +94,9 @@ class Start:
     def __post_init__(self) -> None:
         if self.kind not in STARTS:
             raise HandEyeError(f"start (--start): unknown start {self.kind!r}: use one of {', '.join(STARTS)}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral):
             raise HandEyeError(f"seed (--seed) must be an integer, got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))  # a 64-bit seed stays an exact int
 
 
 @dataclass(frozen=True)

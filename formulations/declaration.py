@@ -50,10 +50,6 @@ class Formulation:
         """Build options checked against :attr:`options` (defaults filled in); raises HandEyeError."""
         return parse_options(self.options, values, f"formulation {self.name!r}")
 
-    def blocks(self, motions: Motions, **options: Any) -> Blocks:
-        """The blocks of ``motions`` under already-validated ``options``."""
-        return self.build(motions, **options)
-
     def model(self, motions: Motions, **options: Any) -> ResidualModel:
         """The residual model of ``motions`` (hand-written if declared, else derived from the blocks)."""
         if self.residual_model is not None:

@@ -161,3 +161,16 @@ options = { select = "support", threshold = 0.02, strategy = "active-set" }
         ("active-set", "support")
     assert (recs["sel", "linf-dq"]["strategy"], recs["sel", "linf-dq"]["start"]) == ("monolithic", None)
     assert (recs["sel", "hd"]["strategy"], recs["sel", "hd"]["start"]) == (None, "daniilidis")
+
+
+def test_time_command_refuses_a_strategy_that_does_not_apply(capsys):
+    rc = main(["time", "--method", "tsai", "--strategy", "active-set", "--repeats", "1"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err == "handeye-bench: error: " + api_error(method="tsai", strategy="active-set")
+
+
+def test_random_start_seed_is_exact_and_reproducible():
+    big = 2**63 - 25
+    assert parse("hd", start="random", seed=np.int64(big)).start.seed == big
+    with pytest.raises(HandEyeError, match=r"seed \(--seed\) must be an integer"):
+        parse("hd", start="random", seed=1.5)
