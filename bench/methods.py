@@ -117,6 +117,9 @@ def _from_baseline(b) -> Method:
 
 
 def _build_registry() -> dict[str, Method]:
+    names = [f.name for f in REGISTRY]
+    if len(set(names)) != len(names):
+        raise HandEyeError(f"formulations.REGISTRY names a formulation twice: {', '.join(names)}")
     methods: dict[str, Method] = {}
     for form in ("linf", "l2"):
         for decl in REGISTRY:

@@ -59,6 +59,15 @@ def test_registering_generates_the_methods_and_removing_drops_them(dqw):
         REGISTRY.append(dqw)
 
 
+def test_a_name_declared_twice_is_refused(dqw):
+    REGISTRY.append(dataclasses.replace(dqw))
+    try:
+        with pytest.raises(HandEyeError, match="names a formulation twice"):
+            METHODS.get("linf-dqw")
+    finally:
+        REGISTRY.pop()
+
+
 @pytest.mark.parametrize("form", ["linf", "l2", "nlp"])
 def test_linf_l2_nlp_of_the_new_formulation_through_estimate(dqw, form):
     m = synthetic_motions(12, 0.01, 0.002, seed=4).motions
