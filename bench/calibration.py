@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from handeye_bench.bench.datasets import MIN_POSES, UNIT_TOL, _check_transforms
+from handeye_bench.bench.datasets import load_poses as load_pose_file
 from handeye_bench.bench.methods import estimate, get_method, user_residuals
 from handeye_bench.bench.options import MethodOptions, parse
 from handeye_bench.bench.options import min_kappa as check_min_kappa
@@ -27,9 +29,6 @@ from scipy.spatial.transform import Rotation
 
 SETUPS = ("eye-in-hand", "eye-to-hand")
 PAIRS = ("consecutive", "all")
-MIN_POSES = 3
-#: Tolerance of the rigid-transform checks (that of the pose-file loaders).
-UNIT_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -113,8 +112,6 @@ def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
               and np.abs(np.matmul(R.transpose(0, 2, 1), R) - _EYE3).max() <= UNIT_TOL
               and np.linalg.det(R).min() > 0)
     if not ok:  # find and name the first bad pose, with the loaders' messages
-        from handeye_bench.bench.datasets import _check_transforms
-
         _check_transforms("hand poses", hand, "hand", range(len(hand)))
         _check_transforms("eye poses", eye, "eye", range(len(eye)))
     return hand, eye
@@ -208,7 +205,5 @@ def _mean_transform(T: np.ndarray) -> np.ndarray:
 def load_poses(path, format: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """``(hand, eye)`` (N, 4, 4) arrays from a pose file (opencv-yaml, moveit-json or csv; ``auto`` by
     extension, then content); raises HandEyeError naming the file and the line or sample."""
-    from handeye_bench.bench.datasets import load_poses as load
-
-    ps = load(path, format)
+    ps = load_pose_file(path, format)
     return ps.hand, ps.eye
