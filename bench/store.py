@@ -7,7 +7,11 @@ the task id (``INSERT ... ON CONFLICT DO UPDATE``), so no task is ever stored tw
 ``docs/store-schema.md`` and defined here by :data:`TASK_COLUMNS` and :data:`RUN_COLUMNS`.
 
 Readers: :func:`load_tasks` and :func:`load_runs` return pandas DataFrames; :func:`export` writes one row
-per task, sorted by task id, to CSV or Parquet.
+per task, sorted by task id, to CSV or Parquet, and :func:`load_export` reads such a file back.
+
+Seeds (:data:`SEED_COLUMNS`) are integers below 2**63 (SQLite INTEGER) and stay exact integers everywhere:
+pandas would turn an INTEGER column with NULLs (``data_seed`` of dataset tasks) into float64 and round
+seeds above 2**53, so they are read as text and typed as nullable ``Int64``.
 """
 
 from __future__ import annotations
@@ -94,6 +98,9 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
 ACCURACY_COLUMNS = ("task_id", "status", "ok", "e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel",
                     "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean", "pred_trans_mm_max", "X",
                     "objective", "iterations", "residual_max", "n_kept", "kappa")
+
+#: Integer seed columns, read and exported as exact nullable Int64 (never float64).
+SEED_COLUMNS = ("data_seed", "method_seed")
 
 RUN_COLUMNS: dict[str, tuple[str, str]] = {
     "run_id": ("TEXT PRIMARY KEY", "UTC timestamp + random suffix"),
@@ -211,10 +218,45 @@ def _read(path: str | os.PathLike, sql: str):
         raise HandEyeError(f"{p}: not a results store ({exc})") from exc
 
 
+def _exact_seeds(df):
+    """Seed columns (read as text) as exact nullable Int64."""
+    import pandas as pd
+
+    for c in SEED_COLUMNS:
+        if c in df:
+            df[c] = pd.array([None if v is None or v != v else int(v) for v in df[c]], dtype="Int64")
+    return df
+
+
 def load_tasks(path: str | os.PathLike):
-    """Every task row of a store as a pandas DataFrame, sorted by task id (columns: TASK_COLUMNS)."""
-    cols = ", ".join(f'"{c}"' for c in TASK_COLUMNS)
-    return _read(path, f"SELECT {cols} FROM tasks ORDER BY task_id").reset_index(drop=True)
+    """Every task row of a store as a pandas DataFrame, sorted by task id (columns: TASK_COLUMNS; seeds as
+    exact nullable Int64)."""
+    cols = ", ".join(f'CAST("{c}" AS TEXT) AS "{c}"' if c in SEED_COLUMNS else f'"{c}"' for c in TASK_COLUMNS)
+    return _exact_seeds(_read(path, f"SELECT {cols} FROM tasks ORDER BY task_id").reset_index(drop=True))
+
+
+def load_export(path: str | os.PathLike):
+    """A task table written by :func:`export` (``.csv`` or ``.parquet``), with exact Int64 seeds."""
+    import pandas as pd
+
+    p = Path(path)
+    if not p.is_file():
+        raise HandEyeError(f"{p}: exported task table not found")
+    try:
+        if p.suffix.lower() == ".parquet":
+            df = pd.read_parquet(p)
+            for c in SEED_COLUMNS:
+                if c in df and pd.api.types.is_float_dtype(df[c]):
+                    # rounded beyond repair: a float64 seed above 2**53 is not the seed that was run
+                    raise HandEyeError(f"{p}: column {c} is floating point (an export from before seeds were "
+                                       "kept exact; seeds above 2**53 are rounded): export the store again")
+            return df.astype({c: "Int64" for c in SEED_COLUMNS if c in df})
+        # CSV: parse the seeds as nullable integers directly (through float64 they would be rounded)
+        return pd.read_csv(p, dtype={c: "Int64" for c in SEED_COLUMNS})
+    except ImportError as exc:
+        raise HandEyeError("reading Parquet needs pyarrow (pip install 'handeye-bench[parquet]')") from exc
+    except (ValueError, TypeError, OSError) as exc:
+        raise HandEyeError(f"{p}: not an exported task table ({exc})") from exc
 
 
 def load_runs(path: str | os.PathLike):

@@ -1,8 +1,36 @@
-"""The claims ledger: each claim of the paper, judged by a rule on the summary tables.
+"""The claims ledger: each claim of the paper, judged by a written rule on tables computed from the store.
 
-Every rule is a pure function of pandas tables computed from the store (see :mod:`bench.report.summary`)
-and returns a :class:`Verdict` with the numbers it used, so the ledger is code, tested, not prose.
-Verdicts: ``reproduced``, ``partly``, ``not reproduced``, or ``no data`` when the store lacks the rows.
+Every rule is a pure function of pandas tables (see :mod:`bench.report.summary`) and returns a
+:class:`Verdict` whose evidence carries the numbers it rests on, so the ledger is code, tested, not prose.
+Verdicts: ``reproduced``, ``partly``, ``not reproduced``, ``contradicted``, ``conditional``, ``no data``.
+
+Accuracy claims C1–C3 (the rule, also printed in the report's ledger intro as :data:`ACCURACY_RULE`):
+
+1. A *comparison* is one claimed inequality "a is more accurate than b" on one metric (``e_R_fro`` or
+   ``e_t_rel``, the per-trial errors behind Fig. 2) at one noise level σ > 0. Its statistic is the paired
+   bootstrap 95 % interval of the RMS ratio a/b over the trials of that σ (:mod:`bench.report.stats`; pairs
+   = the same trial, i.e. the same data seed). It is *reproduced* when the interval lies below 1,
+   *contradicted* when it lies above 1, *not significant* otherwise; with fewer than
+   :data:`~bench.report.stats.MIN_PAIRS` complete pairs it is not tested. The median ratio (with its
+   interval) and the sign test are reported beside it as robust summaries; they do not decide.
+2. A *part* is one inequality on one metric across the tested σ > 0 levels: reproduced when at least
+   :data:`MAJORITY` of its levels are reproduced and none is contradicted; contradicted when at least
+   :data:`MAJORITY` are contradicted and none is reproduced; otherwise *inconclusive*.
+3. A claim's verdict from its parts: *reproduced* when every part is reproduced; *partly* when some but not
+   all are; *contradicted* when none is reproduced and at least one is contradicted; *not reproduced* when
+   none is reproduced or contradicted; *no data* when a part has no tested level.
+4. *Conditional*: when the per-trial table carries a ``condition`` column (a stated modelling condition,
+   e.g. the length unit of a sensitivity run) with more than one value, steps 1–3 run per condition; the
+   verdict is the common one when all agree, else *conditional*, with each condition's verdict listed.
+
+C6 (starting values, one verdict per nonlinear method, HD and ZS): a fit *fails* when it gives no answer or
+does not reach the global optimum of its method's own cost. Where the per-trial table has a non-null
+``certified_global`` (from a global-optimality certificate) that decides; otherwise the fit is counted as
+failed when its rotation error exceeds :data:`WRONG_BASIN_DEG` (a different basin; the wrong local minima
+seen are near 180°). L∞ fits take no start and fail only by no answer (or a negative certificate). The
+claim is *not reproduced* when an L∞ fit fails or when no poor-start (identity, random) fit of the method
+fails; *partly* when some fail but fewer than :data:`C6_FAIL_FRACTION`; *reproduced* otherwise. The
+evidence gives the failure count with its exact 95 % (Clopper–Pearson) interval.
 """
 
 from __future__ import annotations
@@ -12,16 +40,63 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from . import stats
+
 OUR1, OUR2, HD, ZS = "linf-kron", "linf-dq", "hd", "zs"
-#: A curve "beats" another when it is lower at at least this fraction of the noise levels σ > 0.
+SHORT = {OUR1: "OUR1", OUR2: "OUR2", HD: "HD", ZS: "ZS"}
+REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
+CONTRADICTED, CONDITIONAL, NO_DATA = "contradicted", "conditional", "no data"
+NOT_SIGNIFICANT = "not significant"
+INCONCLUSIVE = "inconclusive"
+#: The per-trial errors of C1–C3 and their names in Fig. 2.
+METRICS = {"e_R_fro": "e_R", "e_t_rel": "e_t"}
+#: A part (one inequality on one metric) is reproduced/contradicted at at least this fraction of σ > 0 levels.
 MAJORITY = 0.8
-#: C6: a nonlinear fit from a poor start "fails" when its rotation error exceeds that of HD started from
-#: Daniilidis on the same trial by more than this many degrees (a different basin), or it gives no answer.
-WRONG_BASIN_DEG = 5.0
-#: C6: the claim holds when at least this fraction of poor-start fits fail.
+#: C6 until certificates are present: a fit with a rotation error above this many degrees is in a wrong basin.
+WRONG_BASIN_DEG = 90.0
+#: C6: below this poor-start failure rate the claim holds only partly (failures are rare).
 C6_FAIL_FRACTION = 0.1
 #: C5: "at least as good" allows this relative slack.
 C5_SLACK = 0.05
+
+ACCURACY_RULE = (
+    "C1–C3 are judged per noise level σ > 0 and metric (e_R, e_t) on paired trials (same data seed): the "
+    f"paired bootstrap {stats.LEVEL:.0%} percentile interval of the RMS ratio (claimed-better / other; "
+    f"{stats.RESAMPLES} resamples of trial indices with replacement, seed {stats.SEED}) *reproduces* the "
+    "comparison when it lies below 1, *contradicts* it when above 1, else *not significant*. One inequality "
+    f"on one metric is reproduced (contradicted) when at least {MAJORITY:.0%} of its σ levels are and none is "
+    "the other way, else inconclusive. A claim is *reproduced* when all its inequalities are, *partly* when some are, "
+    "*contradicted* when none is and at least one is contradicted, *not reproduced* otherwise; "
+    "*conditional* when the verdict differs between stated modelling conditions. Median ratios (with "
+    "intervals) and sign tests are shown beside the RMS ratios as robust summaries; they do not decide. "
+    "C6 (per method HD, ZS): a fit fails when it gives no answer or misses the global optimum of its own cost "
+    f"(certified where a certificate is stored, else rotation error > {WRONG_BASIN_DEG:g}°); *not reproduced* "
+    "when no poor-start fit fails or an L∞ fit fails, *partly* below "
+    f"{C6_FAIL_FRACTION:.0%} failures, else *reproduced*; the evidence gives exact 95 % intervals.")
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One claimed inequality (``better`` more accurate than ``worse``) on one metric at one σ."""
+
+    claim: str
+    better: str
+    worse: str
+    metric: str
+    sigma: float
+    stats: stats.PairedComparison
+
+    @property
+    def tested(self) -> bool:
+        return self.stats.n >= stats.MIN_PAIRS
+
+    @property
+    def outcome(self) -> str:
+        return _side_outcome(self.stats.rms.side)
+
+    @property
+    def median_outcome(self) -> str:
+        return _side_outcome(self.stats.median.side)
 
 
 @dataclass(frozen=True)
@@ -30,68 +105,148 @@ class Verdict:
     statement: str
     verdict: str
     evidence: str
+    comparisons: tuple[Comparison, ...] = ()
 
 
-def _fraction_lower(curves: pd.DataFrame, a: str, b: str, metric: str) -> float | None:
-    """Fraction of σ > 0 levels where method a's metric is below method b's (curves: index σ, cols methods)."""
-    if curves is None or a not in curves or b not in curves:
-        return None
-    c = curves[curves.index > 0][[a, b]].dropna()
-    if c.empty:
-        return None
-    return float((c[a] < c[b]).mean())
+def _side_outcome(side: int) -> str:
+    return REPRODUCED if side < 0 else CONTRADICTED if side > 0 else NOT_SIGNIFICANT
 
 
-def _beats(fig2: dict[str, pd.DataFrame], a: str, b: str) -> tuple[bool | None, str]:
-    fr = [_fraction_lower(fig2.get(m), a, b, m) for m in ("e_R", "e_t")]
-    if any(f is None for f in fr):
-        return None, f"{a} vs {b}: no data"
-    return all(f >= MAJORITY for f in fr), f"{a} < {b} at {fr[0]:.0%} of σ>0 levels in e_R, {fr[1]:.0%} in e_t"
+def _name(m: str) -> str:
+    return SHORT.get(m, m)
 
 
-def c1(fig2: dict[str, pd.DataFrame]) -> Verdict:
+# --- C1–C3: paired comparisons ------------------------------------------------------------------------------
+
+
+def comparisons(trials: pd.DataFrame, claim: str, inequalities: list[tuple[str, str]]) -> list[Comparison]:
+    """Every (inequality, metric, σ > 0) comparison of a claim on a per-trial table
+    (:func:`bench.report.summary.fig2_trials`)."""
+    out = []
+    if trials is None or trials.empty:
+        return out
+    present = set(trials["method"])
+    t = trials[trials["sigma"] > 0]
+    for better, worse in inequalities:
+        if better not in present or worse not in present:
+            continue
+        for metric in METRICS:
+            for sigma, st in stats.compare_by_sigma(t, better, worse, metric).items():
+                out.append(Comparison(claim, better, worse, metric, sigma, st))
+    return out
+
+
+def _fmt_range(values: list[float]) -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:.3g}" if f"{lo:.3g}" == f"{hi:.3g}" else f"{lo:.3g}–{hi:.3g}"
+
+
+def _part(comps: list[Comparison]) -> tuple[str, str]:
+    """Outcome and evidence of one inequality on one metric across its tested σ levels."""
+    c0 = comps[0]
+    head = f"{_name(c0.better)} < {_name(c0.worse)} in {METRICS[c0.metric]}"
+    tested = [c for c in comps if c.tested]
+    if not tested:
+        return NO_DATA, f"{head}: no σ level with {stats.MIN_PAIRS}+ complete pairs"
+    n = len(tested)
+    n_r = sum(c.outcome == REPRODUCED for c in tested)
+    n_c = sum(c.outcome == CONTRADICTED for c in tested)
+    if n_r >= MAJORITY * n and n_c == 0:
+        outcome = REPRODUCED
+    elif n_c >= MAJORITY * n and n_r == 0:
+        outcome = CONTRADICTED
+    else:
+        outcome = INCONCLUSIVE
+    s = [c.stats for c in tested]
+    m_r = sum(c.median_outcome == REPRODUCED for c in tested)
+    m_c = sum(c.median_outcome == CONTRADICTED for c in tested)
+    wins, pairs = sum(x.a_lower for x in s), sum(x.n for x in s)
+    lows = [x.rms.lo for x in s if np.isfinite(x.rms.lo)]
+    highs = [x.rms.hi for x in s if np.isfinite(x.rms.hi)]
+    envelope = f"; 95 % intervals within [{min(lows):.3g}, {max(highs):.3g}]" if lows and highs else ""
+    dropped = sum(x.dropped for x in s)
+    text = (f"{head}: {outcome} — RMS-ratio interval below 1 at {n_r}/{n} σ levels, above 1 at {n_c} "
+            f"(RMS ratio {_fmt_range([x.rms.ratio for x in s])}{envelope}); median ratio "
+            f"{_fmt_range([x.median.ratio for x in s])} (interval below 1 at {m_r}, above at {m_c}); "
+            f"{_name(c0.better)} lower in {wins}/{pairs} pairs; n = {_fmt_range([x.n for x in s])} pairs per σ"
+            + (f"; {dropped} pairs without an answer dropped" if dropped else ""))
+    return outcome, text
+
+
+def combine(parts: list[str]) -> str:
+    """A claim's verdict from its parts' outcomes (rule 3 of the module docstring)."""
+    if not parts or NO_DATA in parts:
+        return NO_DATA
+    if all(p == REPRODUCED for p in parts):
+        return REPRODUCED
+    if REPRODUCED in parts:
+        return PARTLY
+    if CONTRADICTED in parts:
+        return CONTRADICTED
+    return NOT_REPRODUCED
+
+
+def _accuracy_rule(trials: pd.DataFrame, claim: str, statement: str,
+                   inequalities: list[tuple[str, str]]) -> Verdict:
+    comps = comparisons(trials, claim, inequalities)
+    outcomes, texts = [], []
+    for better, worse in inequalities:
+        for metric in METRICS:
+            mine = [c for c in comps if (c.better, c.worse, c.metric) == (better, worse, metric)]
+            if not mine:
+                outcomes.append(NO_DATA)
+                texts.append(f"{_name(better)} < {_name(worse)} in {METRICS[metric]}: no trials")
+                continue
+            o, t = _part(mine)
+            outcomes.append(o)
+            texts.append(t)
+    return Verdict(claim, statement, combine(outcomes), "; ".join(texts), tuple(comps))
+
+
+def _by_condition(trials: pd.DataFrame, rule) -> Verdict:
+    """Rule 4: run ``rule`` per stated condition when the table has more than one."""
+    if trials is None or "condition" not in trials or trials["condition"].nunique(dropna=False) <= 1:
+        return rule(trials)
+    cond = trials["condition"].fillna("")
+    per = {c: rule(trials[cond == c]) for c in sorted(cond.unique())}
+    ref_name, ref = next(iter(per.items()))
+    listing = "; ".join(f"[{c or 'default'}] {v.verdict}" for c, v in per.items())
+    verdicts = {v.verdict for v in per.values()}
+    if len(verdicts) == 1:
+        return Verdict(ref.claim, ref.statement, ref.verdict,
+                       f"same verdict under every condition ({listing}); [{ref_name or 'default'}] {ref.evidence}",
+                       ref.comparisons)
+    comps = tuple(c for v in per.values() for c in v.comparisons)
+    return Verdict(ref.claim, ref.statement, CONDITIONAL,
+                   f"verdict changes with the condition: {listing}; [{ref_name or 'default'}] {ref.evidence}",
+                   comps)
+
+
+def c1(trials: pd.DataFrame) -> Verdict:
+    """trials: per-trial fig2 errors (:func:`bench.report.summary.fig2_trials`)."""
     st = "OUR2 (dual quaternion) is more accurate than OUR1 (Kronecker)"
-    ok, ev = _beats(fig2, OUR2, OUR1)
-    if ok is None:
-        return Verdict("C1", st, "no data", ev)
-    fr = [_fraction_lower(fig2[m], OUR2, OUR1, m) for m in ("e_R", "e_t")]
-    verdict = "reproduced" if ok else ("partly" if max(fr) >= MAJORITY else "not reproduced")
-    return Verdict("C1", st, verdict, ev)
+    return _by_condition(trials, lambda t: _accuracy_rule(t, "C1", st, [(OUR2, OUR1)]))
 
 
-def c2(fig2: dict[str, pd.DataFrame]) -> Verdict:
+def c2(trials: pd.DataFrame) -> Verdict:
     st = "HD is more accurate than OUR1 and OUR2 under Gaussian noise"
-    r1, e1 = _beats(fig2, HD, OUR1)
-    r2, e2 = _beats(fig2, HD, OUR2)
-    if r1 is None or r2 is None:
-        return Verdict("C2", st, "no data", f"{e1}; {e2}")
-    verdict = "reproduced" if (r1 and r2) else ("partly" if (r1 or r2) else "not reproduced")
-    return Verdict("C2", st, verdict, f"{e1}; {e2}")
+    return _by_condition(trials, lambda t: _accuracy_rule(t, "C2", st, [(HD, OUR1), (HD, OUR2)]))
 
 
-def c3(fig2: dict[str, pd.DataFrame]) -> Verdict:
+def c3(trials: pd.DataFrame) -> Verdict:
     st = "ZS is the least accurate of OUR1, OUR2, HD, ZS"
-    others = [OUR1, OUR2, HD]
-    parts, wins = [], []
-    for metric in ("e_R", "e_t"):
-        c = fig2.get(metric)
-        if c is None or ZS not in c or any(o not in c for o in others):
-            return Verdict("C3", st, "no data", "missing curves")
-        c = c[c.index > 0][[ZS, *others]].dropna()
-        worst = (c[ZS] >= c[others].max(axis=1)).mean() if len(c) else np.nan
-        wins.append(worst)
-        parts.append(f"ZS worst in {metric} at {worst:.0%} of σ>0 levels")
-    verdict = ("reproduced" if min(wins) >= MAJORITY else "partly" if max(wins) >= MAJORITY
-               else "not reproduced")
-    return Verdict("C3", st, verdict, "; ".join(parts))
+    return _by_condition(trials, lambda t: _accuracy_rule(t, "C3", st, [(OUR1, ZS), (OUR2, ZS), (HD, ZS)]))
+
+
+# --- C4, C5, C7: summary-table rules -----------------------------------------------------------------------
 
 
 def c4(times: pd.DataFrame) -> Verdict:
-    """times: index method, columns ``total_s`` and ``solve_s`` (medians per trial)."""
+    """times: index method, columns ``total_s``, ``solve_s`` (medians per trial) and ``trials``."""
     st = "OUR1/OUR2 are >= 10x faster than ZS and >= 20x faster than HD"
     need = [OUR1, OUR2, HD, ZS]
     if times is None or any(m not in times.index for m in need):
-        return Verdict("C4", st, "no data", "missing timings")
+        return Verdict("C4", st, NO_DATA, "missing timings")
     checks, parts = [], []
     for ours in (OUR1, OUR2):
         for other, target in ((ZS, 10.0), (HD, 20.0)):
@@ -99,15 +254,18 @@ def c4(times: pd.DataFrame) -> Verdict:
             r_sol = times.loc[other, "solve_s"] / times.loc[ours, "solve_s"]
             checks.append(r_tot >= target)
             parts.append(f"{other}/{ours} = {r_tot:.2f}x data→X ({r_sol:.2f}x solve only; target {target:g}x)")
-    verdict = "reproduced" if all(checks) else ("partly" if any(checks) else "not reproduced")
-    return Verdict("C4", st, verdict, "; ".join(parts))
+    n = f" (medians of {_fmt_range([int(v) for v in times.loc[need, 'trials']])} trials per method)" \
+        if "trials" in times else ""
+    verdict = REPRODUCED if all(checks) else (PARTLY if any(checks) else NOT_REPRODUCED)
+    return Verdict("C4", st, verdict, "; ".join(parts) + n)
 
 
 def c5(real: pd.DataFrame) -> Verdict:
-    """real: rows per (dataset, method) without selection; columns pred_rot_deg_mean, pred_trans_mm_mean."""
+    """real: rows per (dataset, method) without selection; columns pred_rot_deg_mean, pred_trans_mm_mean
+    and optionally n_pred (predicted motions)."""
     st = "On real data OUR2 is at least as good as HD"
     if real is None or real.empty:
-        return Verdict("C5", st, "no data", "no dataset rows")
+        return Verdict("C5", st, NO_DATA, "no dataset rows")
     results, parts = [], []
     for ds, g in real.groupby("dataset"):
         g = g.set_index("method")
@@ -117,44 +275,84 @@ def c5(real: pd.DataFrame) -> Verdict:
         good = (o.pred_rot_deg_mean <= h.pred_rot_deg_mean * (1 + C5_SLACK)
                 and o.pred_trans_mm_mean <= h.pred_trans_mm_mean * (1 + C5_SLACK))
         results.append(bool(good))
+        n = f" (means over {int(o.n_pred)} predicted motions, one split)" if "n_pred" in g and \
+            pd.notna(o.n_pred) else ""
         parts.append(f"{ds}: OUR2 {o.pred_rot_deg_mean:.3f} deg / {o.pred_trans_mm_mean:.2f} mm vs HD "
-                      f"{h.pred_rot_deg_mean:.3f} deg / {h.pred_trans_mm_mean:.2f} mm")
+                     f"{h.pred_rot_deg_mean:.3f} deg / {h.pred_trans_mm_mean:.2f} mm{n}")
     if not results:
-        return Verdict("C5", st, "no data", "no dataset with both OUR2 and HD")
-    verdict = "reproduced" if all(results) else ("partly" if any(results) else "not reproduced")
+        return Verdict("C5", st, NO_DATA, "no dataset with both OUR2 and HD")
+    verdict = REPRODUCED if all(results) else (PARTLY if any(results) else NOT_REPRODUCED)
     return Verdict("C5", st, verdict, "; ".join(parts))
 
 
-def c6(starts: pd.DataFrame) -> Verdict:
-    """starts: one row per trial with columns method, start, sigma, trial, ok, e_R_deg (see
-    :func:`bench.report.summary.starts_table`). L∞ rows fail only by giving no answer (they take no start).
-    An HD/ZS fit from an identity or random start fails when it gives no answer or errs in rotation by more
-    than WRONG_BASIN_DEG beyond HD from its Daniilidis start on the same trial (a different basin)."""
-    st = "L∞ methods need no starting value, while HD/ZS from poor starts fail"
-    if starts is None or starts.empty:
-        return Verdict("C6", st, "no data", "no start-sensitivity rows")
-    linf = starts["method"].str.startswith("linf-")
-    poor = starts["method"].isin([HD, ZS]) & starts["start"].isin(["identity", "random"])
-    ref = starts[(starts["method"] == HD) & (starts["start"].str.startswith("daniilidis"))]
-    if not linf.any() or not poor.any() or ref.empty:
-        return Verdict("C6", st, "no data", "need L∞ rows, HD from Daniilidis and HD/ZS from identity/random")
-    ref_err = ref.set_index(["sigma", "trial"])["e_R_deg"]
-    key = pd.MultiIndex.from_frame(starts[["sigma", "trial"]])
-    base = ref_err.reindex(key).to_numpy()
-    fail = (~starts["ok"].astype(bool)) | ((starts["e_R_deg"].to_numpy() - base) > WRONG_BASIN_DEG)
-    linf_fail = int((~starts.loc[linf, "ok"].astype(bool)).sum())
-    parts = [f"L∞ without an answer: {linf_fail}/{int(linf.sum())}"]
-    for (m, s), g in starts[poor].groupby(["method", "start"]):
-        parts.append(f"{m} from {s}: {int(fail[g.index].sum())}/{len(g)} in a wrong basin or no answer")
-    poor_fail = float(fail[poor].mean())
-    if linf_fail == 0 and poor_fail >= C6_FAIL_FRACTION:
-        verdict = "reproduced"
-    elif linf_fail == 0:
-        verdict = "partly"  # the L∞ half holds by construction; the failure half shows rarely or not at all
+# --- C6: starting values ----------------------------------------------------------------------------------
+
+
+def start_failures(starts: pd.DataFrame) -> pd.DataFrame:
+    """Per row of :func:`bench.report.summary.starts_table`: ``failed`` (bool) and ``criterion``.
+
+    Criterion ``no answer``; else ``certificate`` where ``certified_global`` is present and not null (failed =
+    not certified globally optimal); else, for HD/ZS rows, ``>90 deg`` (rotation error above
+    :data:`WRONG_BASIN_DEG`); L∞ rows without a certificate fail only by giving no answer.
+    """
+    no_answer = starts["ok"] != 1
+    linf = starts["method"].str.startswith("linf-").to_numpy()
+    if "certified_global" in starts:
+        cert = starts["certified_global"]
+        has_cert = cert.notna().to_numpy()
+        cert_fail = has_cert & ~cert.fillna(True).astype(bool).to_numpy()
     else:
-        verdict = "not reproduced"
-    return Verdict("C6", st, verdict, "; ".join(parts) + f" (threshold: {WRONG_BASIN_DEG:g} deg beyond HD "
-                   f"from Daniilidis; claim needs >= {C6_FAIL_FRACTION:.0%} failures)")
+        has_cert = np.zeros(len(starts), bool)
+        cert_fail = has_cert
+    basin = (starts["e_R_deg"].to_numpy(dtype=float) > WRONG_BASIN_DEG) & ~linf
+    failed = no_answer.to_numpy() | np.where(has_cert, cert_fail, basin)
+    criterion = np.where(no_answer, "no answer", np.where(has_cert, "certificate",
+                                                         np.where(linf, "answered (L∞)", f">{WRONG_BASIN_DEG:g} deg")))
+    return pd.DataFrame({"failed": failed, "criterion": criterion}, index=starts.index)
+
+
+def _rate_text(k: int, n: int) -> str:
+    lo, hi = stats.proportion_interval(k, n)
+    return f"{k}/{n} = {k / n:.1%} [95 %: {lo:.1%}, {hi:.1%}]"
+
+
+def c6(starts: pd.DataFrame, method: str) -> Verdict:
+    """C6 for one nonlinear method (``hd`` or ``zs``). starts: one row per fit with columns method, start,
+    sigma, trial, ok, e_R_deg and optionally certified_global (:func:`bench.report.summary.starts_table`)."""
+    name = _name(method)
+    claim = f"C6-{name}"
+    st = f"L∞ methods need no starting value, while {name} from poor starts fails"
+    if starts is None or starts.empty:
+        return Verdict(claim, st, NO_DATA, "no start-sensitivity rows")
+    linf = starts["method"].str.startswith("linf-")
+    mine = starts["method"] == method
+    poor = mine & starts["start"].isin(["identity", "random"])
+    if not linf.any() or not poor.any():
+        return Verdict(claim, st, NO_DATA, f"need L∞ rows and {name} from identity/random starts")
+    f = start_failures(starts)
+    linf_k, linf_n = int(f.loc[linf, "failed"].sum()), int(linf.sum())
+    k, n = int(f.loc[poor, "failed"].sum()), int(poor.sum())
+    crit = f.loc[poor | linf, "criterion"].value_counts()
+    parts = [f"L∞ fits failed: {_rate_text(linf_k, linf_n)}"]
+    for s, g in starts[mine].groupby("start", sort=True):
+        parts.append(f"{name} from {s}: {_rate_text(int(f.loc[g.index, 'failed'].sum()), len(g))} failed")
+    parts.append(f"{name} from poor starts (identity, random): {_rate_text(k, n)} failed")
+    parts.append("criteria: " + ", ".join(f"{c} {int(v)}" for c, v in sorted(crit.items())))
+    if linf_k > 0 or k == 0:
+        verdict = NOT_REPRODUCED
+    elif k / n < C6_FAIL_FRACTION:
+        verdict = PARTLY
+    else:
+        verdict = REPRODUCED
+    return Verdict(claim, st, verdict, "; ".join(parts) + f" (claim needs >= {C6_FAIL_FRACTION:.0%} failures)")
+
+
+def c6_all(starts: pd.DataFrame) -> list[Verdict]:
+    """C6 split by method: HD, then ZS."""
+    return [c6(starts, HD), c6(starts, ZS)]
+
+
+# --- C7: Algorithm 1 --------------------------------------------------------------------------------------
 
 
 def c7(selection: pd.DataFrame) -> Verdict:
@@ -162,7 +360,7 @@ def c7(selection: pd.DataFrame) -> Verdict:
     residual_max, pred_rot_deg_mean, pred_trans_mm_mean, ok, message."""
     st = "Algorithm 1 removes bad motions"
     if selection is None or selection.empty:
-        return Verdict("C7", st, "no data", "no selection rows")
+        return Verdict("C7", st, NO_DATA, "no selection rows")
     parts, outcomes = [], []
     for ds, g in selection.groupby("dataset"):
         base = g[g["select"] == ""]
@@ -184,10 +382,10 @@ def c7(selection: pd.DataFrame) -> Verdict:
             parts.append(f"{ds}: batch " + ("kept " + str(int(bt.n_kept)) if bool(bt.ok)
                                             else f"failed ({bt.message})"))
     if not outcomes:
-        return Verdict("C7", st, "no data" if not parts else "not reproduced",
+        return Verdict("C7", st, NO_DATA if not parts else NOT_REPRODUCED,
                        "; ".join(parts) or "no dataset with and without selection")
     # Reproduced: removal lowers the max residual and improves held-out prediction; partly: it lowers the
     # residual (the motions it removed were the worst fitted) but prediction does not improve.
-    verdict = ("reproduced" if all(a and p for a, p in outcomes)
-               else "partly" if any(a for a, _ in outcomes) else "not reproduced")
+    verdict = (REPRODUCED if all(a and p for a, p in outcomes)
+               else PARTLY if any(a for a, _ in outcomes) else NOT_REPRODUCED)
     return Verdict("C7", st, verdict, "; ".join(parts))

@@ -29,6 +29,7 @@ def render(store: str | Path, out: str | Path) -> Path:
     runs = load_runs(store)
     md: list[str] = []
     curves = summary.fig2_curves(tasks)
+    trials = summary.fig2_trials(tasks)
     times = summary.timing_table(tasks)
     backends = summary.backend_table(tasks)
     real = summary.real_table(tasks)
@@ -37,8 +38,8 @@ def render(store: str | Path, out: str | Path) -> Path:
 
     real_plain = real[real["select"] == ""] if not real.empty else real
     sel = real[real["method"] == "linf-dq"] if not real.empty else real
-    ledger = [claims.c1(curves), claims.c2(curves), claims.c3(curves), claims.c4(times),
-              claims.c5(real_plain), claims.c6(starts), claims.c7(sel)]
+    ledger = [claims.c1(trials), claims.c2(trials), claims.c3(trials), claims.c4(times),
+              claims.c5(real_plain), *claims.c6_all(starts), claims.c7(sel)]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
     n_fail = int((tasks["ok"] != 1).sum())
@@ -47,10 +48,7 @@ def render(store: str | Path, out: str | Path) -> Path:
            f"{len(runs)} run(s). Method names: OUR1 = `linf-kron`, OUR2 = `linf-dq`, S = `linf-screw`, "
            "HD = `hd`, ZS = `zs` (see the README).", ""]
 
-    md += ["## Claims ledger", "",
-           "Each verdict is computed by a rule in `bench/report/claims.py` from the tables below.", "",
-           table(["claim", "statement", "verdict", "evidence"],
-                 [(v.claim, v.statement, f"**{v.verdict}**", v.evidence) for v in ledger]), ""]
+    md += _ledger_section(ledger)
 
     md += _fig2_section(curves, out)
     md += _timing_section(times, summary.timing_table(tasks, all_solvers=True))
@@ -62,6 +60,28 @@ def render(store: str | Path, out: str | Path) -> Path:
     path = out / "report.md"
     path.write_text("\n".join(md) + "\n", encoding="utf-8")
     return path
+
+
+def _ledger_section(ledger: list[claims.Verdict]) -> list[str]:
+    md = ["## Claims ledger", "",
+          "Each verdict is computed by a rule in `bench/report/claims.py` from the tables below; the evidence "
+          "gives the numbers it rests on. " + claims.ACCURACY_RULE, "",
+          table(["claim", "statement", "verdict", "evidence"],
+                [(v.claim, v.statement, f"**{v.verdict}**", v.evidence) for v in ledger]), ""]
+    comps = [c for v in ledger for c in v.comparisons]
+    if comps:
+        rows = [(c.claim, f"{claims.SHORT.get(c.better, c.better)} < {claims.SHORT.get(c.worse, c.worse)}",
+                 claims.METRICS[c.metric], c.sigma, c.stats.n, c.stats.rms.text(), c.stats.median.text(),
+                 f"{c.stats.a_lower}/{c.stats.a_lower + c.stats.b_lower}", c.stats.sign_p,
+                 c.outcome if c.tested else "not tested") for c in comps]
+        md += ["<details><summary>Paired comparisons behind C1–C3 (one row per inequality, metric and σ)"
+               "</summary>", "",
+               "Ratio = claimed-better / other of the per-trial errors on the same trials; [95 % paired "
+               "bootstrap percentile interval]. Sign test: trials where the claimed-better method is lower, of "
+               "those not tied, with the two-sided exact binomial p-value. Outcome from the RMS ratio.", "",
+               table(["claim", "inequality", "metric", "σ", "pairs", "RMS ratio [95 %]", "median ratio [95 %]",
+                      "better lower", "sign-test p", "outcome"], rows, digits=3), "", "</details>", ""]
+    return md
 
 
 def _fig2_section(curves: dict[str, pd.DataFrame], out: Path) -> list[str]:
@@ -79,7 +99,10 @@ def _fig2_section(curves: dict[str, pd.DataFrame], out: Path) -> list[str]:
            "N(0, σ_t²I) m). Conic methods on Clarabel with default settings. The `opencv-*` methods take "
            "absolute poses and use every pair of them: on these motion-level data they get a chain of poses "
            "whose noise accumulates, so their curves are not like-for-like (compare them on the real data).", ""]
-    for key, title in (("e_R", "e_R (rotation, Frobenius)"), ("e_t", "e_t (translation, relative)")):
+    for key, title in (("e_R", "e_R (rotation, Frobenius): RMS over trials, the paper's eq. 20"),
+                       ("e_R_median", "‖R_X − R̃_X‖_F: median over trials"),
+                       ("e_t", "e_t (translation, relative): RMS over trials, the paper's eq. 21"),
+                       ("e_t_median", "‖t_X − t̃_X‖ / ‖t_X‖: median over trials")):
         c = curves[key]
         md += [f"**{title}**", "",
                table(["σ"] + [label(m) for m in c.columns],
@@ -164,11 +187,12 @@ def _starts_section(starts: pd.DataFrame) -> list[str]:
         return md + ["No `starts` study in this store.", ""]
     g = starts.groupby(["method", "start"])
     rows = [(m, s or "(none needed)", int(len(x)), int((x["ok"] != 1).sum()), float(x["e_R_deg"].median()),
-             float(x["e_R_deg"].max()), int((x["e_R_deg"] > 90).sum())) for (m, s), x in g]
+             float(x["e_R_deg"].max()), int((x["e_R_deg"] > claims.WRONG_BASIN_DEG).sum())) for (m, s), x in g]
     md += ["Rotation error of every trial of the `start-*` studies, by method and starting point "
-           f"(C6 counts a poor-start fit as failed {claims.WRONG_BASIN_DEG:g}° beyond HD from Daniilidis).", "",
+           f"(without a global-optimality certificate, C6 counts a fit as failed above "
+           f"{claims.WRONG_BASIN_DEG:g}°).", "",
            table(["method", "start", "trials", "no answer", "median e_R (deg)", "max e_R (deg)",
-                  "trials > 90 deg"], rows, digits=3), ""]
+                  f"trials > {claims.WRONG_BASIN_DEG:g} deg"], rows, digits=3), ""]
     return md
 
 

@@ -46,9 +46,29 @@ def fig2_curves(tasks: pd.DataFrame) -> dict[str, pd.DataFrame]:
     # ‖t_X‖ is the same in every trial (bench.synthetic), so sqrt(mean ‖Δt‖²)/‖t_X‖ = rms of e_t_rel.
     e_R = g["e_R_fro"].agg(paper_e_R).unstack("method")
     e_t = g["e_t_rel"].agg(rms).unstack("method")
+    # robust companions of the paper's RMS: per-trial medians, which a few wrong-basin trials do not move
+    e_R_median = g["e_R_fro"].median().unstack("method")
+    e_t_median = g["e_t_rel"].median().unstack("method")
     failures = df.assign(fail=df["ok"] != 1).groupby(["sigma", "method"])["fail"].sum().unstack("method")
     trials = df.groupby(["sigma", "method"]).size().unstack("method")
-    return {"e_R": e_R, "e_t": e_t, "failures": failures, "trials": trials}
+    return {"e_R": e_R, "e_t": e_t, "e_R_median": e_R_median, "e_t_median": e_t_median, "failures": failures,
+            "trials": trials}
+
+
+def fig2_trials(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Per-trial errors of the ``fig2`` study (default backend), the input of the paired statistics.
+
+    One row per (method, σ, trial): ``data_seed`` (the same for every method of one trial), ``ok``, and
+    ``e_R_fro`` / ``e_t_rel`` (unitless; NaN for a trial without an answer).
+    """
+    df = _default_solver_rows(study(tasks, "fig2"))
+    cols = ["method", "sigma", "trial", "data_seed", "ok", "e_R_fro", "e_t_rel"]
+    if df.empty:
+        return pd.DataFrame(columns=cols)
+    df = df[cols].copy()
+    failed = df["ok"] != 1
+    df.loc[failed, ["e_R_fro", "e_t_rel"]] = np.nan
+    return df.reset_index(drop=True)
 
 
 def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
@@ -145,7 +165,10 @@ def starts_table(tasks: pd.DataFrame) -> pd.DataFrame:
     df["start"] = [s if isinstance(s, str) and s else
                    (default_start[m] + " (default)" if m in default_start else "")
                    for m, s in zip(df["method"], df["start"], strict=True)]
-    return df[["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"]].reset_index(drop=True)
+    # certified_global (a global-optimality certificate per fit) is passed on when the store has it (C6)
+    cols = ["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"] + (
+        ["certified_global"] if "certified_global" in df else [])
+    return df[cols].reset_index(drop=True)
 
 
 def results_checksum(tasks: pd.DataFrame) -> str:
