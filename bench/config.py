@@ -254,6 +254,8 @@ def parse_config(doc: dict, ctx: _Ctx, cpath: Path, text: str = "") -> Config:
 
     name = _str(ctx, "run.name", run.get("name", cpath.stem))
     seed = _int(ctx, "run.seed", run.get("seed", 0), lo=0)
+    if seed >= 2**63:  # TOML integers are signed 64-bit, and the store keeps seeds as SQLite INTEGERs
+        ctx.fail("run.seed", f"must be < 2**63 (a signed 64-bit integer), got {seed}")
     time_limit = _num(ctx, "run.time_limit", run.get("time_limit", 30.0), positive=True)
     kill_grace = _num(ctx, "run.kill_grace", run.get("kill_grace", 2.0), lo=0.0)
     repeats = _int(ctx, "run.repeats", run.get("repeats", 1), lo=1)

@@ -1,77 +1,317 @@
-"""The claims ledger's verdict rules on small, hand-made summary tables (each verdict path once)."""
+"""Every verdict path of every claims-ledger rule, on results stores crafted here from generated data.
+
+Each test writes task rows (per-trial errors drawn with a known ratio between methods, common random
+numbers per trial) into a real SQLite store, reads it back with ``load_tasks`` and runs the summary table the
+report uses and then the rule, as ``bench/report/render.py`` does.
+"""
+
+import itertools
 
 import numpy as np
 import pandas as pd
-from handeye_bench.bench.report import claims
+import pytest
+from handeye_bench.bench.report import claims, stats, summary
+from handeye_bench.bench.store import Store, load_tasks
+from handeye_bench.bench.tasks import seed_of
 
-SIG = [0.0, 0.02, 0.05, 0.1]
-
-
-def curves(**methods):
-    """e_R and e_t curves: each method maps to a per-σ multiplier of a base curve."""
-    base = np.array([0.0, 1.0, 2.0, 3.0])
-    df = pd.DataFrame({m: base * k for m, k in methods.items()}, index=pd.Index(SIG, name="sigma"))
-    return {"e_R": df, "e_t": df.copy()}
-
-
-def test_c1_c2_c3_paths():
-    paper_like = curves(**{"linf-kron": 2.0, "linf-dq": 1.5, "hd": 1.0, "zs": 3.0})
-    assert claims.c1(paper_like).verdict == "reproduced"
-    assert claims.c2(paper_like).verdict == "reproduced"
-    assert claims.c3(paper_like).verdict == "reproduced"
-    flipped = curves(**{"linf-kron": 1.0, "linf-dq": 1.5, "hd": 1.2, "zs": 0.5})
-    assert claims.c1(flipped).verdict == "not reproduced"
-    assert claims.c2(flipped).verdict == "partly"  # HD beats OUR2 but not OUR1
-    assert claims.c3(flipped).verdict == "not reproduced"
-    mixed = curves(**{"linf-kron": 2.0, "linf-dq": 1.5, "hd": 1.0, "zs": 3.0})
-    mixed["e_t"]["linf-dq"] = mixed["e_t"]["linf-kron"] * 2
-    assert claims.c1(mixed).verdict == "partly"
-    assert claims.c1({}).verdict == "no data"
+OUR1, OUR2, HD, ZS = claims.OUR1, claims.OUR2, claims.HD, claims.ZS
+SIGMAS = (0.0, 0.02, 0.05, 0.1)
+N = 40
+_ids = itertools.count()
 
 
-def test_c4_uses_data_to_x_ratios():
-    t = pd.DataFrame({"total_s": [0.001, 0.001, 0.03, 0.011], "solve_s": [0.0005, 0.0005, 0.02, 0.01]},
-                     index=["linf-kron", "linf-dq", "hd", "zs"])
-    v = claims.c4(t)
-    assert v.verdict == "reproduced" and "hd/linf-dq = 30.00x" in v.evidence
-    t.loc["hd", "total_s"] = 0.002
-    assert claims.c4(t).verdict == "partly"
-    t.loc["zs", "total_s"] = 0.002
-    assert claims.c4(t).verdict == "not reproduced"
+def family(m):
+    return "linf" if m.startswith("linf-") else "nonlinear"
 
 
-def test_c5():
-    rows = pd.DataFrame({"dataset": ["a", "a", "b", "b"], "method": ["linf-dq", "hd"] * 2,
-                         "pred_rot_deg_mean": [1.0, 1.0, 2.0, 1.0], "pred_trans_mm_mean": [5.0, 6.0, 5.0, 5.0]})
-    assert claims.c5(rows).verdict == "partly"
-    assert claims.c5(rows[rows.dataset == "a"]).verdict == "reproduced"
-    assert claims.c5(rows[rows.dataset == "b"]).verdict == "not reproduced"
+def base(study, m, **kw):
+    linf = m.startswith("linf-")
+    row = dict(task_id=f"t{next(_ids):07d}", study=study, scenario=study, method=m, family=family(m),
+               solver="clarabel" if linf else "ipopt", profile="default", ok=1)
+    return {**row, **kw}
 
 
-def _starts(zs_errors):
-    n = len(zs_errors)
-    rows = []
-    for k, e in enumerate(zs_errors):
-        rows += [("linf-dq", "", 0.05, k, True, 1.0), ("hd", "daniilidis (default)", 0.05, k, True, 1.0),
-                 ("zs", "identity", 0.05, k, True, e)]
-    assert n
-    return pd.DataFrame(rows, columns=["method", "start", "sigma", "trial", "ok", "e_R_deg"])
+def stored(tmp_path, records):
+    path = tmp_path / f"s{next(_ids)}.sqlite"
+    with Store(path) as st:
+        st.put(records, "crafted")
+    return load_tasks(path)
 
 
-def test_c6():
-    assert claims.c6(_starts([1.0] * 9 + [179.0])).verdict == "reproduced"
-    assert claims.c6(_starts([1.0] * 19 + [179.0])).verdict == "partly"
-    assert claims.c6(_starts([1.2] * 10)).verdict == "partly"
-    broken = _starts([1.0] * 10)
-    broken.loc[0, "ok"] = False  # an L∞ row without an answer
-    assert claims.c6(broken).verdict == "not reproduced"
+def fig2_tasks(tmp_path, scales, n=N, seed=0, fail=0):
+    """fig2 rows: method → (rotation, translation) error scale, or a function σ → scales. Trial k at σ has
+    the same base errors for every method (common random numbers); each method adds its own jitter, so the
+    population RMS and median ratios between two methods are the ratios of their scales. The first ``fail``
+    trials of the first method give no answer."""
+    rng = np.random.default_rng(seed)
+    recs = []
+    for sigma in SIGMAS:
+        zR, zt = np.abs(rng.normal(size=(2, n))) + 0.2
+        for i, (m, sc) in enumerate(scales.items()):
+            r, t = sc(sigma) if callable(sc) else sc
+            jR, jt = np.exp(0.15 * rng.normal(size=(2, n)))
+            for k in range(n):
+                ok = not (i == 0 and k < fail)
+                recs.append(base("fig2", m, kind="synthetic", sigma=sigma, sigma_t=0.1 * sigma, n_motions=10,
+                                 trial=k, data_seed=seed_of("data", seed, 10, k), ok=int(ok),
+                                 status="optimal" if ok else "error",
+                                 e_R_fro=float(r * sigma * zR[k] * jR[k]) if ok else None,
+                                 e_t_rel=float(t * sigma * zt[k] * jt[k]) if ok else None))
+    return stored(tmp_path, recs)
 
 
-def test_c7():
-    def sel(removed, res_after, pred_after):
-        return pd.DataFrame({"dataset": ["d", "d"], "select": ["", "support"], "ok": [1, 1], "n_fit": [8, 8],
-                             "n_kept": [8, 8 - removed], "residual_max": [0.1, res_after],
-                             "pred_rot_deg_mean": [2.0, pred_after], "message": [None, None]})
-    assert claims.c7(sel(3, 0.01, 1.0)).verdict == "reproduced"
-    assert claims.c7(sel(3, 0.01, 3.0)).verdict == "partly"
-    assert claims.c7(sel(0, 0.1, 2.0)).verdict == "not reproduced"
+def trials_of(tmp_path, scales, **kw):
+    return summary.fig2_trials(fig2_tasks(tmp_path, scales, **kw))
+
+
+def rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+# --- C1–C3 -------------------------------------------------------------------------------------------------
+
+
+def test_c1_every_path(tmp_path):
+    def c1(**scales):
+        return claims.c1(trials_of(tmp_path, {OUR1: (1.0, 1.0), OUR2: scales["our2"]}))
+
+    rep = c1(our2=(0.7, 0.7))
+    assert rep.verdict == "reproduced"
+    assert rep.evidence.count("reproduced — RMS-ratio interval below 1 at 3/3 σ levels") == 2
+    assert "n = 40 pairs per σ" in rep.evidence
+    assert c1(our2=(1.4, 0.7)).verdict == "partly"  # better in translation, worse in rotation
+    con = c1(our2=(1.4, 1.0))
+    assert con.verdict == "contradicted" and "OUR2 < OUR1 in e_R: contradicted" in con.evidence
+    assert c1(our2=(1.0, 1.0)).verdict == "not reproduced"
+    # better at small σ, worse at large σ: each part is inconclusive, so nothing is reproduced or contradicted
+    flip = c1(our2=lambda s: (0.6, 0.6) if s < 0.06 else (1.6, 1.6))
+    assert flip.verdict == "not reproduced"
+    assert "inconclusive — RMS-ratio interval below 1 at 2/3 σ levels, above 1 at 1" in flip.evidence
+    assert claims.c1(trials_of(tmp_path, {OUR1: (1, 1), HD: (1, 1)})).verdict == "no data"
+    few = claims.c1(trials_of(tmp_path, {OUR1: (1, 1), OUR2: (0.5, 0.5)}, n=stats.MIN_PAIRS - 1))
+    assert few.verdict == "no data" and "no σ level with" in few.evidence
+    assert claims.c1(summary.fig2_trials(stored(tmp_path, []))).verdict == "no data"
+
+
+def test_c1_evidence_carries_the_numbers_it_rests_on(tmp_path):
+    tasks = fig2_tasks(tmp_path, {OUR2: (0.7, 0.8), OUR1: (1.0, 1.0)}, fail=2)
+    v = claims.c1(summary.fig2_trials(tasks))
+    # 2 trials without an answer at each of the 3 levels σ > 0
+    assert v.verdict == "reproduced" and "6 pairs without an answer dropped" in v.evidence
+    for c in v.comparisons:
+        g = tasks[(tasks.sigma == c.sigma) & (tasks.ok == 1)].pivot(index="trial", columns="method",
+                                                                     values=c.metric).dropna()
+        assert c.stats.n == len(g) == N - 2
+        assert c.stats.rms.ratio == pytest.approx(rms(g[OUR2]) / rms(g[OUR1]), rel=1e-12)
+        assert c.stats.median.ratio == pytest.approx(g[OUR2].median() / g[OUR1].median(), rel=1e-12)
+        assert c.stats.rms.lo < c.stats.rms.ratio < c.stats.rms.hi < 1
+    ratios = [c.stats.rms.ratio for c in v.comparisons if c.metric == "e_R_fro"]
+    assert f"RMS ratio {min(ratios):.3g}–{max(ratios):.3g}" in v.evidence
+    lows = [c.stats.rms.lo for c in v.comparisons if c.metric == "e_R_fro"]
+    assert f"95 % intervals within [{min(lows):.3g}," in v.evidence
+    assert claims.c1(summary.fig2_trials(tasks)) == v  # seeded: the same store gives the same ledger
+
+
+def test_c2_every_path(tmp_path):
+    def c2(hd, our2=(1.0, 1.0)):
+        return claims.c2(trials_of(tmp_path, {OUR1: (1.0, 1.0), OUR2: our2, HD: hd}))
+
+    assert c2((0.6, 0.6)).verdict == "reproduced"
+    part = c2((0.6, 0.6), our2=(0.6, 0.6))  # HD beats OUR1 but is level with OUR2
+    assert part.verdict == "partly" and "HD < OUR2 in e_R: inconclusive" in part.evidence
+    assert c2((1.5, 1.5)).verdict == "contradicted"
+    assert c2((1.0, 1.0)).verdict == "not reproduced"
+    assert claims.c2(trials_of(tmp_path, {OUR1: (1, 1), OUR2: (1, 1)})).verdict == "no data"
+
+
+def test_c3_every_path(tmp_path):
+    def c3(zs, hd=(1.0, 1.0)):
+        return claims.c3(trials_of(tmp_path, {OUR1: (1.0, 1.0), OUR2: (1.0, 1.0), HD: hd, ZS: zs}))
+
+    assert c3((2.0, 2.0)).verdict == "reproduced"
+    assert c3((2.0, 2.0), hd=(2.0, 2.0)).verdict == "partly"  # ZS worse than OUR1/OUR2, level with HD
+    assert c3((0.5, 0.5)).verdict == "contradicted"
+    assert c3((1.0, 1.0)).verdict == "not reproduced"
+    assert claims.c3(trials_of(tmp_path, {OUR1: (1, 1), OUR2: (1, 1), HD: (1, 1)})).verdict == "no data"
+
+
+def test_c3_wrong_basin_trials_move_the_rms_not_the_median(tmp_path):
+    tasks = fig2_tasks(tmp_path, {OUR1: (1.0, 1.0), OUR2: (1.0, 1.0), HD: (1.0, 1.0), ZS: (0.6, 0.6)})
+    zs = (tasks.method == ZS) & tasks.trial.isin(range(0, N, 8)) & (tasks.sigma > 0)  # 5 of 40 trials
+    tasks.loc[zs, "e_R_fro"] = 2.8  # ‖ΔR‖_F of a rotation error near 180°
+    v = claims.c3(summary.fig2_trials(tasks))
+    e_R = [c for c in v.comparisons if c.metric == "e_R_fro"]
+    assert all(c.outcome == "reproduced" for c in e_R)  # the RMS decides: ZS is worst in rotation
+    # per trial ZS is better: the sign test sees it at every level, the median ratio at most of them
+    assert all(c.stats.b_lower > 3 * c.stats.a_lower and c.stats.sign_p < 1e-3 for c in e_R)
+    assert sum(c.median_outcome == "contradicted" for c in e_R) >= 6
+    assert all(c.median_outcome != "reproduced" for c in e_R)
+    wins = sum(c.stats.a_lower for c in e_R if c.better == HD)
+    assert f"HD lower in {wins}/{3 * N} pairs" in v.evidence
+
+
+def test_conditional_when_a_stated_condition_flips_the_verdict(tmp_path):
+    better = trials_of(tmp_path, {OUR1: (1, 1), OUR2: (0.7, 0.7), HD: (0.5, 0.5), ZS: (2, 2)}, seed=1)
+    worse = trials_of(tmp_path, {OUR1: (1, 1), OUR2: (1.4, 1.4), HD: (1.5, 1.5), ZS: (0.5, 0.5)}, seed=2)
+    both = pd.concat([better.assign(condition=""), worse.assign(condition="mm")], ignore_index=True)
+    for rule in (claims.c1, claims.c2, claims.c3):
+        v = rule(both)
+        assert v.verdict == "conditional"
+        assert "[default] reproduced; [mm] contradicted" in v.evidence
+        assert len(v.comparisons) == len(rule(better).comparisons) + len(rule(worse).comparisons)
+    same = pd.concat([better.assign(condition=""), better.assign(condition="mm")], ignore_index=True)
+    v = claims.c1(same)
+    assert v.verdict == "reproduced" and v.evidence.startswith("same verdict under every condition")
+
+
+def test_combine_rule():
+    R, C, I, X = "reproduced", "contradicted", "inconclusive", "no data"
+    assert claims.combine([R, R]) == R
+    assert claims.combine([R, C]) == claims.combine([R, I]) == "partly"
+    assert claims.combine([C, I]) == claims.combine([C, C]) == C
+    assert claims.combine([I, I]) == "not reproduced"
+    assert claims.combine([R, X]) == claims.combine([]) == X
+
+
+# --- C4 ----------------------------------------------------------------------------------------------------
+
+
+def timing_tasks(tmp_path, speedup_zs, speedup_hd, n=12, methods=(OUR1, OUR2, HD, ZS)):
+    """table1 rows: per-trial times drawn around 1 ms for the L∞ methods and around speedup × 1 ms for ZS/HD."""
+    rng = np.random.default_rng(5)
+    scale = {OUR1: 1e-3, OUR2: 1e-3, ZS: speedup_zs * 1e-3, HD: speedup_hd * 1e-3}
+    recs = []
+    for m in methods:
+        t = scale[m] * np.exp(0.1 * rng.normal(size=n))
+        for k in range(n):
+            recs.append(base("table1", m, scenario="timing", kind="synthetic", sigma=0.05, trial=k,
+                             total_s=float(t[k]), solve_s=float(0.8 * t[k]), build_s=float(0.1 * t[k])))
+    return summary.timing_table(stored(tmp_path, recs))
+
+
+def test_c4_every_path(tmp_path):
+    v = claims.c4(timing_tasks(tmp_path, 15.0, 30.0))
+    assert v.verdict == "reproduced" and "(medians of 12 trials per method)" in v.evidence
+    assert claims.c4(timing_tasks(tmp_path, 15.0, 5.0)).verdict == "partly"
+    assert claims.c4(timing_tasks(tmp_path, 3.0, 5.0)).verdict == "not reproduced"
+    assert claims.c4(timing_tasks(tmp_path, 15.0, 30.0, methods=(OUR1, OUR2, HD))).verdict == "no data"
+
+
+# --- C5, C7 (real-data rows) -------------------------------------------------------------------------------
+
+
+def real_rows(dataset, method, rot_scale, trans_scale, rng, select=None, n_fit=8, n_kept=None,
+              residual_max=None, ok=1, study="real"):
+    """One real-data row whose prediction means come from generated per-motion errors (6 predicted)."""
+    rot = rot_scale * np.abs(rng.normal(1.0, 0.2, size=6))
+    trans = trans_scale * np.abs(rng.normal(10.0, 2.0, size=6))
+    return base(study, method, scenario=dataset, kind="dataset", select=select, n_fit=n_fit, n_pred=6,
+                n_kept=n_kept, residual_max=residual_max, ok=ok, pred_rot_deg_mean=float(rot.mean()),
+                pred_rot_deg_max=float(rot.max()), pred_trans_mm_mean=float(trans.mean()),
+                pred_trans_mm_max=float(trans.max()))
+
+
+def c5_of(tmp_path, factors):
+    """factors: dataset → OUR2's error scale relative to HD's (rotation, translation)."""
+    rng = np.random.default_rng(9)
+    recs = []
+    for ds, (fr, ft) in factors.items():
+        recs += [real_rows(ds, HD, 1.0, 1.0, rng), real_rows(ds, OUR2, fr, ft, rng)]
+    real = summary.real_table(stored(tmp_path, recs))
+    return claims.c5(real[real["select"] == ""])
+
+
+def test_c5_every_path(tmp_path):
+    v = c5_of(tmp_path, {"a": (0.5, 0.5)})
+    assert v.verdict == "reproduced" and "means over 6 predicted motions, one split" in v.evidence
+    assert c5_of(tmp_path, {"a": (0.5, 0.5), "b": (2.0, 2.0)}).verdict == "partly"
+    assert c5_of(tmp_path, {"b": (2.0, 0.5)}).verdict == "not reproduced"
+    assert claims.c5(pd.DataFrame()).verdict == "no data"
+
+
+def c7_of(tmp_path, residual_scale, threshold, pred_factor, with_support=True):
+    """Algorithm 1 on generated residuals of 8 motions: support mode keeps those <= threshold; the refit's
+    residuals shrink a little and its prediction error is pred_factor × the plain fit's."""
+    rng = np.random.default_rng(11)
+    res = residual_scale * np.abs(rng.normal(size=8))
+    kept = res[res <= threshold]
+    recs = [real_rows("d", OUR2, 1.0, 1.0, np.random.default_rng(1), n_kept=8, residual_max=float(res.max()))]
+    if with_support:
+        recs.append(real_rows("d", OUR2, pred_factor, 1.0, np.random.default_rng(1), select="support",
+                              n_kept=len(kept), residual_max=float(0.9 * kept.max()), study="real-select"))
+    real = summary.real_table(stored(tmp_path, recs))
+    return claims.c7(real[real["method"] == OUR2]), res
+
+
+def test_c7_every_path(tmp_path):
+    v, res = c7_of(tmp_path, 0.02, 0.02, 0.8)
+    n_removed = int((res > 0.02).sum())
+    assert 0 < n_removed < 8 and v.verdict == "reproduced"
+    assert f"support removed {n_removed} of 8 motions" in v.evidence
+    assert c7_of(tmp_path, 0.02, 0.02, 1.3)[0].verdict == "partly"  # residual down, prediction worse
+    nothing, res = c7_of(tmp_path, 0.001, 0.02, 1.0)  # every residual already below e
+    assert (res <= 0.02).all() and nothing.verdict == "not reproduced"
+    assert c7_of(tmp_path, 0.02, 0.02, 0.8, with_support=False)[0].verdict == "no data"
+
+
+# --- C6 ----------------------------------------------------------------------------------------------------
+
+
+def starts_tasks(tmp_path, fails, n=60, linf_fail=0):
+    """start-* rows for HD and ZS (default, identity and random starts) and the L∞ methods on n trials per
+    start; ``fails[(method, start)]`` trials are drawn into a wrong basin (error near 180°)."""
+    rng = np.random.default_rng(3)
+    recs = []
+
+    def rows(study, m, start, k_fail, k_noanswer=0):
+        bad = set(rng.choice(n, size=k_fail + k_noanswer, replace=False).tolist())
+        noanswer = set(sorted(bad)[:k_noanswer])
+        for k in range(n):
+            e = 180.0 - abs(rng.normal(0, 3)) if k in bad else abs(rng.normal(0, 2))
+            ok = k not in noanswer
+            recs.append(base(study, m, scenario="starts", kind="synthetic", sigma=0.05, trial=k, start=start,
+                             ok=int(ok), e_R_deg=float(e) if ok else None))
+
+    for m in (OUR1, OUR2):
+        rows("start-default", m, None, 0, linf_fail if m == OUR2 else 0)
+    for m in (HD, ZS):
+        rows("start-default", m, None, fails.get((m, "default"), 0))
+        rows("start-identity", m, "identity", fails.get((m, "identity"), 0))
+        rows("start-random", m, "random", fails.get((m, "random"), 0))
+    return summary.starts_table(stored(tmp_path, recs))
+
+
+def test_c6_every_path_per_method(tmp_path):
+    starts = starts_tasks(tmp_path, {(ZS, "identity"): 20, (ZS, "random"): 16, (HD, "random"): 3})
+    hd, zs = claims.c6_all(starts)
+    assert (hd.claim, zs.claim) == ("C6-HD", "C6-ZS")
+    assert zs.verdict == "reproduced" and "ZS from poor starts (identity, random): 36/120 = 30.0%" in zs.evidence
+    lo, hi = stats.proportion_interval(36, 120)
+    assert f"[95 %: {lo:.1%}, {hi:.1%}]" in zs.evidence
+    assert hd.verdict == "partly" and "3/120 = 2.5%" in hd.evidence  # fails, but rarely
+    never = claims.c6(starts_tasks(tmp_path, {(ZS, "random"): 30}), HD)
+    assert never.verdict == "not reproduced" and "HD from poor starts (identity, random): 0/120" in never.evidence
+    linf_broken = claims.c6(starts_tasks(tmp_path, {(ZS, "random"): 30}, linf_fail=2), ZS)
+    assert linf_broken.verdict == "not reproduced" and "L∞ fits failed: 2/120" in linf_broken.evidence
+    no_poor = starts[~starts["start"].isin(["identity", "random"])]
+    assert claims.c6(no_poor, ZS).verdict == "no data"
+    assert claims.c6(pd.DataFrame(), HD).verdict == "no data"
+
+
+def test_c6_uses_a_certificate_where_one_is_stored(tmp_path):
+    starts = starts_tasks(tmp_path, {(HD, "identity"): 30})
+    hd = starts["method"] == HD
+    assert claims.c6(starts, HD).verdict == "reproduced"
+    # a certificate overrides the 90° rule: every HD fit certified globally optimal -> HD never fails
+    cert = starts.assign(certified_global=pd.array([True if m == HD else None for m in starts.method],
+                                                   dtype="boolean"))
+    v = claims.c6(cert, HD)
+    assert v.verdict == "not reproduced" and "certified global optimum for 120 fits" in v.evidence
+    # and a negative certificate counts as a failure even with a small rotation error
+    small = hd & (starts["e_R_deg"] < 10) & starts["start"].isin(["identity", "random"])
+    flags = pd.array([None] * len(starts), dtype="boolean")
+    flags[np.flatnonzero(small.to_numpy())[:2]] = False
+    v = claims.c6(starts.assign(certified_global=flags), HD)
+    assert "32/120" in v.evidence and "certified global optimum for 2 fits" in v.evidence
+    failed = claims.start_failures(starts.assign(certified_global=flags))
+    assert failed.loc[small[small].index[:2], "criterion"].eq("certificate").all()

@@ -333,11 +333,15 @@ def c6(starts: pd.DataFrame, method: str) -> Verdict:
     linf_k, linf_n = int(f.loc[linf, "failed"].sum()), int(linf.sum())
     k, n = int(f.loc[poor, "failed"].sum()), int(poor.sum())
     crit = f.loc[poor | linf, "criterion"].value_counts()
+    crit_text = {"no answer": "no answer", "certificate": "certified global optimum",
+                 f">{WRONG_BASIN_DEG:g} deg": f"rotation error > {WRONG_BASIN_DEG:g}° (no certificate stored)",
+                 "answered (L∞)": "L∞ answer (convex, no certificate stored)"}
     parts = [f"L∞ fits failed: {_rate_text(linf_k, linf_n)}"]
     for s, g in starts[mine].groupby("start", sort=True):
         parts.append(f"{name} from {s}: {_rate_text(int(f.loc[g.index, 'failed'].sum()), len(g))} failed")
     parts.append(f"{name} from poor starts (identity, random): {_rate_text(k, n)} failed")
-    parts.append("criteria: " + ", ".join(f"{c} {int(v)}" for c, v in sorted(crit.items())))
+    parts.append("failure criterion used: " + ", ".join(f"{crit_text[c]} for {int(v)} fits"
+                                                         for c, v in sorted(crit.items())))
     if linf_k > 0 or k == 0:
         verdict = NOT_REPRODUCED
     elif k / n < C6_FAIL_FRACTION:

@@ -33,7 +33,7 @@ import pandas as pd
 from scipy.stats import binomtest
 
 #: Bootstrap resamples.
-RESAMPLES = 4000
+RESAMPLES = 2000
 #: Seed of the bootstrap index draws.
 SEED = 12
 #: Two-sided coverage of the intervals.
@@ -58,7 +58,7 @@ class RatioInterval:
         return -1 if self.hi < 1.0 else 1 if self.lo > 1.0 else 0
 
     def text(self) -> str:
-        return f"{self.ratio:.3g} [{self.lo:.3g}, {self.hi:.3g}]"
+        return f"{self.ratio:.4g} [{self.lo:.4g}, {self.hi:.4g}]"
 
 
 @dataclass(frozen=True)
