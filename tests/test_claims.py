@@ -154,11 +154,11 @@ def test_conditional_when_a_stated_condition_flips_the_verdict(tmp_path):
     better = trials_of(tmp_path, {OUR1: (1, 1), OUR2: (0.7, 0.7), HD: (0.5, 0.5), ZS: (2, 2)}, seed=1)
     worse = trials_of(tmp_path, {OUR1: (1, 1), OUR2: (1.4, 1.4), HD: (1.5, 1.5), ZS: (0.5, 0.5)}, seed=2)
     both = pd.concat([better.assign(condition=""), worse.assign(condition="mm")], ignore_index=True)
-    for rule in (claims.c1, claims.c2, claims.c3):
+    for rule, n_parts in ((claims.c1, 2), (claims.c2, 4), (claims.c3, 6)):
         v = rule(both)
         assert v.verdict == "conditional"
         assert "[default] reproduced; [mm] contradicted" in v.evidence
-        assert len(v.comparisons) == len(rule(better).comparisons) + len(rule(worse).comparisons)
+        assert len(v.comparisons) == 2 * n_parts * (len(SIGMAS) - 1)  # both conditions' comparisons
     same = pd.concat([better.assign(condition=""), better.assign(condition="mm")], ignore_index=True)
     v = claims.c1(same)
     assert v.verdict == "reproduced" and v.evidence.startswith("same verdict under every condition")
@@ -176,25 +176,35 @@ def test_combine_rule():
 # --- C4 ----------------------------------------------------------------------------------------------------
 
 
-def timing_tasks(tmp_path, speedup_zs, speedup_hd, n=12, methods=(OUR1, OUR2, HD, ZS)):
-    """table1 rows: per-trial times drawn around 1 ms for the L∞ methods and around speedup × 1 ms for ZS/HD."""
+def timing_trials(tmp_path, speedup_zs, speedup_hd, n=12, methods=(OUR1, OUR2, HD, ZS)):
+    """table1 rows: per-trial times drawn around 1 ms for the L∞ methods and speedup × 1 ms for ZS / HD, with
+    a per-trial factor shared by every method (the same data)."""
     rng = np.random.default_rng(5)
     scale = {OUR1: 1e-3, OUR2: 1e-3, ZS: speedup_zs * 1e-3, HD: speedup_hd * 1e-3}
+    common = np.exp(0.2 * rng.normal(size=n))
     recs = []
     for m in methods:
-        t = scale[m] * np.exp(0.1 * rng.normal(size=n))
+        t = scale[m] * common * np.exp(0.1 * rng.normal(size=n))
         for k in range(n):
             recs.append(base("table1", m, scenario="timing", kind="synthetic", sigma=0.05, trial=k,
-                             total_s=float(t[k]), solve_s=float(0.8 * t[k]), build_s=float(0.1 * t[k])))
-    return summary.timing_table(stored(tmp_path, recs))
+                             data_seed=seed_of("data", 0, 10, k), total_s=float(t[k]), solve_s=float(0.8 * t[k]),
+                             build_s=float(0.1 * t[k])))
+    return summary.timing_trials(stored(tmp_path, recs))
 
 
 def test_c4_every_path(tmp_path):
-    v = claims.c4(timing_tasks(tmp_path, 15.0, 30.0))
-    assert v.verdict == "reproduced" and "(medians of 12 trials per method)" in v.evidence
-    assert claims.c4(timing_tasks(tmp_path, 15.0, 5.0)).verdict == "partly"
-    assert claims.c4(timing_tasks(tmp_path, 3.0, 5.0)).verdict == "not reproduced"
-    assert claims.c4(timing_tasks(tmp_path, 15.0, 30.0, methods=(OUR1, OUR2, HD))).verdict == "no data"
+    t = timing_trials(tmp_path, 15.0, 30.0)
+    v = claims.c4(t)
+    assert v.verdict == "reproduced" and v.evidence.count("12 paired trials): met") == 4
+    hd, ours = t[t.method == HD].set_index("trial"), t[t.method == OUR2].set_index("trial")
+    assert f"hd/linf-dq = {hd.total_s.median() / ours.total_s.median():.2f}x data→X [95 %: " in v.evidence
+    assert claims.c4(timing_trials(tmp_path, 15.0, 5.0)).verdict == "partly"
+    missed = claims.c4(timing_trials(tmp_path, 3.0, 5.0))
+    assert missed.verdict == "not reproduced" and "missed" in missed.evidence
+    assert claims.c4(timing_trials(tmp_path, 0.5, 0.4)).verdict == "contradicted"  # ours slower
+    assert claims.c4(timing_trials(tmp_path, 15.0, 30.0, methods=(OUR1, OUR2, HD))).verdict == "no data"
+    few = claims.c4(timing_trials(tmp_path, 15.0, 30.0, n=stats.MIN_PAIRS - 1))
+    assert few.verdict == "no data" and "not tested" in few.evidence
 
 
 # --- C5, C7 (real-data rows) -------------------------------------------------------------------------------

@@ -241,23 +241,56 @@ def c3(trials: pd.DataFrame) -> Verdict:
 # --- C4, C5, C7: summary-table rules -----------------------------------------------------------------------
 
 
-def c4(times: pd.DataFrame) -> Verdict:
-    """times: index method, columns ``total_s``, ``solve_s`` (medians per trial) and ``trials``."""
+def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> tuple[str, str]:
+    """C4: is ``other`` at least ``target`` times slower than ``ours`` (data → X, paired trials)?"""
+    w = stats.pairs(timing, other, ours, "total_s")
+    tot = stats.paired_bootstrap(w[other].to_numpy(), w[ours].to_numpy())
+    ws = stats.pairs(timing, other, ours, "solve_s")
+    sol = stats.paired_bootstrap(ws[other].to_numpy(), ws[ours].to_numpy())
+    ci = tot.median
+    if not (np.isfinite(ci.lo) and np.isfinite(ci.hi)):
+        outcome = f"not tested (fewer than {stats.MIN_PAIRS} paired trials)"
+    elif ci.lo >= target:
+        outcome = "met"
+    elif ci.hi < 1.0:
+        outcome = CONTRADICTED  # ours is significantly slower
+    elif ci.hi < target:
+        outcome = "missed"
+    else:
+        outcome = "undecided"
+    return outcome, (f"{other}/{ours} = {ci.ratio:.2f}x data→X [95 %: {ci.lo:.2f}, {ci.hi:.2f}] "
+                     f"({sol.median.ratio:.2f}x solve only; target {target:g}x; {tot.n} paired trials): {outcome}")
+
+
+def c4(timing: pd.DataFrame) -> Verdict:
+    """timing: per-trial times of the default backend (:func:`bench.report.summary.timing_trials`).
+
+    Each speed-up "other / ours" is the ratio of median data → X times over paired trials, with its paired
+    bootstrap 95 % interval: *met* when the interval lies at or above the claimed factor, *contradicted* when
+    it lies below 1 (ours slower), *missed* when below the factor, else undecided. The claim is reproduced when
+    every check is met, partly when some are, contradicted when none is and one is contradicted, no data when
+    none could be tested, else not reproduced."""
     st = "OUR1/OUR2 are >= 10x faster than ZS and >= 20x faster than HD"
     need = [OUR1, OUR2, HD, ZS]
-    if times is None or any(m not in times.index for m in need):
+    if timing is None or timing.empty or any(m not in set(timing["method"]) for m in need):
         return Verdict("C4", st, NO_DATA, "missing timings")
-    checks, parts = [], []
+    outcomes, parts = [], []
     for ours in (OUR1, OUR2):
         for other, target in ((ZS, 10.0), (HD, 20.0)):
-            r_tot = times.loc[other, "total_s"] / times.loc[ours, "total_s"]
-            r_sol = times.loc[other, "solve_s"] / times.loc[ours, "solve_s"]
-            checks.append(r_tot >= target)
-            parts.append(f"{other}/{ours} = {r_tot:.2f}x data→X ({r_sol:.2f}x solve only; target {target:g}x)")
-    n = f" (medians of {_fmt_range([int(v) for v in times.loc[need, 'trials']])} trials per method)" \
-        if "trials" in times else ""
-    verdict = REPRODUCED if all(checks) else (PARTLY if any(checks) else NOT_REPRODUCED)
-    return Verdict("C4", st, verdict, "; ".join(parts) + n)
+            o, text = _time_check(timing, other, ours, target)
+            outcomes.append(o)
+            parts.append(text)
+    if all(o.startswith("not tested") for o in outcomes):
+        verdict = NO_DATA
+    elif all(o == "met" for o in outcomes):
+        verdict = REPRODUCED
+    elif "met" in outcomes:
+        verdict = PARTLY
+    elif CONTRADICTED in outcomes:
+        verdict = CONTRADICTED
+    else:
+        verdict = NOT_REPRODUCED
+    return Verdict("C4", st, verdict, "; ".join(parts))
 
 
 def c5(real: pd.DataFrame) -> Verdict:

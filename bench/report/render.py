@@ -38,7 +38,7 @@ def render(store: str | Path, out: str | Path) -> Path:
 
     real_plain = real[real["select"] == ""] if not real.empty else real
     sel = real[real["method"] == "linf-dq"] if not real.empty else real
-    ledger = [claims.c1(trials), claims.c2(trials), claims.c3(trials), claims.c4(times),
+    ledger = [claims.c1(trials), claims.c2(trials), claims.c3(trials), claims.c4(summary.timing_trials(tasks)),
               claims.c5(real_plain), *claims.c6_all(starts), claims.c7(sel)]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"

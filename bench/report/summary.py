@@ -71,18 +71,30 @@ def fig2_trials(tasks: pd.DataFrame) -> pd.DataFrame:
     return df.reset_index(drop=True)
 
 
+def _timing_rows(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
+    """Answered trials of the ``table1`` study (else ``fig2``), default backend unless ``all_solvers``."""
+    df = study(tasks, "table1")
+    if df.empty:
+        df = study(tasks, "fig2")
+    if not all_solvers:
+        df = _default_solver_rows(df)
+    return df[df["ok"] == 1]
+
+
+def timing_trials(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Per-trial times (s) of the rows behind :func:`timing_table` (default backend): one row per (method,
+    σ, trial) with ``data_seed``, ``total_s`` (data → X) and ``solve_s``; the input of C4's paired ratios."""
+    return _timing_rows(tasks)[["method", "sigma", "trial", "data_seed", "total_s", "solve_s"]].reset_index(
+        drop=True)
+
+
 def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
     """Median time per trial (s) per method: data → X (total), build, solve; and the largest build.
 
     Index: method (default backend only), or with ``all_solvers`` ``(method, solver)`` for every backend
     of the ``table1`` study (e.g. SeDuMi beside Clarabel and ECOS).
     """
-    df = study(tasks, "table1")
-    if df.empty:
-        df = study(tasks, "fig2")
-    if not all_solvers:
-        df = _default_solver_rows(df)
-    df = df[df["ok"] == 1]
+    df = _timing_rows(tasks, all_solvers)
     if df.empty:
         return pd.DataFrame()
     g = df.groupby(["method", "solver"] if all_solvers else "method")
