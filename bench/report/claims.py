@@ -4,7 +4,9 @@ Every rule is a pure function of pandas tables (see :mod:`bench.report.summary`)
 :class:`Verdict` whose evidence carries the numbers it rests on, so the ledger is code, tested, not prose.
 Verdicts: ``reproduced``, ``partly``, ``not reproduced``, ``contradicted``, ``conditional``, ``no data``.
 
-Accuracy claims C1–C3 (the rule, also printed in the report's ledger intro as :data:`ACCURACY_RULE`):
+The rules are summarised in :data:`RULES`, which the report prints as the ledger's intro.
+
+Accuracy claims C1–C3:
 
 1. A *comparison* is one claimed inequality "a is more accurate than b" on one metric (``e_R_fro`` or
    ``e_t_rel``, the per-trial errors behind Fig. 2) at one noise level σ > 0. Its statistic is the paired
@@ -22,6 +24,9 @@ Accuracy claims C1–C3 (the rule, also printed in the report's ledger intro as 
 4. *Conditional*: when the per-trial table carries a ``condition`` column (a stated modelling condition,
    e.g. the length unit of a sensitivity run) with more than one value, steps 1–3 run per condition; the
    verdict is the common one when all agree, else *conditional*, with each condition's verdict listed.
+
+C4 (speed): see :func:`c4`; C5 and C7 compare the real-data summary rows as documented on :func:`c5` and
+:func:`c7`.
 
 C6 (starting values, one verdict per nonlinear method, HD and ZS): a fit *fails* when it gives no answer or
 does not reach the global optimum of its method's own cost. Where the per-trial table has a non-null
@@ -59,7 +64,7 @@ C6_FAIL_FRACTION = 0.1
 #: C5: "at least as good" allows this relative slack.
 C5_SLACK = 0.05
 
-ACCURACY_RULE = (
+RULES = (
     "C1–C3 are judged per noise level σ > 0 and metric (e_R, e_t) on paired trials (same data seed): the "
     f"paired bootstrap {stats.LEVEL:.0%} percentile interval of the RMS ratio (claimed-better / other; "
     f"{stats.RESAMPLES} resamples of trial indices with replacement, seed {stats.SEED}) *reproduces* the "
@@ -69,6 +74,15 @@ ACCURACY_RULE = (
     "*contradicted* when none is and at least one is contradicted, *not reproduced* otherwise; "
     "*conditional* when the verdict differs between stated modelling conditions. Median ratios (with "
     "intervals) and sign tests are shown beside the RMS ratios as robust summaries; they do not decide. "
+    "C4: each speed-up (other / ours, median data → X time over paired trials) with its paired bootstrap "
+    "interval is *met* when the interval lies at or above the claimed factor, *contradicted* when below 1, "
+    "else missed or undecided; all met: reproduced, some: partly, none met and one contradicted: "
+    "contradicted, else not reproduced. "
+    f"C5: per recording (one split), OUR2's mean rotation and translation prediction errors within "
+    f"{C5_SLACK:.0%} of HD's; all recordings: reproduced, some: partly, none: not reproduced. "
+    "C7: on recordings where Algorithm 1 (support mode) removed motions, reproduced when the max residual and "
+    "the mean held-out rotation error both drop everywhere, partly when only the residual drops, else not "
+    "reproduced. "
     "C6 (per method HD, ZS): a fit fails when it gives no answer or misses the global optimum of its own cost "
     f"(certified where a certificate is stored, else rotation error > {WRONG_BASIN_DEG:g}°); *not reproduced* "
     "when no poor-start fit fails or an L∞ fit fails, *partly* below "
@@ -295,7 +309,10 @@ def c4(timing: pd.DataFrame) -> Verdict:
 
 def c5(real: pd.DataFrame) -> Verdict:
     """real: rows per (dataset, method) without selection; columns pred_rot_deg_mean, pred_trans_mm_mean
-    and optionally n_pred (predicted motions)."""
+    and optionally n_pred (predicted motions).
+
+    Reproduced when on every recording OUR2's mean rotation and translation prediction errors are both within
+    :data:`C5_SLACK` of HD's (one fit/predict split per recording), partly on some, not reproduced on none."""
     st = "On real data OUR2 is at least as good as HD"
     if real is None or real.empty:
         return Verdict("C5", st, NO_DATA, "no dataset rows")
@@ -394,7 +411,11 @@ def c6_all(starts: pd.DataFrame) -> list[Verdict]:
 
 def c7(selection: pd.DataFrame) -> Verdict:
     """selection: rows per (dataset, select) for one L∞ method; columns select ('' = none), n_kept, n_fit,
-    residual_max, pred_rot_deg_mean, pred_trans_mm_mean, ok, message."""
+    residual_max, pred_rot_deg_mean, pred_trans_mm_mean, ok, message.
+
+    Judged on the recordings where support mode removed motions: reproduced when there the max residual and
+    the mean held-out rotation error both drop, partly when only the residual drops somewhere, else (or when
+    nothing was removed anywhere) not reproduced."""
     st = "Algorithm 1 removes bad motions"
     if selection is None or selection.empty:
         return Verdict("C7", st, NO_DATA, "no selection rows")

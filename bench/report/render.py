@@ -65,7 +65,7 @@ def render(store: str | Path, out: str | Path) -> Path:
 def _ledger_section(ledger: list[claims.Verdict]) -> list[str]:
     md = ["## Claims ledger", "",
           "Each verdict is computed by a rule in `bench/report/claims.py` from the tables below; the evidence "
-          "gives the numbers it rests on. " + claims.ACCURACY_RULE, "",
+          "gives the numbers it rests on. " + claims.RULES, "",
           table(["claim", "statement", "verdict", "evidence"],
                 [(v.claim, v.statement, f"**{v.verdict}**", v.evidence) for v in ledger]), ""]
     comps = [c for v in ledger for c in v.comparisons]
