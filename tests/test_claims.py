@@ -325,3 +325,19 @@ def test_c6_uses_a_certificate_where_one_is_stored(tmp_path):
     assert "32/120" in v.evidence and "certified global optimum for 2 fits" in v.evidence
     failed = claims.start_failures(starts.assign(certified_global=flags))
     assert failed.loc[small[small].index[:2], "criterion"].eq("certificate").all()
+
+
+def test_fig2_tables_have_medians_and_wrong_basin_counts(tmp_path):
+    from handeye_bench.bench.metrics import fro_to_deg
+
+    tasks = fig2_tasks(tmp_path, {OUR1: (1.0, 1.0), ZS: (0.6, 0.6)})
+    zs = (tasks.method == ZS) & tasks.trial.isin(range(0, N, 8)) & (tasks.sigma > 0)  # 5 of 40 trials
+    tasks.loc[zs, "e_R_fro"] = 2.8
+    tasks["e_R_deg"] = [fro_to_deg(v) for v in tasks["e_R_fro"]]
+    curves = summary.fig2_curves(tasks, wrong_basin_deg=claims.WRONG_BASIN_DEG)
+    assert curves["wrong_basin"][ZS].tolist() == [0, 5, 5, 5] and curves["wrong_basin"][OUR1].sum() == 0
+    g = tasks.groupby(["sigma", "method"])
+    assert np.allclose(curves["e_R_median"].stack(), g["e_R_fro"].median())
+    assert np.allclose(curves["e_t_median"].stack(), g["e_t_rel"].median())
+    assert np.allclose(curves["e_R"][ZS], g["e_R_fro"].agg(rms).unstack()[ZS])
+    assert (curves["e_R"][ZS][0.02] > 10 * curves["e_R_median"][ZS][0.02])  # the RMS moves, the median not

@@ -28,7 +28,7 @@ def render(store: str | Path, out: str | Path) -> Path:
     tasks = load_tasks(store)
     runs = load_runs(store)
     md: list[str] = []
-    curves = summary.fig2_curves(tasks)
+    curves = summary.fig2_curves(tasks, wrong_basin_deg=claims.WRONG_BASIN_DEG)
     trials = summary.fig2_trials(tasks)
     times = summary.timing_table(tasks)
     backends = summary.backend_table(tasks)
@@ -108,6 +108,17 @@ def _fig2_section(curves: dict[str, pd.DataFrame], out: Path) -> list[str]:
                table(["σ"] + [label(m) for m in c.columns],
                      [(float(s), *[float(v) for v in row]) for s, row in zip(c.index, c.to_numpy(), strict=True)],
                      digits=3), ""]
+    wrong = curves["wrong_basin"].fillna(0).astype(int)
+    wrong = wrong.loc[:, wrong.sum() > 0]
+    if wrong.empty:
+        md += [f"No trial has a rotation error above {claims.WRONG_BASIN_DEG:g}° (a wrong basin).", ""]
+    else:
+        md += [f"**Trials with a rotation error above {claims.WRONG_BASIN_DEG:g}° (a wrong basin; they dominate "
+               "the RMS but not the median), of "
+               f"{trials} per level** (methods with none omitted)", "",
+               table(["σ"] + [label(m) for m in wrong.columns],
+                     [(float(s), *[int(v) for v in row]) for s, row in zip(wrong.index, wrong.to_numpy(),
+                                                                           strict=True)]), ""]
     fails = curves["failures"].fillna(0).to_numpy().sum()
     md += [f"Trials without an answer (excluded from the means): {int(fails)}.", ""]
     return md

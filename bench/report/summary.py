@@ -34,8 +34,10 @@ def _default_solver_rows(df: pd.DataFrame) -> pd.DataFrame:
     return df[keep]
 
 
-def fig2_curves(tasks: pd.DataFrame) -> dict[str, pd.DataFrame]:
-    """Paper eqs. 20–21 per (σ, method): e_R = sqrt(mean ‖R_X − R̃_X‖_F²), e_t = sqrt(mean ‖Δt‖²)/‖t_X‖.
+def fig2_curves(tasks: pd.DataFrame, wrong_basin_deg: float = 90.0) -> dict[str, pd.DataFrame]:
+    """Paper eqs. 20–21 per (σ, method): e_R = sqrt(mean ‖R_X − R̃_X‖_F²), e_t = sqrt(mean ‖Δt‖²)/‖t_X‖;
+    beside them the per-trial medians (``e_R_median``, ``e_t_median``) and the number of trials whose
+    rotation error exceeds ``wrong_basin_deg`` degrees (``wrong_basin``: a different basin of the cost).
 
     Failed trials are excluded from the means and counted in ``failures``.
     """
@@ -49,10 +51,11 @@ def fig2_curves(tasks: pd.DataFrame) -> dict[str, pd.DataFrame]:
     # robust companions of the paper's RMS: per-trial medians, which a few wrong-basin trials do not move
     e_R_median = g["e_R_fro"].median().unstack("method")
     e_t_median = g["e_t_rel"].median().unstack("method")
+    wrong = g["e_R_deg"].agg(lambda e: int((e > wrong_basin_deg).sum())).unstack("method")
     failures = df.assign(fail=df["ok"] != 1).groupby(["sigma", "method"])["fail"].sum().unstack("method")
     trials = df.groupby(["sigma", "method"]).size().unstack("method")
-    return {"e_R": e_R, "e_t": e_t, "e_R_median": e_R_median, "e_t_median": e_t_median, "failures": failures,
-            "trials": trials}
+    return {"e_R": e_R, "e_t": e_t, "e_R_median": e_R_median, "e_t_median": e_t_median, "wrong_basin": wrong,
+            "failures": failures, "trials": trials}
 
 
 def fig2_trials(tasks: pd.DataFrame) -> pd.DataFrame:
