@@ -112,6 +112,9 @@ def test_pairs_join_on_trial_and_data_seed():
     assert list(by) == [0.05] and by[0.05] == stats.paired_bootstrap(a, b)
     with pytest.raises(ValueError):  # a duplicated trial is not silently averaged
         stats.pairs(pd.concat([rows, rows.iloc[:1]]), "p", "q", "e")
+    # two scenarios sharing σ, trial and seed: distinct pairs, pooled per σ
+    two = pd.concat([rows.assign(scenario="x"), rows.assign(scenario="y")])
+    assert stats.compare_by_sigma(two, "p", "q", "e")[0.05].n == 24
 
 
 def test_proportion_interval_is_exact():

@@ -120,14 +120,16 @@ def paired_bootstrap(a: np.ndarray, b: np.ndarray, resamples: int = RESAMPLES, s
 
 
 def pairs(trials: pd.DataFrame, a: str, b: str, metric: str) -> pd.DataFrame:
-    """Per-trial errors of methods a and b side by side, one row per (σ, trial[, data_seed]).
+    """Per-trial errors of methods a and b side by side, one row per ([scenario,] σ, trial[, data_seed]).
 
     ``trials``: one row per (method, σ, trial) with columns ``method``, ``sigma``, ``trial``, the metric
     and optionally ``data_seed`` (when it is set on every row, pairs must also share it). Missing answers stay
     NaN.
     """
     with_seed = "data_seed" in trials and trials["data_seed"].notna().all()
-    key = ["sigma", "trial"] + (["data_seed"] if with_seed else [])
+    # scenario too: two scenarios of one study may share σ and trial (their pairs are pooled per σ)
+    key = (["scenario"] if "scenario" in trials else []) + ["sigma", "trial"] + (["data_seed"] if with_seed
+                                                                                else [])
     sub = trials[trials["method"].isin([a, b])]
     # unstack, not pivot_table: a duplicate (method, σ, trial) is an error here, not something to average
     wide = sub.set_index([*key, "method"])[metric].unstack("method")

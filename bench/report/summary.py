@@ -65,7 +65,7 @@ def fig2_trials(tasks: pd.DataFrame) -> pd.DataFrame:
     ``e_R_fro`` / ``e_t_rel`` (unitless; NaN for a trial without an answer).
     """
     df = _default_solver_rows(study(tasks, "fig2"))
-    cols = ["method", "sigma", "trial", "data_seed", "ok", "e_R_fro", "e_t_rel"]
+    cols = ["method", "scenario", "sigma", "trial", "data_seed", "ok", "e_R_fro", "e_t_rel"]
     if df.empty:
         return pd.DataFrame(columns=cols)
     df = df[cols].copy()
@@ -87,8 +87,8 @@ def _timing_rows(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
 def timing_trials(tasks: pd.DataFrame) -> pd.DataFrame:
     """Per-trial times (s) of the rows behind :func:`timing_table` (default backend): one row per (method,
     σ, trial) with ``data_seed``, ``total_s`` (data → X) and ``solve_s``; the input of C4's paired ratios."""
-    return _timing_rows(tasks)[["method", "sigma", "trial", "data_seed", "total_s", "solve_s"]].reset_index(
-        drop=True)
+    cols = ["method", "scenario", "sigma", "trial", "data_seed", "total_s", "solve_s"]
+    return _timing_rows(tasks)[cols].reset_index(drop=True)
 
 
 def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
