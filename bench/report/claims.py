@@ -66,12 +66,12 @@ C5_SLACK = 0.05
 
 RULES = (
     "C1–C3 are judged per noise level σ > 0 and metric (e_R, e_t) on paired trials (same data seed): the "
-    f"paired bootstrap {stats.LEVEL:.0%} percentile interval of the RMS ratio (claimed-better / other; "
+    f"paired bootstrap {stats.LEVEL * 100:g} % percentile interval of the RMS ratio (claimed-better / other; "
     f"{stats.RESAMPLES} resamples of trial indices with replacement, seed {stats.SEED}) *reproduces* the "
     "comparison when it lies below 1, *contradicts* it when above 1, else *not significant*. One inequality "
     f"on one metric is reproduced (contradicted) when at least {MAJORITY:.0%} of its σ levels are and none is "
-    "the other way, else inconclusive. A claim is *reproduced* when all its inequalities are, *partly* when some are, "
-    "*contradicted* when none is and at least one is contradicted, *not reproduced* otherwise; "
+    "the other way, else inconclusive. A claim is *reproduced* when all its inequalities are, *partly* when "
+    "some are, *contradicted* when none is and at least one is contradicted, *not reproduced* otherwise; "
     "*conditional* when the verdict differs between stated modelling conditions. Median ratios (with "
     "intervals) and sign tests are shown beside the RMS ratios as robust summaries; they do not decide. "
     "C4: each speed-up (other / ours, median data → X time over paired trials) with its paired bootstrap "
