@@ -159,6 +159,11 @@ def test_conditional_when_a_stated_condition_flips_the_verdict(tmp_path):
         assert v.verdict == "conditional"
         assert "[default] reproduced; [mm] contradicted" in v.evidence
         assert len(v.comparisons) == 2 * n_parts * (len(SIGMAS) - 1)  # both conditions' comparisons
+    # a store-level condition column reaches the rules through the per-trial table
+    tasks = pd.concat([fig2_tasks(tmp_path, {OUR1: (1, 1), OUR2: (0.7, 0.7)}, seed=1).assign(condition="m"),
+                       fig2_tasks(tmp_path, {OUR1: (1, 1), OUR2: (1.4, 1.4)}, seed=2).assign(condition="mm")])
+    assert claims.c1(summary.fig2_trials(tasks)).evidence.startswith(
+        "verdict changes with the condition: [m] reproduced; [mm] contradicted")
     same = pd.concat([better.assign(condition=""), better.assign(condition="mm")], ignore_index=True)
     v = claims.c1(same)
     assert v.verdict == "reproduced" and v.evidence.startswith("same verdict under every condition")

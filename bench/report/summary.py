@@ -61,11 +61,14 @@ def fig2_curves(tasks: pd.DataFrame, wrong_basin_deg: float = 90.0) -> dict[str,
 def fig2_trials(tasks: pd.DataFrame) -> pd.DataFrame:
     """Per-trial errors of the ``fig2`` study (default backend), the input of the paired statistics.
 
-    One row per (method, σ, trial): ``data_seed`` (the same for every method of one trial), ``ok``, and
-    ``e_R_fro`` / ``e_t_rel`` (unitless; NaN for a trial without an answer).
+    One row per (method, σ, trial): ``scenario``, ``data_seed`` (the same for every method of one trial),
+    ``ok``, and ``e_R_fro`` / ``e_t_rel`` (unitless; NaN for a trial without an answer); ``condition`` too
+    when the store has that column (C1–C3 then judge each condition, see :mod:`bench.report.claims`).
     """
     df = _default_solver_rows(study(tasks, "fig2"))
-    cols = ["method", "scenario", "sigma", "trial", "data_seed", "ok", "e_R_fro", "e_t_rel"]
+    # condition (a stated modelling condition of a sensitivity run) is passed on when the store has it
+    cols = ["method", "scenario", "sigma", "trial", "data_seed", "ok", "e_R_fro", "e_t_rel"] + (
+        ["condition"] if "condition" in df else [])
     if df.empty:
         return pd.DataFrame(columns=cols)
     df = df[cols].copy()
