@@ -181,35 +181,51 @@ def test_combine_rule():
 # --- C4 ----------------------------------------------------------------------------------------------------
 
 
-def timing_trials(tmp_path, speedup_zs, speedup_hd, n=12, methods=(OUR1, OUR2, HD, ZS)):
+def timing_tasks(tmp_path, speedup_zs, speedup_hd, n=12, methods=(OUR1, OUR2, HD, ZS), slow_backend=None):
     """table1 rows: per-trial times drawn around 1 ms for the L∞ methods and speedup × 1 ms for ZS / HD, with
-    a per-trial factor shared by every method (the same data)."""
+    a per-trial factor shared by every method (the same data); optionally a second backend ``slow_backend``
+    = (name, factor) on which the L∞ methods take factor times longer."""
     rng = np.random.default_rng(5)
     scale = {OUR1: 1e-3, OUR2: 1e-3, ZS: speedup_zs * 1e-3, HD: speedup_hd * 1e-3}
     common = np.exp(0.2 * rng.normal(size=n))
     recs = []
     for m in methods:
-        t = scale[m] * common * np.exp(0.1 * rng.normal(size=n))
-        for k in range(n):
-            recs.append(base("table1", m, scenario="timing", kind="synthetic", sigma=0.05, trial=k,
-                             data_seed=seed_of("data", 0, 10, k), total_s=float(t[k]), solve_s=float(0.8 * t[k]),
-                             build_s=float(0.1 * t[k])))
-    return summary.timing_trials(stored(tmp_path, recs))
+        backends = [("clarabel", 1.0)] + ([slow_backend] if slow_backend and m.startswith("linf-") else [])
+        for solver, factor in backends:
+            t = factor * scale[m] * common * np.exp(0.1 * rng.normal(size=n))
+            for k in range(n):
+                recs.append(dict(base("table1", m, scenario="timing", kind="synthetic", sigma=0.05, trial=k,
+                                      data_seed=seed_of("data", 0, 10, k), total_s=float(t[k]),
+                                      solve_s=float(0.8 * t[k]), build_s=float(0.1 * t[k])),
+                                 **({"solver": solver} if m.startswith("linf-") else {})))
+    return stored(tmp_path, recs)
+
+
+def c4_of(tmp_path, *args, **kw):
+    tasks = timing_tasks(tmp_path, *args, **kw)
+    return claims.c4(summary.timing_trials(tasks), summary.timing_trials(tasks, all_solvers=True))
 
 
 def test_c4_every_path(tmp_path):
-    t = timing_trials(tmp_path, 15.0, 30.0)
+    tasks = timing_tasks(tmp_path, 15.0, 30.0)
+    t = summary.timing_trials(tasks)
     v = claims.c4(t)
     assert v.verdict == "reproduced" and v.evidence.count("12 paired trials): met") == 4
     hd, ours = t[t.method == HD].set_index("trial"), t[t.method == OUR2].set_index("trial")
-    assert f"hd/linf-dq = {hd.total_s.median() / ours.total_s.median():.2f}x data→X [95 %: " in v.evidence
-    assert claims.c4(timing_trials(tmp_path, 15.0, 5.0)).verdict == "partly"
-    missed = claims.c4(timing_trials(tmp_path, 3.0, 5.0))
+    assert f"hd/linf-dq data→X = {hd.total_s.median() / ours.total_s.median():.3g}x [95 %: " in v.evidence
+    assert c4_of(tmp_path, 15.0, 5.0).verdict == "partly"
+    missed = c4_of(tmp_path, 3.0, 5.0)
     assert missed.verdict == "not reproduced" and "missed" in missed.evidence
-    assert claims.c4(timing_trials(tmp_path, 0.5, 0.4)).verdict == "contradicted"  # ours slower
-    assert claims.c4(timing_trials(tmp_path, 15.0, 30.0, methods=(OUR1, OUR2, HD))).verdict == "no data"
-    few = claims.c4(timing_trials(tmp_path, 15.0, 30.0, n=stats.MIN_PAIRS - 1))
+    assert c4_of(tmp_path, 0.5, 0.4).verdict == "contradicted"  # ours slower
+    assert c4_of(tmp_path, 15.0, 30.0, methods=(OUR1, OUR2, HD)).verdict == "no data"
+    few = c4_of(tmp_path, 15.0, 30.0, n=stats.MIN_PAIRS - 1)
     assert few.verdict == "no data" and "not tested" in few.evidence
+
+
+def test_c4_lists_every_backend_and_judges_the_default(tmp_path):
+    v = c4_of(tmp_path, 15.0, 30.0, slow_backend=("sedumi", 300.0))  # ours 300x slower on that backend
+    assert v.verdict == "reproduced"
+    assert "clarabel: reproduced (ZS/OUR1" in v.evidence and "sedumi: contradicted (ZS/OUR1" in v.evidence
 
 
 # --- C5, C7 (real-data rows) -------------------------------------------------------------------------------

@@ -77,7 +77,7 @@ RULES = (
     "C4: each speed-up (other / ours, median data → X time over paired trials) with its paired bootstrap "
     "interval is *met* when the interval lies at or above the claimed factor, *contradicted* when below 1, "
     "else missed or undecided; all met: reproduced, some: partly, none met and one contradicted: "
-    "contradicted, else not reproduced. "
+    "contradicted, else not reproduced; judged on the default backend, every backend's checks listed. "
     f"C5: per recording (one split), OUR2's mean rotation and translation prediction errors within "
     f"{C5_SLACK:.0%} of HD's; all recordings: reproduced, some: partly, none: not reproduced. "
     "C7: on recordings where Algorithm 1 (support mode) removed motions, reproduced when the max residual and "
@@ -255,8 +255,12 @@ def c3(trials: pd.DataFrame) -> Verdict:
 # --- C4, C5, C7: summary-table rules -----------------------------------------------------------------------
 
 
-def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> tuple[str, str]:
-    """C4: is ``other`` at least ``target`` times slower than ``ours`` (data → X, paired trials)?"""
+_C4_CHECKS = ((OUR1, ZS, 10.0), (OUR1, HD, 20.0), (OUR2, ZS, 10.0), (OUR2, HD, 20.0))
+
+
+def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> tuple[str, str, str]:
+    """C4: is ``other`` at least ``target`` times slower than ``ours`` (data → X, paired trials)? Returns the
+    outcome, the full evidence and a short form."""
     w = stats.pairs(timing, other, ours, "total_s")
     tot = stats.paired_bootstrap(w[other].to_numpy(), w[ours].to_numpy())
     ws = stats.pairs(timing, other, ours, "solve_s")
@@ -272,39 +276,46 @@ def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> t
         outcome = "missed"
     else:
         outcome = "undecided"
-    return outcome, (f"{other}/{ours} = {ci.ratio:.2f}x data→X [95 %: {ci.lo:.2f}, {ci.hi:.2f}] "
-                     f"({sol.median.ratio:.2f}x solve only; target {target:g}x; {tot.n} paired trials): {outcome}")
+    return (outcome, f"{other}/{ours} data→X = {ci.ratio:.3g}x [95 %: {ci.lo:.3g}, {ci.hi:.3g}] "
+                     f"({sol.median.ratio:.3g}x solve only; target {target:g}x; {tot.n} paired trials): {outcome}",
+            f"{_name(other)}/{_name(ours)} {ci.ratio:.3g}x [{ci.lo:.3g}, {ci.hi:.3g}]")
 
 
-def c4(timing: pd.DataFrame) -> Verdict:
-    """timing: per-trial times of the default backend (:func:`bench.report.summary.timing_trials`).
+def _c4_verdict(outcomes: list[str]) -> str:
+    if all(o.startswith("not tested") for o in outcomes):
+        return NO_DATA
+    if all(o == "met" for o in outcomes):
+        return REPRODUCED
+    if "met" in outcomes:
+        return PARTLY
+    return CONTRADICTED if CONTRADICTED in outcomes else NOT_REPRODUCED
+
+
+def c4(timing: pd.DataFrame, by_solver: pd.DataFrame | None = None) -> Verdict:
+    """timing: per-trial times of the default backend (:func:`bench.report.summary.timing_trials`);
+    by_solver: optionally the same for every backend (``all_solvers=True``), shown beside the verdict.
 
     Each speed-up "other / ours" is the ratio of median data → X times over paired trials, with its paired
     bootstrap 95 % interval: *met* when the interval lies at or above the claimed factor, *contradicted* when
     it lies below 1 (ours slower), *missed* when below the factor, else undecided. The claim is reproduced when
     every check is met, partly when some are, contradicted when none is and one is contradicted, no data when
-    none could be tested, else not reproduced."""
+    none could be tested, else not reproduced. The verdict is the default backend's; the same checks per
+    backend of OUR1/OUR2 (e.g. SeDuMi, the paper's solver) are listed after it and do not decide."""
     st = "OUR1/OUR2 are >= 10x faster than ZS and >= 20x faster than HD"
     need = [OUR1, OUR2, HD, ZS]
     if timing is None or timing.empty or any(m not in set(timing["method"]) for m in need):
         return Verdict("C4", st, NO_DATA, "missing timings")
-    outcomes, parts = [], []
-    for ours in (OUR1, OUR2):
-        for other, target in ((ZS, 10.0), (HD, 20.0)):
-            o, text = _time_check(timing, other, ours, target)
-            outcomes.append(o)
-            parts.append(text)
-    if all(o.startswith("not tested") for o in outcomes):
-        verdict = NO_DATA
-    elif all(o == "met" for o in outcomes):
-        verdict = REPRODUCED
-    elif "met" in outcomes:
-        verdict = PARTLY
-    elif CONTRADICTED in outcomes:
-        verdict = CONTRADICTED
-    else:
-        verdict = NOT_REPRODUCED
-    return Verdict("C4", st, verdict, "; ".join(parts))
+    checks = [_time_check(timing, other, ours, target) for ours, other, target in _C4_CHECKS]
+    evidence = "; ".join(text for _, text, _ in checks)
+    if by_solver is not None and not by_solver.empty and set(need) <= set(by_solver["method"]):
+        ours_rows = by_solver["method"].isin([OUR1, OUR2])
+        lines = []
+        for s in sorted(set(by_solver.loc[ours_rows, "solver"])):
+            sub = by_solver[~ours_rows | (by_solver["solver"] == s)]
+            per = [_time_check(sub, other, ours, target) for ours, other, target in _C4_CHECKS]
+            lines.append(f"{s}: {_c4_verdict([o for o, _, _ in per])} ({', '.join(t for _, _, t in per)})")
+        evidence += ". Per backend of OUR1/OUR2 (listed, not deciding): " + "; ".join(lines)
+    return Verdict("C4", st, _c4_verdict([o for o, _, _ in checks]), evidence)
 
 
 def c5(real: pd.DataFrame) -> Verdict:

@@ -38,8 +38,9 @@ def render(store: str | Path, out: str | Path) -> Path:
 
     real_plain = real[real["select"] == ""] if not real.empty else real
     sel = real[real["method"] == "linf-dq"] if not real.empty else real
-    ledger = [claims.c1(trials), claims.c2(trials), claims.c3(trials), claims.c4(summary.timing_trials(tasks)),
-              claims.c5(real_plain), *claims.c6_all(starts), claims.c7(sel)]
+    c4 = claims.c4(summary.timing_trials(tasks), summary.timing_trials(tasks, all_solvers=True))
+    ledger = [claims.c1(trials), claims.c2(trials), claims.c3(trials), c4, claims.c5(real_plain),
+              *claims.c6_all(starts), claims.c7(sel)]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
     n_fail = int((tasks["ok"] != 1).sum())

@@ -87,11 +87,12 @@ def _timing_rows(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
     return df[df["ok"] == 1]
 
 
-def timing_trials(tasks: pd.DataFrame) -> pd.DataFrame:
-    """Per-trial times (s) of the rows behind :func:`timing_table` (default backend): one row per (method,
-    σ, trial) with ``data_seed``, ``total_s`` (data → X) and ``solve_s``; the input of C4's paired ratios."""
-    cols = ["method", "scenario", "sigma", "trial", "data_seed", "total_s", "solve_s"]
-    return _timing_rows(tasks)[cols].reset_index(drop=True)
+def timing_trials(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
+    """Per-trial times (s) of the rows behind :func:`timing_table` (default backend, or every backend with
+    ``all_solvers``): one row per (method, solver, σ, trial) with ``data_seed``, ``total_s`` (data → X) and
+    ``solve_s``; the input of C4's paired ratios."""
+    cols = ["method", "solver", "scenario", "sigma", "trial", "data_seed", "total_s", "solve_s"]
+    return _timing_rows(tasks, all_solvers)[cols].reset_index(drop=True)
 
 
 def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
