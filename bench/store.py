@@ -255,6 +255,8 @@ def load_export(path: str | os.PathLike):
         return pd.read_csv(p, dtype={c: "Int64" for c in SEED_COLUMNS})
     except ImportError as exc:
         raise HandEyeError("reading Parquet needs pyarrow (pip install 'handeye-bench[parquet]')") from exc
+    except HandEyeError:
+        raise
     except (ValueError, TypeError, OSError) as exc:
         raise HandEyeError(f"{p}: not an exported task table ({exc})") from exc
 

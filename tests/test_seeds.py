@@ -78,7 +78,10 @@ def test_an_export_with_rounded_seeds_is_refused(tmp_path):
     old = pd.DataFrame({"task_id": ["a", "b"], "data_seed": [float(BIG[1]), float("nan")],
                         "method_seed": [1, 2]})
     old.to_parquet(tmp_path / "old.parquet")
-    with pytest.raises(HandEyeError, match="floating point"):
+    with pytest.raises(HandEyeError, match=r"old.parquet: column data_seed is floating point"):
         load_export(tmp_path / "old.parquet")
+    (tmp_path / "junk.csv").write_text("task_id,data_seed\na,not-a-seed\n")
+    with pytest.raises(HandEyeError, match="junk.csv: not an exported task table"):
+        load_export(tmp_path / "junk.csv")
     with pytest.raises(HandEyeError, match="not found"):
         load_export(tmp_path / "none.csv")
