@@ -34,8 +34,10 @@ def _default_solver_rows(df: pd.DataFrame) -> pd.DataFrame:
     return df[keep]
 
 
-def fig2_curves(tasks: pd.DataFrame) -> dict[str, pd.DataFrame]:
-    """Paper eqs. 20–21 per (σ, method): e_R = sqrt(mean ‖R_X − R̃_X‖_F²), e_t = sqrt(mean ‖Δt‖²)/‖t_X‖.
+def fig2_curves(tasks: pd.DataFrame, wrong_basin_deg: float = 90.0) -> dict[str, pd.DataFrame]:
+    """Paper eqs. 20–21 per (σ, method): e_R = sqrt(mean ‖R_X − R̃_X‖_F²), e_t = sqrt(mean ‖Δt‖²)/‖t_X‖;
+    beside them the per-trial medians (``e_R_median``, ``e_t_median``) and the number of trials whose
+    rotation error exceeds ``wrong_basin_deg`` degrees (``wrong_basin``: a different basin of the cost).
 
     Failed trials are excluded from the means and counted in ``failures``.
     """
@@ -46,9 +48,51 @@ def fig2_curves(tasks: pd.DataFrame) -> dict[str, pd.DataFrame]:
     # ‖t_X‖ is the same in every trial (bench.synthetic), so sqrt(mean ‖Δt‖²)/‖t_X‖ = rms of e_t_rel.
     e_R = g["e_R_fro"].agg(paper_e_R).unstack("method")
     e_t = g["e_t_rel"].agg(rms).unstack("method")
+    # robust companions of the paper's RMS: per-trial medians, which a few wrong-basin trials do not move
+    e_R_median = g["e_R_fro"].median().unstack("method")
+    e_t_median = g["e_t_rel"].median().unstack("method")
+    wrong = g["e_R_deg"].agg(lambda e: int((e > wrong_basin_deg).sum())).unstack("method")
     failures = df.assign(fail=df["ok"] != 1).groupby(["sigma", "method"])["fail"].sum().unstack("method")
     trials = df.groupby(["sigma", "method"]).size().unstack("method")
-    return {"e_R": e_R, "e_t": e_t, "failures": failures, "trials": trials}
+    return {"e_R": e_R, "e_t": e_t, "e_R_median": e_R_median, "e_t_median": e_t_median, "wrong_basin": wrong,
+            "failures": failures, "trials": trials}
+
+
+def fig2_trials(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Per-trial errors of the ``fig2`` study (default backend), the input of the paired statistics.
+
+    One row per (method, σ, trial): ``scenario``, ``data_seed`` (the same for every method of one trial),
+    ``ok``, and ``e_R_fro`` / ``e_t_rel`` (unitless; NaN for a trial without an answer); ``condition`` too
+    when the store has that column (C1–C3 then judge each condition, see :mod:`bench.report.claims`).
+    """
+    df = _default_solver_rows(study(tasks, "fig2"))
+    # condition (a stated modelling condition of a sensitivity run) is passed on when the store has it
+    cols = ["method", "scenario", "sigma", "trial", "data_seed", "ok", "e_R_fro", "e_t_rel"] + (
+        ["condition"] if "condition" in df else [])
+    if df.empty:
+        return pd.DataFrame(columns=cols)
+    df = df[cols].copy()
+    failed = df["ok"] != 1
+    df.loc[failed, ["e_R_fro", "e_t_rel"]] = np.nan
+    return df.reset_index(drop=True)
+
+
+def _timing_rows(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
+    """Answered trials of the ``table1`` study (else ``fig2``), default backend unless ``all_solvers``."""
+    df = study(tasks, "table1")
+    if df.empty:
+        df = study(tasks, "fig2")
+    if not all_solvers:
+        df = _default_solver_rows(df)
+    return df[df["ok"] == 1]
+
+
+def timing_trials(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
+    """Per-trial times (s) of the rows behind :func:`timing_table` (default backend, or every backend with
+    ``all_solvers``): one row per (method, solver, σ, trial) with ``data_seed``, ``total_s`` (data → X) and
+    ``solve_s``; the input of C4's paired ratios."""
+    cols = ["method", "solver", "scenario", "sigma", "trial", "data_seed", "total_s", "solve_s"]
+    return _timing_rows(tasks, all_solvers)[cols].reset_index(drop=True)
 
 
 def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
@@ -57,12 +101,7 @@ def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
     Index: method (default backend only), or with ``all_solvers`` ``(method, solver)`` for every backend
     of the ``table1`` study (e.g. SeDuMi beside Clarabel and ECOS).
     """
-    df = study(tasks, "table1")
-    if df.empty:
-        df = study(tasks, "fig2")
-    if not all_solvers:
-        df = _default_solver_rows(df)
-    df = df[df["ok"] == 1]
+    df = _timing_rows(tasks, all_solvers)
     if df.empty:
         return pd.DataFrame()
     g = df.groupby(["method", "solver"] if all_solvers else "method")
@@ -145,7 +184,10 @@ def starts_table(tasks: pd.DataFrame) -> pd.DataFrame:
     chosen = ["start" in json.loads(o) if isinstance(o, str) else False for o in df["options"]]
     df["start"] = [s + ("" if c else " (default)") if isinstance(s, str) and s else ""
                    for s, c in zip(df["start"], chosen, strict=True)]
-    return df[["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"]].reset_index(drop=True)
+    # certified_global (a global-optimality certificate per fit) is passed on when the store has it (C6)
+    cols = ["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"] + (
+        ["certified_global"] if "certified_global" in df else [])
+    return df[cols].reset_index(drop=True)
 
 
 def results_checksum(tasks: pd.DataFrame) -> str:
