@@ -48,6 +48,10 @@ _SEDUMI = OptionNames(("eps",), (), None, ("maxiter",))
 # QOCO: abstol/reltol bound the residuals and the gap (its defaults 1e-7); no time limit.
 _QOCO = OptionNames(("abstol",), ("reltol",), None, ("max_iters",))
 _PROXQP = OptionNames(("eps_abs",), ("eps_rel",), None, ("max_iter",))
+# PIQP: eps_abs/eps_rel bound primal and dual residuals (the gap too, set by the backend); no time limit.
+_PIQP = OptionNames(("eps_abs",), ("eps_rel",), None, ("max_iter",))
+# DAQP (active set): primal_tol / dual_tol are absolute; it has no relative tolerance.
+_DAQP = OptionNames(("primal_tol", "dual_tol"), (), "time_limit", ("iter_limit",))
 _OSQP = OptionNames(("eps_abs",), ("eps_rel",), "time_limit", ("max_iter",),
                     extra_high=(("polishing", True),))
 # HiGHS: its QP solver regularises the Hessian by 1e-7 by default, which alone left dual residuals of
@@ -63,6 +67,10 @@ OPTIONS: dict[str, OptionNames] = {
     "sedumi": _SEDUMI,
     "proxsuite": _PROXQP,
     "qoco": _QOCO,
+    "osqp": _OSQP,
+    "piqp": _PIQP,
+    "daqp": _DAQP,
+    "highs": _HIGHS,
     # CVXPY solver names (options go through cvxpy's ``solve(**kwargs)`` to the solver unchanged)
     "CLARABEL": _CLARABEL,
     "ECOS": _ECOS,
