@@ -487,8 +487,9 @@ def new_run_id() -> str:
 
 def run(cfg: Config, store_path: str | os.PathLike, workers: int = 2, executor: str = "process",
         scheduler: str | None = None, rerun_failed: bool = False, progress: bool | None = None,
-        command: str | None = None) -> RunSummary:
-    """Expand ``cfg`` (every check before any task runs), skip stored tasks, run the rest into the store."""
+        command: str | None = None, tasks: list | None = None) -> RunSummary:
+    """Expand ``cfg`` (every check before any task runs), skip stored tasks, run the rest into the store.
+    ``tasks`` replaces the expansion of ``cfg`` (a test set of :mod:`bench.backend_bench`)."""
     import json
 
     from handeye_bench.bench import env_info
@@ -501,7 +502,7 @@ def run(cfg: Config, store_path: str | os.PathLike, workers: int = 2, executor: 
         raise HandEyeError(f"unknown executor {executor!r}: use 'process' or 'dask'")
     if scheduler and executor != "dask":
         raise HandEyeError("--scheduler needs --executor dask")
-    tasks = expand(cfg)
+    tasks = expand(cfg) if tasks is None else tasks
     t0 = time.monotonic()
     store = Store(store_path)
     try:

@@ -210,6 +210,11 @@ def _synthetic_arrays(n_motions: int, sigma: float, sigma_t: float, seed: int):
 def make_data(task: Task) -> _Data:
     """The task's motions (fresh objects; the arrays of the last few trials are cached per process)."""
     p = task.inputs["data"]
+    if p["kind"] == "testset":  # a problem of a test set (bench.testsets)
+        from handeye_bench.bench.testsets.data import motions_of
+
+        fit, R_X, t_X = motions_of(p, task.labels.get("path"))
+        return _Data(fit, None, R_X, t_X)
     if p["kind"] == "synthetic":
         from handeye_bench.formulations.motions import Motions
 

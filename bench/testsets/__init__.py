@@ -1,0 +1,321 @@
+"""Named, versioned test sets of the backend benchmark: TOML files in this folder, loaded and expanded here.
+
+A test set is a list of problems (motions built by :mod:`bench.testsets.data` from seeded or recorded
+data) × the methods it lists (``linf-*`` SOCPs, ``l2-*`` QPs; the SDP relaxations plug in as further
+method names once they are registered in :mod:`bench.methods`, see ``SDP_HOOK``) × backend runs
+(solvers × settings profiles). It expands into ordinary :class:`bench.tasks.Task` objects, so it runs
+on the same runner into the same store as a benchmark matrix; the rows carry ``study = "testset:NAME"``.
+
+File layout (every key is listed; anything else is an error)::
+
+    name = "small"                 # must equal the file's stem
+    version = 1                    # bump when the problems change (it is part of every task id)
+    description = "..."            # shown on the results page and in the README
+    seed = 2026                    # master seed of the synthetic problems
+    time_limit = 10.0              # s per solve (failures are charged this in the shifted geometric means)
+    methods = ["linf-kron", ...]   # conic methods; each runs on every backend that takes its class
+
+    [[backends]]                   # one or more: solvers × profiles
+    solvers = ["clarabel", "cvxpy-*"]   # "cvxpy-*" = every installed CVXPY route; missing ones skipped
+    profiles = ["default", "high", "low"]
+
+    [[group]]                      # one or more problem groups
+    name = "fig2"
+    kind = "synthetic"             # synthetic | near-degenerate | dataset
+    n_motions = [10]               # synthetic, near-degenerate
+    sigma = [0.0, 0.01]            # rad; σ_t = sigma_t_factor · σ (m)
+    sigma_t_factor = 0.1
+    trials = 2
+    outlier_share = 0.2            # synthetic: share of gross outlier motions (default 0)
+    outlier_rad = [0.5, 1.5]       #   rotation error of an outlier (rad, uniform)
+    outlier_t = 0.1                #   translation error of an outlier (m, per-axis σ)
+    axis_spread = 0.2              # near-degenerate: max angle (rad) of the hand axes from one axis
+    kappa_range = [0.05, 0.15]     #   accepted κ_t
+    path = "@datasets/moveit/pose_samples.json"   # dataset: resolved like a config's dataset path
+    format = "moveit-json"
+    setup = "eye-to-hand"
+    motions = "windows"            # dataset: windows (every run of `window` consecutive poses) | all-pairs
+    window = 15
+
+A dataset group whose file is absent is skipped with a note (the recordings are not on every machine).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from handeye_bench.formulations.errors import HandEyeError
+
+FOLDER = Path(__file__).resolve().parent
+TOP_KEYS = {"name", "version", "description", "seed", "time_limit", "methods", "backends", "group"}
+BACKEND_KEYS = {"solvers", "profiles"}
+GROUP_KEYS = {
+    "synthetic": {"name", "kind", "n_motions", "sigma", "sigma_t_factor", "trials", "outlier_share",
+                  "outlier_rad", "outlier_t"},
+    "near-degenerate": {"name", "kind", "n_motions", "sigma", "sigma_t_factor", "trials", "axis_spread",
+                        "kappa_range"},
+    "dataset": {"name", "kind", "path", "format", "setup", "motions", "window"},
+}
+#: Method-name prefixes of the SDP relaxations (helper D's issue): listed in a test set's ``methods`` they
+#: run like the others once :mod:`bench.methods` knows them; until then they are refused as unknown.
+SDP_HOOK = ("sdp-",)
+#: Problem classes by method family, for the pages (SOCP for linf-*, QP for l2-*, SDP for the hook).
+CLASS_OF_PREFIX = {"linf-": "SOCP", "l2-": "QP", "sdp-": "SDP"}
+
+
+def names() -> list[str]:
+    """The built-in test sets (TOML files of this folder), sorted."""
+    return sorted(p.stem for p in FOLDER.glob("*.toml"))
+
+
+@dataclass(frozen=True)
+class BackendRun:
+    solvers: tuple[str, ...]
+    profiles: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One problem of a test set: ``spec`` is what :func:`bench.testsets.data.motions_of` builds it from
+    (hashed into the task ids), ``path`` the pose file of a dataset problem (not hashed)."""
+
+    pid: str
+    group: str
+    spec: dict[str, Any]
+    path: str | None = None
+
+    @property
+    def n_motions(self) -> int:
+        return int(self.spec["n_motions"])
+
+
+@dataclass(frozen=True)
+class TestSet:
+    name: str
+    version: int
+    description: str
+    seed: int
+    time_limit: float
+    methods: tuple[str, ...]
+    backends: tuple[BackendRun, ...]
+    problems: tuple[Problem, ...]
+    path: str
+    text: str
+    notes: tuple[str, ...] = ()
+
+    @property
+    def hash(self) -> str:
+        """sha256 of the file's text and the data it reads (identifies the problems and runs)."""
+        h = hashlib.sha256(self.text.encode())
+        for p in self.problems:
+            h.update(p.pid.encode())
+        return h.hexdigest()
+
+
+def problem_class(method: str) -> str:
+    for prefix, cls in CLASS_OF_PREFIX.items():
+        if method.startswith(prefix):
+            return cls
+    return "other"
+
+
+def resolve(name: str) -> Path:
+    """A test-set name (built in) or a path to a TOML file; HandEyeError naming the choices otherwise."""
+    p = Path(name)
+    if p.suffix == ".toml" and p.is_file():
+        return p
+    builtin = FOLDER / f"{name}.toml"
+    if builtin.is_file():
+        return builtin
+    raise HandEyeError(f"unknown test set {name!r}: built-in test sets are {', '.join(names())}")
+
+
+def load(name: str) -> TestSet:
+    """Read, validate and expand a test set. Raises HandEyeError naming the file and the key."""
+    from handeye_bench.bench.config import _Ctx
+
+    path = resolve(name)
+    text = path.read_text(encoding="utf-8")
+    ctx = _Ctx(str(path))
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        ctx.fail("", f"not valid TOML: {exc}")
+    return _parse(doc, ctx, path, text)
+
+
+def _parse(doc: dict, ctx, path: Path, text: str) -> TestSet:
+    from handeye_bench.bench import config as C
+
+    C._keys(ctx, "", doc, TOP_KEYS, "test set")
+    for key in ("name", "version", "description", "methods", "backends", "group"):
+        if key not in doc:
+            ctx.fail(key, "missing")
+    name = C._str(ctx, "name", doc["name"])
+    if name != path.stem:
+        ctx.fail("name", f"{name!r} differs from the file name {path.stem!r}")
+    version = C._int(ctx, "version", doc["version"], lo=1)
+    description = C._str(ctx, "description", doc["description"]).strip()
+    seed = C._int(ctx, "seed", doc.get("seed", 0), lo=0)
+    time_limit = C._num(ctx, "time_limit", doc.get("time_limit", 10.0), positive=True)
+    methods = tuple(_methods(ctx, C._str_list(ctx, "methods", doc["methods"])))
+    notes: list[str] = []
+    backends = tuple(_backend_run(ctx, f"backends[{i}]", C._table(ctx, f"backends[{i}]", b), notes)
+                     for i, b in enumerate(_array(ctx, "backends", doc["backends"])))
+    problems: list[Problem] = []
+    seen: set[str] = set()
+    for i, g in enumerate(_array(ctx, "group", doc["group"])):
+        g = C._table(ctx, f"group[{i}]", g)
+        gname = C._str(ctx, f"group[{i}].name", g.get("name", f"group{i}"))
+        if gname in seen:
+            ctx.fail(f"group[{i}].name", f"duplicate group name {gname!r}")
+        seen.add(gname)
+        problems += _group(ctx, f"group[{i}] {gname!r}", gname, g, seed, path, notes)
+    return TestSet(name, version, description, seed, time_limit, methods, backends, tuple(problems),
+                   str(path), text, tuple(notes))
+
+
+def _array(ctx, where: str, v: Any) -> list:
+    if not isinstance(v, list) or not v:
+        ctx.fail(where, f"must be a non-empty array of tables ([[{where}]])")
+    return v
+
+
+def _methods(ctx, methods: list[str]) -> list[str]:
+    from handeye_bench.bench.methods import METHODS
+
+    if not methods:
+        ctx.fail("methods", "empty list")
+    for m in methods:
+        known = METHODS.get(m)
+        if known is None or known.problem_class is None:
+            conic = ", ".join(k for k, v in METHODS.items() if v.problem_class is not None)
+            hint = " (an SDP relaxation: not registered in this build)" if m.startswith(SDP_HOOK) else ""
+            ctx.fail("methods", f"unknown conic method {m!r}{hint} (known: {conic})")
+    if len(set(methods)) != len(methods):
+        ctx.fail("methods", "duplicate method")
+    return methods
+
+
+def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
+    from handeye_bench.bench import config as C
+    from handeye_bench.solvers.base import PROFILES
+
+    from handeye_bench import solvers
+
+    C._keys(ctx, where, b, BACKEND_KEYS)
+    if "solvers" not in b:
+        ctx.fail(f"{where}.solvers", "missing")
+    registry = list(solvers.registry())
+    chosen: list[str] = []
+    for pattern in C._str_list(ctx, f"{where}.solvers", b["solvers"]):
+        hits = fnmatch.filter(registry, pattern) if any(ch in pattern for ch in "*?[") else [pattern]
+        if pattern not in registry and not any(ch in pattern for ch in "*?["):
+            ctx.fail(f"{where}.solvers", f"unknown solver {pattern!r} (known: {', '.join(registry)})")
+        for s in hits:
+            if not solvers.is_available(s):
+                notes.append(f"solver {s!r} not installed: skipped")
+            elif s not in chosen:
+                chosen.append(s)
+    profiles = C._str_list(ctx, f"{where}.profiles", b.get("profiles", ["default"]))
+    for p in profiles:
+        if p not in PROFILES:
+            ctx.fail(f"{where}.profiles", f"unknown profile {p!r} (known: {', '.join(PROFILES)})")
+    return BackendRun(tuple(chosen), tuple(profiles))
+
+
+def _group(ctx, where: str, gname: str, g: dict, seed: int, path: Path, notes: list[str]) -> list[Problem]:
+    from handeye_bench.bench import config as C
+    from handeye_bench.bench.tasks import seed_of
+
+    kind = g.get("kind", "synthetic")
+    if kind not in GROUP_KEYS:
+        ctx.fail(f"{where}.kind", f"unknown group kind {kind!r}: use {', '.join(GROUP_KEYS)}")
+    C._keys(ctx, where, g, GROUP_KEYS[kind])
+    if kind == "dataset":
+        return _dataset_group(ctx, where, gname, g, path, notes)
+    ns = g.get("n_motions", [10])
+    ns = [ns] if isinstance(ns, int) else ns
+    if not isinstance(ns, list) or not ns:
+        ctx.fail(f"{where}.n_motions", "must be an integer or a non-empty list of integers")
+    ns = [C._int(ctx, f"{where}.n_motions", n, lo=3) for n in ns]
+    sig = g.get("sigma", [0.0])
+    sig = [sig] if isinstance(sig, int | float) else sig
+    if not isinstance(sig, list) or not sig:
+        ctx.fail(f"{where}.sigma", "must be a number or a non-empty list of numbers (rad)")
+    sig = [round(C._num(ctx, f"{where}.sigma", s, lo=0.0), 12) for s in sig]
+    factor = C._num(ctx, f"{where}.sigma_t_factor", g.get("sigma_t_factor", 0.1), lo=0.0)
+    trials = C._int(ctx, f"{where}.trials", g.get("trials", 1), lo=1)
+    extra: dict[str, Any] = {}
+    if kind == "synthetic":
+        share = C._num(ctx, f"{where}.outlier_share", g.get("outlier_share", 0.0), lo=0.0)
+        if share >= 0.5:
+            ctx.fail(f"{where}.outlier_share", f"{share} must be < 0.5 (outliers must stay a minority)")
+        if share > 0:
+            rad = g.get("outlier_rad", [0.5, 1.5])
+            if not (isinstance(rad, list) and len(rad) == 2):
+                ctx.fail(f"{where}.outlier_rad", "must be [low, high] (rad)")
+            rad = [C._num(ctx, f"{where}.outlier_rad", r, lo=0.0) for r in rad]
+            extra = {"outlier_share": share, "outlier_rad": rad,
+                     "outlier_t": C._num(ctx, f"{where}.outlier_t", g.get("outlier_t", 0.1), lo=0.0)}
+    else:
+        kr = g.get("kappa_range", [0.05, 0.15])
+        if not (isinstance(kr, list) and len(kr) == 2):
+            ctx.fail(f"{where}.kappa_range", "must be [low, high]")
+        kr = [C._num(ctx, f"{where}.kappa_range", k, lo=0.0) for k in kr]
+        if kr[0] >= kr[1]:
+            ctx.fail(f"{where}.kappa_range", f"empty range {kr}")
+        extra = {"axis_spread": C._num(ctx, f"{where}.axis_spread", g.get("axis_spread", 0.2), positive=True),
+                 "kappa_range": kr}
+    out = []
+    for n in ns:
+        for trial in range(trials):
+            # common random numbers: every σ of a trial shares its geometry and noise draws
+            s_seed = seed_of("testset", seed, gname, n, trial)
+            for s in sig:
+                spec = {"source": kind, "group": gname, "n_motions": n, "sigma": s,
+                        "sigma_t": round(factor * s, 15), "trial": trial, "seed": s_seed, **extra}
+                out.append(Problem(_pid(spec), gname, spec))
+    return out
+
+
+def _dataset_group(ctx, where: str, gname: str, g: dict, path: Path, notes: list[str]) -> list[Problem]:
+    from handeye_bench.bench import config as C
+    from handeye_bench.bench.config import FORMATS, SETUPS, resolve_data_path
+    from handeye_bench.bench.testsets.data import _poses
+
+    if "path" not in g:
+        ctx.fail(f"{where}.path", "missing: the pose file of a dataset group")
+    file = resolve_data_path(C._str(ctx, f"{where}.path", g["path"]), path)
+    fmt = C._choice(ctx, f"{where}.format", g.get("format", "auto"), FORMATS)
+    setup = C._choice(ctx, f"{where}.setup", g.get("setup", "eye-in-hand"), SETUPS)
+    mode = C._choice(ctx, f"{where}.motions", g.get("motions", "windows"), ("windows", "all-pairs"))
+    window = C._int(ctx, f"{where}.window", g.get("window", 15), lo=3)
+    if not file.is_file():
+        notes.append(f"group {gname!r}: dataset file absent ({file}): skipped")
+        return []
+    sha = hashlib.sha256(file.read_bytes()).hexdigest()
+    n_poses = _poses(str(file.resolve()), fmt).n
+    base = {"source": "dataset", "group": gname, "sha256": sha, "format": fmt, "setup": setup}
+    if mode == "all-pairs":
+        specs = [{**base, "pairs": "all", "n_motions": n_poses * (n_poses - 1) // 2}]
+    else:
+        if n_poses < window:
+            ctx.fail(f"{where}.window", f"{file} has {n_poses} poses, fewer than the window of {window}")
+        specs = [{**base, "window_start": w, "window": window, "n_motions": window - 1}
+                 for w in range(n_poses - window + 1)]
+    return [Problem(_pid(s), gname, s, str(file.resolve())) for s in specs]
+
+
+def _pid(spec: dict) -> str:
+    from handeye_bench.bench.tasks import canonical
+
+    return hashlib.sha256(canonical(spec).encode()).hexdigest()[:12]
+
+
