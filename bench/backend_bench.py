@@ -47,6 +47,8 @@ from handeye_bench.formulations.errors import HandEyeError
 #: Shift of the runtime sgm (s): qpbenchmark's sh = 10, in milliseconds (module docstring).
 SGM_SHIFT_S = 0.010
 STUDY_PREFIX = "testset:"
+#: ``--test-set all`` runs every built-in test set in one run of the worker pool.
+ALL = "all"
 #: Objectives of two backends "agree" for the reference when within this relative (+ absolute) distance.
 AGREE_REL, AGREE_ABS = 1e-6, 1e-10
 #: Problem sizes of the recommendations table (motions N): label → [low, high).
@@ -56,6 +58,9 @@ REFERENCE_FILE = Path(__file__).resolve().parent / "testsets" / "reference_succe
 #: of the check at its bound, not a regression).
 SUCCESS_SLACK = 1e-3
 _HEAVY = ("sedumi", "cvxpy-")
+#: Problems with fewer motions get the runner's untimed warm-up call (first-call costs of a backend are
+#: ~1 ms, which matters at N = 10 and not at N = 1000, where a warm-up would double the task's time).
+WARMUP_MAX_N = 500
 
 
 # ------------------------------------------------------------------------------------------------ running
@@ -64,7 +69,7 @@ _HEAVY = ("sedumi", "cvxpy-")
 def expand(ts: TestSet) -> list:
     """The test set's tasks: problem × method × (solver taking the method's class) × profile."""
     from handeye_bench.bench.methods import METHODS
-    from handeye_bench.bench.tasks import SCHEMA_VERSION, Task, canonical, seed_of, task_id_of
+    from handeye_bench.bench.tasks import SCHEMA_VERSION, Task, seed_of, task_id_of
 
     from handeye_bench import solvers
 
@@ -72,7 +77,7 @@ def expand(ts: TestSet) -> list:
     for prob in ts.problems:
         data = {"kind": "testset", "testset": ts.name, "testset_version": ts.version, "pid": prob.pid,
                 **prob.spec}
-        for method in ts.methods:
+        for method in prob.methods or ts.methods:
             m = METHODS[method]
             for run in ts.backends:
                 for solver in run.solvers:
@@ -92,7 +97,7 @@ def expand(ts: TestSet) -> list:
                         cost = (1.0 + prob.n_motions / 200.0) * (10.0 if solver.startswith(_HEAVY) else 1.0)
                         key = (method, solver, profile, "{}", "{}", "testset", prob.n_motions)
                         out.append(Task(tid, inputs, labels, None, seed_of("method", tid), 1, ts.time_limit,
-                                        2.0, True, cost, False, key))
+                                        2.0, prob.n_motions < WARMUP_MAX_N, cost, False, key))
     # the same inputs twice (a solver listed in two backend runs with one profile) run once
     return list({t.task_id: t for t in out}.values())
 
@@ -110,17 +115,43 @@ class _TestSetConfig(Config):
 
 def run_test_set(name: str, store: str | Path, workers: int = 2, progress: bool | None = None,
                  command: str | None = None, rerun_failed: bool = False):
-    """Run test set ``name`` into ``store`` (resumable: stored tasks are skipped); returns the runner's
-    RunSummary. Notes of the test set (skipped solvers, absent recordings) go to stderr."""
-    from handeye_bench.bench.runner import run
+    """Run test set ``name`` (or ``all``: every built-in one, in one run of the pool) into ``store``
+    (resumable: stored tasks are skipped); returns the runner's RunSummary. Notes of the test set
+    (skipped solvers, absent recordings) go to stderr."""
+    import hashlib
 
-    ts = load(name)
-    for note in ts.notes:
-        print(f"handeye-bench: note: test set {ts.name}: {note}", file=sys.stderr)
-    cfg = _TestSetConfig(f"testset-{ts.name}", ts.seed, ts.time_limit, 2.0, 1, True, {}, (), False, ts.path,
-                         ts.text, ts.notes, testset_hash=ts.hash)
+    from handeye_bench.bench.runner import run
+    from handeye_bench.bench.testsets import names
+
+    sets = [load(n) for n in names()] if name == ALL else [load(name)]
+    for ts in sets:
+        for note in ts.notes:
+            print(f"handeye-bench: note: test set {ts.name}: {note}", file=sys.stderr)
+    first = sets[0]
+    digest = hashlib.sha256("".join(ts.hash for ts in sets).encode()).hexdigest()
+    cfg = _TestSetConfig(f"testset-{name}", first.seed, max(ts.time_limit for ts in sets), 2.0, 1, True, {}, (),
+                         False, first.path if len(sets) == 1 else str(first.path).rsplit("/", 1)[0],
+                         "\n".join(ts.text for ts in sets), tuple(n for ts in sets for n in ts.notes),
+                         testset_hash=digest)
+    tasks = [t for ts in sets for t in expand(ts)]
     return run(cfg, store, workers=workers, progress=progress, command=command, rerun_failed=rerun_failed,
-               tasks=expand(ts))
+               tasks=tasks)
+
+
+def run_command(args) -> int:
+    """``handeye-bench run --test-set NAME [--store PATH]`` (the options of bench/commands/run.py)."""
+    import shlex
+
+    if args.test_set is None:
+        raise HandEyeError("run: give a config (paper, quick or a TOML file) or --test-set NAME")
+    if args.config is not None or args.dry_run or args.executor != "process" or args.scheduler:
+        raise HandEyeError("run --test-set takes no config, --dry-run, --executor or --scheduler")
+    store = args.store or f"reports/testset-{args.test_set}.sqlite"
+    s = run_test_set(args.test_set, store, workers=args.workers, progress=args.progress,
+                     command=shlex.join(["handeye-bench", *sys.argv[1:]]), rerun_failed=args.rerun_failed)
+    print(f"test set {args.test_set}: {s.n_tasks} tasks, {s.n_skipped} already stored, {s.n_done} run "
+          f"({s.n_failed} failed) in {s.wall_s:.1f} s -> {s.store} (run {s.run_id})")
+    return 0
 
 
 def reproduce_test_set(name: str, out: str | Path, workers: int = 2, progress: bool | None = None,
@@ -209,34 +240,46 @@ def _tol(profile: str) -> float:
     return Settings(profile).check_tolerance.abs
 
 
-def _sgm_res(values: pd.Series, success: pd.Series, tol: float) -> float:
-    charged = np.where(success & values.notna(), values.fillna(0.0), 10.0 * tol)
-    return sgm(np.maximum(charged, 0.0), tol)
-
-
 def metrics(df: pd.DataFrame, by: tuple[str, ...] = ("testset", "cls", "solver", "profile")) -> pd.DataFrame:
     """One row per group of ``by`` (default: test set, class, backend, profile); see the module docstring.
     ``*_ratio`` columns are the sgm divided by the best in the same (by minus solver) group."""
-    recs = []
-    for key, g in df.groupby(list(by)):
-        key = dict(zip(by, key, strict=True))
-        tol = _tol(key.get("profile", "default"))
-        fails = g.loc[~g["success"], "failure"].value_counts()
-        recs.append({
-            **key, "runs": len(g), "problems": g["pid"].nunique(),
-            "success_rate": float(g["success"].mean()),
-            "sgm_wall_s": sgm(g["wall_charged"], SGM_SHIFT_S), "sgm_solver_s": sgm(g["solver_charged"], SGM_SHIFT_S),
-            "median_wall_s": float(g.loc[g["success"], "total_s"].median()) if g["success"].any() else np.nan,
-            **{f"{stat}_{k}": (float(getattr(g.loc[g["success"], k], stat)()) if g["success"].any() else np.nan)
-               for k in ("primal_res", "dual_res", "gap", "cost_error") for stat in ("median", "max")},
-            **{f"sgm_{k}": _sgm_res(g[k], g["success"], tol) for k in ("primal_res", "dual_res", "gap", "cost_error")},
-            "median_iterations": float(g["iterations"].median()) if g["iterations"].notna().any() else np.nan,
-            "no_reference": int(g["f_ref"].isna().sum()),
-            "failures": ", ".join(f"{k}: {v}" for k, v in fails.items()) or "",
-        })
-    out = pd.DataFrame(recs)
-    if out.empty:
-        return out
+    if df.empty:
+        return pd.DataFrame()
+    keys = list(by)
+    ok = df["success"].to_numpy()
+    tol = df["profile"].map(_tol).to_numpy() if "profile" in df else np.full(len(df), 1e-7)
+    # one vectorised pass: per-row logs of the shifted values, then group means (sgm = sh·expm1(mean))
+    cols: dict[str, np.ndarray] = {
+        "success": ok.astype(float),
+        "lw": np.log1p(df["wall_charged"].to_numpy(float) / SGM_SHIFT_S),
+        "ls": np.log1p(df["solver_charged"].to_numpy(float) / SGM_SHIFT_S),
+        "wall_ok": np.where(ok, df["total_s"].to_numpy(float), np.nan),
+        "iterations": df["iterations"].to_numpy(float),
+        "no_ref": df["f_ref"].isna().to_numpy(float),
+    }
+    for k in ("primal_res", "dual_res", "gap", "cost_error"):
+        v = df[k].to_numpy(float)
+        cols[k] = np.where(ok, v, np.nan)
+        charged = np.where(ok & np.isfinite(v), np.maximum(np.nan_to_num(v), 0.0), 10.0 * tol)
+        cols["l_" + k] = np.log1p(charged / tol)
+    work = pd.DataFrame(cols, index=df.index).join(df[keys + ["pid"]])
+    g = work.groupby(keys)
+    out = pd.DataFrame({"runs": g.size(), "problems": g["pid"].nunique(), "success_rate": g["success"].mean(),
+                        "sgm_wall_s": SGM_SHIFT_S * np.expm1(g["lw"].mean()),
+                        # NaN when any run lacks a solver time (pandas' mean would skip it)
+                        "sgm_solver_s": (SGM_SHIFT_S * np.expm1(g["ls"].mean())).where(g["ls"].count() == g.size()),
+                        "median_wall_s": g["wall_ok"].median(), "median_iterations": g["iterations"].median(),
+                        "no_reference": g["no_ref"].sum().astype(int)})
+    first_tol = pd.Series(tol, index=df.index).groupby([df[k] for k in keys]).first()
+    for k in ("primal_res", "dual_res", "gap", "cost_error"):
+        out["median_" + k] = g[k].median()
+        out["max_" + k] = g[k].max()
+        out["sgm_" + k] = first_tol * np.expm1(g["l_" + k].mean())
+    fails = df.loc[~df["success"]].groupby(keys)["failure"].value_counts()
+    text = {key: ", ".join(f"{kind}: {n}" for kind, n in grp.droplevel(keys).items())
+            for key, grp in fails.groupby(level=keys)} if len(fails) else {}
+    out["failures"] = [text.get(k, "") for k in out.index]
+    out = out.reset_index()
     peers = [c for c in by if c != "solver"]
     # residual-type sgms are compared with their shift kept, exp(mean log(v + tol)): residuals far below
     # the tolerance count as equal (≈ 1.0) and an exactly-zero best (the reference's own cost error) does not
@@ -348,6 +391,8 @@ def main(argv: list[str] | None = None) -> int:
     chk = sub.add_parser("check", help="fail (exit 1) when a success rate is below the reference's")
     chk.add_argument("store")
     chk.add_argument("--reference", default=str(REFERENCE_FILE), metavar="FILE")
+    chk.add_argument("--test-set", action="append", default=None, metavar="NAME",
+                     help="compare only these test sets of the reference (repeatable; default: all)")
     args = p.parse_args(argv)
     try:
         return _dispatch(args)
@@ -385,6 +430,11 @@ def _dispatch(args: argparse.Namespace) -> int:
         reference = json.loads(ref_path.read_text(encoding="utf-8"))
     except ValueError as exc:
         raise HandEyeError(f"{ref_path}: not JSON ({exc})") from None
+    if args.test_set:
+        unknown = [t for t in args.test_set if t not in reference.get("success", {})]
+        if unknown:
+            raise HandEyeError(f"{ref_path}: no reference for test set(s) {', '.join(unknown)}")
+        reference = {**reference, "success": {t: reference["success"][t] for t in args.test_set}}
     bad = success_regressions(df, reference)
     for line in bad:
         print(f"regression: {line}", file=sys.stderr)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from handeye_bench.bench.backend_bench import SGM_SHIFT_S, metrics, rankings_note, ranked, recommendations, rows
+from handeye_bench.bench.backend_bench import SGM_SHIFT_S, metrics, ranked, rankings_note, recommendations, rows
 from handeye_bench.bench.report.markdown import table
 from handeye_bench.bench.testsets import load
 
@@ -68,7 +68,7 @@ def write_page(name: str, df: pd.DataFrame, runs: pd.DataFrame, out: Path) -> Pa
         notes = list(ts.notes)
     except Exception:  # noqa: BLE001 — a store from another version: the page still renders from the rows
         description, version, notes = "(test set file not found in this version)", "?", []
-    run = runs[runs["config_name"] == f"testset-{name}"]
+    run = runs[runs["config_name"].isin([f"testset-{name}", "testset-all"])]
     env = run["env_info"].iloc[-1] if len(run) else {}
     env = env or {}
     m = metrics(df)
@@ -94,7 +94,8 @@ def write_page(name: str, df: pd.DataFrame, runs: pd.DataFrame, out: Path) -> Pa
              f"`shgeom`, runtime shift {SGM_SHIFT_S * 1e3:g} ms, failures charged the time limit; residuals, gap "
              "and cost error: shift = the profile's absolute check tolerance, failures charged 10 × it, "
              "compared as exp(mean log(v + shift)) so that values far below the tolerance count as equal). "
-             "Lower is better, 1.0 is the best backend of the table. Rows are ordered by the ranking rule: success rate, then wall sgm.", ""]
+             "Lower is better, 1.0 is the best backend of the table. Rows are ordered by the ranking rule: "
+             "success rate, then wall sgm.", ""]
     for profile in _ordered(m["profile"], PROFILE_ORDER):
         for cls in _ordered(m["cls"], CLASS_ORDER):
             g = m[(m["profile"] == profile) & (m["cls"] == cls)]
@@ -258,7 +259,7 @@ def performance_profile(df: pd.DataFrame, path: Path, title: str) -> str:
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("fraction of instances solved within τ")
     axes[0][-1].legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.9, wspace=0.18)  # tight_layout: 5 s here
     fig.savefig(path, dpi=100, metadata={"Software": None})
     plt.close(fig)
     return path.name

@@ -27,6 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="reports", metavar="DIR", help="output folder (default %(default)s)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling study")
+    p.add_argument("--test-set", default=None, metavar="NAME",
+                   help="run only this test set of the backend benchmark (bench/testsets) into "
+                        "DIR/testset-NAME.sqlite and write its results page DIR/testset-NAME.md")
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None)
     bar.add_argument("--no-progress", dest="progress", action="store_false")
@@ -38,6 +41,13 @@ def run(args: argparse.Namespace) -> int:
     from handeye_bench.bench.runner import run as run_matrix
 
     t0 = time.perf_counter()
+    if args.test_set is not None:
+        from handeye_bench.bench.backend_bench import reproduce_test_set
+
+        page = reproduce_test_set(args.test_set, args.out, args.workers, args.progress,
+                                  shlex.join(["handeye-bench", *sys.argv[1:]]))
+        print(f"results page: {page} ({time.perf_counter() - t0:.1f} s in all)")
+        return 0
     cfg = load_config("quick" if args.quick else "paper")
     for note in cfg.skipped:
         print(f"handeye-bench: note: skipped {note}", file=sys.stderr)

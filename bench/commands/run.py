@@ -11,7 +11,8 @@ HELP = "run a benchmark matrix (TOML config) into a results store; stored tasks 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", help="config file, or the name of a built-in config (paper, quick)")
+    p.add_argument("config", nargs="?", default=None,
+                   help="config file, or the name of a built-in config (paper, quick); omit with --test-set")
     p.add_argument("--store", default=None, metavar="PATH",
                    help="SQLite results store (default: reports/<config name>.sqlite)")
     p.add_argument("--workers", type=int, default=2, help="worker processes (default %(default)s)")
@@ -24,6 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also run stored tasks whose status is not optimal/inaccurate (replacing their rows)")
     p.add_argument("--dry-run", action="store_true",
                    help="validate the config, print the task counts, run nothing")
+    p.add_argument("--test-set", default=None, metavar="NAME",
+                   help="run one test set of the backend benchmark (bench/testsets: large, near-degenerate, "
+                        "outliers, real, small) instead of a config; --store default: reports/testset-NAME.sqlite")
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="always show the progress bar (default: only on a terminal, not under CI)")
@@ -35,6 +39,10 @@ def run(args: argparse.Namespace) -> int:
     from handeye_bench.bench.runner import run as run_matrix
     from handeye_bench.bench.tasks import expand
 
+    if args.test_set is not None or args.config is None:
+        from handeye_bench.bench.backend_bench import run_command
+
+        return run_command(args)
     cfg = load_config(args.config)
     for note in cfg.skipped:
         print(f"handeye-bench: note: skipped {note}", file=sys.stderr)

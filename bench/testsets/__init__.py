@@ -22,6 +22,7 @@ File layout (every key is listed; anything else is an error)::
     [[group]]                      # one or more problem groups
     name = "fig2"
     kind = "synthetic"             # synthetic | near-degenerate | dataset
+    methods = ["l2-dq"]            # optional: a subset of the test set's methods for this group
     n_motions = [10]               # synthetic, near-degenerate
     sigma = [0.0, 0.01]            # rad; σ_t = sigma_t_factor · σ (m)
     sigma_t_factor = 0.1
@@ -42,9 +43,9 @@ A dataset group whose file is absent is skipped with a note (the recordings are 
 
 from __future__ import annotations
 
+import dataclasses
 import fnmatch
 import hashlib
-import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,11 +57,11 @@ FOLDER = Path(__file__).resolve().parent
 TOP_KEYS = {"name", "version", "description", "seed", "time_limit", "methods", "backends", "group"}
 BACKEND_KEYS = {"solvers", "profiles"}
 GROUP_KEYS = {
-    "synthetic": {"name", "kind", "n_motions", "sigma", "sigma_t_factor", "trials", "outlier_share",
+    "synthetic": {"name", "kind", "methods", "n_motions", "sigma", "sigma_t_factor", "trials", "outlier_share",
                   "outlier_rad", "outlier_t"},
-    "near-degenerate": {"name", "kind", "n_motions", "sigma", "sigma_t_factor", "trials", "axis_spread",
+    "near-degenerate": {"name", "kind", "methods", "n_motions", "sigma", "sigma_t_factor", "trials", "axis_spread",
                         "kappa_range"},
-    "dataset": {"name", "kind", "path", "format", "setup", "motions", "window"},
+    "dataset": {"name", "kind", "methods", "path", "format", "setup", "motions", "window"},
 }
 #: Method-name prefixes of the SDP relaxations (helper D's issue): listed in a test set's ``methods`` they
 #: run like the others once :mod:`bench.methods` knows them; until then they are refused as unknown.
@@ -89,6 +90,7 @@ class Problem:
     group: str
     spec: dict[str, Any]
     path: str | None = None
+    methods: tuple[str, ...] | None = None  # None: every method of the test set
 
     @property
     def n_motions(self) -> int:
@@ -176,7 +178,15 @@ def _parse(doc: dict, ctx, path: Path, text: str) -> TestSet:
         if gname in seen:
             ctx.fail(f"group[{i}].name", f"duplicate group name {gname!r}")
         seen.add(gname)
-        problems += _group(ctx, f"group[{i}] {gname!r}", gname, g, seed, path, notes)
+        where = f"group[{i}] {gname!r}"
+        subset = None
+        if "methods" in g:
+            subset = tuple(C._str_list(ctx, f"{where}.methods", g["methods"]))
+            for m in subset:
+                if m not in methods:
+                    ctx.fail(f"{where}.methods", f"{m!r} is not a method of the test set ({', '.join(methods)})")
+        problems += [dataclasses.replace(p, methods=subset)
+                     for p in _group(ctx, where, gname, g, seed, path, notes)]
     return TestSet(name, version, description, seed, time_limit, methods, backends, tuple(problems),
                    str(path), text, tuple(notes))
 
