@@ -129,7 +129,7 @@ def run_test_set(name: str, store: str | Path, workers: int = 2, progress: bool 
             print(f"handeye-bench: note: test set {ts.name}: {note}", file=sys.stderr)
     first = sets[0]
     digest = hashlib.sha256("".join(ts.hash for ts in sets).encode()).hexdigest()
-    cfg = _TestSetConfig(f"testset-{name}", first.seed, max(ts.time_limit for ts in sets), 2.0, 1, True, {}, (),
+    cfg = _TestSetConfig(f"testset-{ALL if name == ALL else first.name}", first.seed, max(ts.time_limit for ts in sets), 2.0, 1, True, {}, (),
                          False, first.path if len(sets) == 1 else str(first.path).rsplit("/", 1)[0],
                          "\n".join(ts.text for ts in sets), tuple(n for ts in sets for n in ts.notes),
                          testset_hash=digest)
@@ -361,7 +361,7 @@ def success_regressions(df: pd.DataFrame, reference: dict) -> list[str]:
             solver = key.split("/")[1]
             got = have[ts].get(key)
             if got is None:
-                if solvers.is_available(solver):
+                if solver in solvers.registry() and solvers.is_available(solver):
                     bad.append(f"{ts}: {key}: no results (reference {ref:.4f})")
                 continue
             if got < ref - SUCCESS_SLACK:

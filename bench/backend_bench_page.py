@@ -19,6 +19,7 @@ import pandas as pd
 from handeye_bench.bench.backend_bench import SGM_SHIFT_S, metrics, ranked, rankings_note, recommendations, rows
 from handeye_bench.bench.report.markdown import table
 from handeye_bench.bench.testsets import load
+from handeye_bench.formulations.errors import HandEyeError
 
 PROFILE_ORDER = ("default", "high", "low")
 CLASS_ORDER = ("SOCP", "QP", "SDP")
@@ -28,7 +29,6 @@ def write_pages(store: str | Path, out: str | Path) -> list[Path]:
     """Write ``out/testset-NAME.md`` (+ PNGs) for every test set in ``store``, and ``out/testsets.md``
     with the recommendations over all of them; returns the paths (the first test set's page first)."""
     from handeye_bench.bench.store import load_runs, load_tasks
-    from handeye_bench.formulations.errors import HandEyeError
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -62,13 +62,18 @@ def _ordered(values, order) -> list:
 def write_page(name: str, df: pd.DataFrame, runs: pd.DataFrame, out: Path) -> Path:
     from handeye_bench import __version__
 
-    try:
-        ts = load(name)
-        description, version = ts.description, ts.version
-        notes = list(ts.notes)
-    except Exception:  # noqa: BLE001 — a store from another version: the page still renders from the rows
-        description, version, notes = "(test set file not found in this version)", "?", []
     run = runs[runs["config_name"].isin([f"testset-{name}", "testset-all"])]
+    ts = None
+    for where in [name, *(p for p in run["config_path"].dropna()[::-1] if str(p).endswith(".toml"))]:
+        try:
+            ts = load(where)  # built-in by name, else the file the run read
+            break
+        except HandEyeError:
+            continue
+    if ts is not None:
+        description, version, notes = ts.description, ts.version, list(ts.notes)
+    else:  # a store from another version: the page still renders from the rows
+        description, version, notes = "(test set file not found in this version)", "?", []
     env = run["env_info"].iloc[-1] if len(run) else {}
     env = env or {}
     m = metrics(df)
