@@ -129,8 +129,9 @@ def run_test_set(name: str, store: str | Path, workers: int = 2, progress: bool 
             print(f"handeye-bench: note: test set {ts.name}: {note}", file=sys.stderr)
     first = sets[0]
     digest = hashlib.sha256("".join(ts.hash for ts in sets).encode()).hexdigest()
-    cfg = _TestSetConfig(f"testset-{ALL if name == ALL else first.name}", first.seed, max(ts.time_limit for ts in sets), 2.0, 1, True, {}, (),
-                         False, first.path if len(sets) == 1 else str(first.path).rsplit("/", 1)[0],
+    label = ALL if name == ALL else first.name
+    cfg = _TestSetConfig(f"testset-{label}", first.seed, max(ts.time_limit for ts in sets), 2.0, 1, True, {}, (),
+                         False, first.path if len(sets) == 1 else str(Path(first.path).parent),
                          "\n".join(ts.text for ts in sets), tuple(n for ts in sets for n in ts.notes),
                          testset_hash=digest)
     tasks = [t for ts in sets for t in expand(ts)]

@@ -7,8 +7,9 @@ convention, so its ``y`` is returned unchanged, rows in canonical order. Warm st
 but not used (every solve is fresh, so answers do not depend on the order of the problems).
 
 Options (native names, :mod:`solvers.profiles`): ``eps_abs``, ``eps_rel`` (profile tolerances),
-``time_limit`` (s; 0 = none), ``max_iter``, ``polishing`` (on at ``high``: a first-order method alone
-rarely reaches 1e-9). Times: OSQP's own ``setup_time`` and ``solve_time`` (s).
+``time_limit`` (s; 0 = none), ``max_iter``, ``polishing`` (on at ``high`` when there are inequality rows:
+a first-order method alone rarely reaches 1e-9 on them; equality-only QPs reach it without).
+Times: OSQP's own ``setup_time`` and ``solve_time`` (s).
 """
 
 from __future__ import annotations
@@ -46,6 +47,10 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     A, lower, upper = qp.stacked()
     opts, notes = native_options(NAME, settings)
     opts.setdefault("verbose", settings.verbose)
+    if not qp.k_ineq and "polishing" not in settings.options:
+        # polishing refines the active inequalities; with none it only prints "Polishing not needed"
+        # to stdout (OSQP 1.1 prints it even with verbose off, which would corrupt --json output)
+        opts.pop("polishing", None)
     solver = osqp.OSQP()
     solver.setup(sp.triu(qp.P, format="csc"), qp.c, A, lower, upper, **opts)
     res = solver.solve(raise_error=False)
