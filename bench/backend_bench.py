@@ -213,7 +213,8 @@ def reference_costs(df: pd.DataFrame) -> pd.DataFrame:
     out = []
     for (pid, method), g in df[df["success"]].groupby(["pid", "method"]):
         profile = "high" if (g["profile"] == "high").any() else "default"
-        g = g[g["profile"] == profile]
+        # one objective per backend (a problem shared by two test sets has two rows per backend)
+        g = g[g["profile"] == profile].drop_duplicates("solver")
         cand = sorted(zip(g["solver"], g["objective"].astype(float), strict=True),
                       key=lambda sv: order.get(sv[0], len(order)))
         for i, (s1, f1) in enumerate(cand):

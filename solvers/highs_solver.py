@@ -15,16 +15,14 @@ time (``getRunTime``) as the solve time; it reports no separate setup time. No w
 
 from __future__ import annotations
 
-import os
-import sys
 import time
-from functools import cache
 
 import numpy as np
 import scipy.sparse as sp
 from handeye_bench.formulations.cone import ConeData
 
 from .base import Settings, Solution, dist_version
+from .cvxpy_solver import _silence_banner  # the one place that silences HiGHS's banner (no CVXPY import)
 from .profiles import native_options
 from .qp_layout import qp_parts
 
@@ -63,32 +61,13 @@ def _model(qp, highspy):
     return model
 
 
-@cache
-def _banner_shown() -> bool:
-    """Construct a first, throw-away Highs object with the process's stdout (fd 1) sent to /dev/null:
-    HiGHS prints its banner from the constructor of the first instance in a process, before any option
-    (``output_flag``) can be set, which would corrupt ``--json`` output. Done once per process."""
-    import highspy
-
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            highspy.Highs()
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-    return True
-
-
 def solve(data: ConeData, settings: Settings) -> Solution:
     import highspy
 
     t0 = time.perf_counter()
     qp = qp_parts(data)
     if not settings.verbose:
-        _banner_shown()
+        _silence_banner("HIGHS")  # its banner comes from the first constructor, before any option
     h = highspy.Highs()
     opts, notes = native_options(NAME, settings)
     opts.setdefault("output_flag", settings.verbose)

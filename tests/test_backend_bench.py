@@ -63,6 +63,10 @@ def test_reference_is_the_first_agreeing_pair_at_high() -> None:
         {**base, "pid": "p1", "solver": "ecos", "profile": "high", "objective": 0.5 + 1e-9},
         {**base, "pid": "p1", "solver": "scs", "profile": "high", "objective": 0.6},
         {**base, "pid": "p1", "solver": "clarabel", "profile": "default", "objective": 0.7},
+        # p4 in two test sets: Clarabel's two rows must not make a pair with each other
+        {**base, "pid": "p4", "solver": "clarabel", "profile": "high", "objective": 0.3},
+        {**base, "pid": "p4", "solver": "clarabel", "profile": "high", "objective": 0.3},
+        {**base, "pid": "p4", "solver": "ecos", "profile": "high", "objective": 0.1},
         # p2: Clarabel disagrees with both; ECOS and SCS agree
         {**base, "pid": "p2", "solver": "clarabel", "profile": "high", "objective": 0.3},
         {**base, "pid": "p2", "solver": "ecos", "profile": "high", "objective": 0.2},
@@ -74,7 +78,7 @@ def test_reference_is_the_first_agreeing_pair_at_high() -> None:
     ref = bb.reference_costs(df).set_index("pid")
     assert ref.loc["p1", "f_ref"] == 0.5 and ref.loc["p1", "ref_by"] == "clarabel+ecos@high"
     assert ref.loc["p2", "f_ref"] == 0.2 and ref.loc["p2", "ref_by"] == "ecos+scs@high"
-    assert "p3" not in ref.index
+    assert "p3" not in ref.index and "p4" not in ref.index
 
 
 def test_recommendation_rule_success_first_then_sgm() -> None:
