@@ -162,7 +162,7 @@ def reproduce_test_set(name: str, out: str | Path, workers: int = 2, progress: b
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    store = out / f"testset-{name}.sqlite"
+    store = out / f"testset-{name if name == ALL else load(name).name}.sqlite"
     s = run_test_set(name, store, workers, progress, command)
     print(f"test set {name}: {s.n_tasks} tasks, {s.n_skipped} already stored, {s.n_done} run "
           f"({s.n_failed} failed) in {s.wall_s:.1f} s -> {store}")

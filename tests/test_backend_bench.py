@@ -128,17 +128,20 @@ def test_a_tiny_test_set_end_to_end(tmp_path, capsys) -> None:
     """Real runner (1 worker), real solvers, real store; then the page, the PNG, and the CI check."""
     path = tmp_path / "tiny.toml"
     path.write_text(TINY)
-    store = tmp_path / "s.sqlite"
+    out = tmp_path / "out"
+    store = out / "testset-tiny.sqlite"
     s = bb.run_test_set(str(path), store, workers=1, progress=False)
     assert s.n_tasks == 2 * (2 * 2 + 2 * 2) and s.n_done == s.n_tasks  # SOCP: clarabel, ecos; QP: clarabel, osqp
-    again = bb.run_test_set(str(path), store, workers=1, progress=False)
-    assert again.n_skipped == s.n_tasks and again.n_done == 0  # resume
     df = bb.rows(load_tasks(store))
     assert set(df["testset"]) == {"tiny"} and len(df) == s.n_tasks
     clar = df[(df["solver"] == "clarabel") & (df["profile"] == "high")]
     assert clar["success"].all() and clar["f_ref"].notna().all()
     assert (clar["cost_error"] <= 1e-6).all() and (clar["primal_res"] <= 1e-8).all()
-    pages = write_pages(store, tmp_path / "out")
+    # `reproduce --test-set` resumes the same store (nothing runs again) and writes the page
+    assert main(["reproduce", "--test-set", str(path), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    assert f"{s.n_tasks} already stored, 0 run" in capsys.readouterr().out
+    pages = write_pages(store, out)
+    assert pages[0] == out / "testset-tiny.md"
     text = pages[0].read_text()
     for section in ("## Description", "## Solvers", "## Settings", "## Results by settings",
                     "### high settings, SOCP", "## Results by metric", "## Recommendations", "## CPU info"):
