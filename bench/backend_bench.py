@@ -135,6 +135,9 @@ def run_test_set(name: str, store: str | Path, workers: int = 2, progress: bool 
                          "\n".join(ts.text for ts in sets), tuple(n for ts in sets for n in ts.notes),
                          testset_hash=digest)
     tasks = [t for ts in sets for t in expand(ts)]
+    if not tasks:  # e.g. `real` on a machine without the recordings
+        why = "; ".join(n for ts in sets for n in ts.notes) or "no problems"
+        raise HandEyeError(f"test set {name}: nothing to run here ({why})")
     return run(cfg, store, workers=workers, progress=progress, command=command, rerun_failed=rerun_failed,
                tasks=tasks)
 

@@ -166,6 +166,11 @@ def test_cli_refusals(tmp_path, capsys) -> None:
     assert main(["run"]) == 2
     assert "--test-set" in capsys.readouterr().err
     assert main(["run", "quick", "--test-set", "small"]) == 2
+    empty = tmp_path / "empty.toml"
+    empty.write_text(TINY.replace('name = "g"\nn_motions = 10\nsigma = [0.0, 0.02]\n',
+                                  'name = "g"\nkind = "dataset"\npath = "absent.csv"\n').replace("tiny", "empty"))
+    assert main(["run", "--test-set", str(empty), "--store", str(tmp_path / "e.sqlite")]) == 2
+    assert "nothing to run here (group 'g': dataset file absent" in capsys.readouterr().err
     assert bb.main(["check", str(tmp_path / "none.sqlite")]) == 2
     assert "results store not found" in capsys.readouterr().err
 
