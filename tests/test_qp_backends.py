@@ -9,7 +9,7 @@ from functools import cache
 import numpy as np
 import pytest
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import FORMULATIONS, l2_qp, linf_socp
+from handeye_bench.formulations import formulation, l2_qp, linf_socp
 from handeye_bench.formulations.errors import ProblemClassError
 from handeye_bench.solvers.base import Settings
 from handeye_bench.solvers.verify import check
@@ -23,7 +23,7 @@ NEW_QP = [n for n in ("osqp", "piqp", "daqp", "highs") if n in solvers.available
 def qp(form: str, seed: int, halfspace: bool = False):
     m = synthetic_motions(10, 0.02, 0.002, seed=seed).motions
     opts = {"normalisation": "halfspace"} if halfspace else {}
-    return l2_qp(FORMULATIONS[form](m, **opts))
+    return l2_qp(formulation(form).build(m, **opts))
 
 
 @pytest.mark.parametrize("profile", ["high", "low"])
@@ -61,7 +61,7 @@ def test_inequality_duals_have_the_canonical_sign(name: str) -> None:
 
 @pytest.mark.parametrize("name", NEW_QP)
 def test_socp_refused(name: str) -> None:
-    data = linf_socp(FORMULATIONS["dq"](synthetic_motions(10, 0.01, 0.001, seed=0).motions))
+    data = linf_socp(formulation("dq").build(synthetic_motions(10, 0.01, 0.001, seed=0).motions))
     with pytest.raises(ProblemClassError, match=f"'{name}' takes QP problems, not SOCP"):
         solvers.solve(data, name)
 

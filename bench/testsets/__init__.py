@@ -51,6 +51,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from handeye_bench.bench.config import readers as R
 from handeye_bench.formulations.errors import HandEyeError
 
 FOLDER = Path(__file__).resolve().parent
@@ -140,11 +141,9 @@ def resolve(name: str) -> Path:
 
 def load(name: str) -> TestSet:
     """Read, validate and expand a test set. Raises HandEyeError naming the file and the key."""
-    from handeye_bench.bench.config import _Ctx
-
     path = resolve(name)
     text = path.read_text(encoding="utf-8")
-    ctx = _Ctx(str(path))
+    ctx = R.Ctx(str(path))
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -153,35 +152,33 @@ def load(name: str) -> TestSet:
 
 
 def _parse(doc: dict, ctx, path: Path, text: str) -> TestSet:
-    from handeye_bench.bench import config as C
-
-    C._keys(ctx, "", doc, TOP_KEYS, "test set")
+    R.check_keys(ctx, "", doc, TOP_KEYS, "test set")
     for key in ("name", "version", "description", "methods", "backends", "group"):
         if key not in doc:
             ctx.fail(key, "missing")
-    name = C._str(ctx, "name", doc["name"])
+    name = R.string(ctx, "name", doc["name"])
     if name != path.stem:
         ctx.fail("name", f"{name!r} differs from the file name {path.stem!r}")
-    version = C._int(ctx, "version", doc["version"], lo=1)
-    description = C._str(ctx, "description", doc["description"]).strip()
-    seed = C._int(ctx, "seed", doc.get("seed", 0), lo=0)
-    time_limit = C._num(ctx, "time_limit", doc.get("time_limit", 10.0), positive=True)
-    methods = tuple(_methods(ctx, C._str_list(ctx, "methods", doc["methods"])))
+    version = R.integer(ctx, "version", doc["version"], lo=1)
+    description = R.string(ctx, "description", doc["description"]).strip()
+    seed = R.integer(ctx, "seed", doc.get("seed", 0), lo=0)
+    time_limit = R.number(ctx, "time_limit", doc.get("time_limit", 10.0), positive=True)
+    methods = tuple(_methods(ctx, R.string_list(ctx, "methods", doc["methods"])))
     notes: list[str] = []
-    backends = tuple(_backend_run(ctx, f"backends[{i}]", C._table(ctx, f"backends[{i}]", b), notes)
+    backends = tuple(_backend_run(ctx, f"backends[{i}]", R.table(ctx, f"backends[{i}]", b), notes)
                      for i, b in enumerate(_array(ctx, "backends", doc["backends"])))
     problems: list[Problem] = []
     seen: set[str] = set()
     for i, g in enumerate(_array(ctx, "group", doc["group"])):
-        g = C._table(ctx, f"group[{i}]", g)
-        gname = C._str(ctx, f"group[{i}].name", g.get("name", f"group{i}"))
+        g = R.table(ctx, f"group[{i}]", g)
+        gname = R.string(ctx, f"group[{i}].name", g.get("name", f"group{i}"))
         if gname in seen:
             ctx.fail(f"group[{i}].name", f"duplicate group name {gname!r}")
         seen.add(gname)
         where = f"group[{i}] {gname!r}"
         subset = None
         if "methods" in g:
-            subset = tuple(C._str_list(ctx, f"{where}.methods", g["methods"]))
+            subset = tuple(R.string_list(ctx, f"{where}.methods", g["methods"]))
             for m in subset:
                 if m not in methods:
                     ctx.fail(f"{where}.methods", f"{m!r} is not a method of the test set ({', '.join(methods)})")
@@ -214,17 +211,16 @@ def _methods(ctx, methods: list[str]) -> list[str]:
 
 
 def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
-    from handeye_bench.bench import config as C
     from handeye_bench.solvers.base import PROFILES
 
     from handeye_bench import solvers
 
-    C._keys(ctx, where, b, BACKEND_KEYS)
+    R.check_keys(ctx, where, b, BACKEND_KEYS)
     if "solvers" not in b:
         ctx.fail(f"{where}.solvers", "missing")
     registry = list(solvers.registry())
     chosen: list[str] = []
-    for pattern in C._str_list(ctx, f"{where}.solvers", b["solvers"]):
+    for pattern in R.string_list(ctx, f"{where}.solvers", b["solvers"]):
         hits = fnmatch.filter(registry, pattern) if any(ch in pattern for ch in "*?[") else [pattern]
         if pattern not in registry and not any(ch in pattern for ch in "*?["):
             ctx.fail(f"{where}.solvers", f"unknown solver {pattern!r} (known: {', '.join(registry)})")
@@ -233,7 +229,7 @@ def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
                 notes.append(f"solver {s!r} not installed: skipped")
             elif s not in chosen:
                 chosen.append(s)
-    profiles = C._str_list(ctx, f"{where}.profiles", b.get("profiles", ["default"]))
+    profiles = R.string_list(ctx, f"{where}.profiles", b.get("profiles", ["default"]))
     for p in profiles:
         if p not in PROFILES:
             ctx.fail(f"{where}.profiles", f"unknown profile {p!r} (known: {', '.join(PROFILES)})")
@@ -241,47 +237,46 @@ def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
 
 
 def _group(ctx, where: str, gname: str, g: dict, seed: int, path: Path, notes: list[str]) -> list[Problem]:
-    from handeye_bench.bench import config as C
     from handeye_bench.bench.tasks import seed_of
 
     kind = g.get("kind", "synthetic")
     if kind not in GROUP_KEYS:
         ctx.fail(f"{where}.kind", f"unknown group kind {kind!r}: use {', '.join(GROUP_KEYS)}")
-    C._keys(ctx, where, g, GROUP_KEYS[kind])
+    R.check_keys(ctx, where, g, GROUP_KEYS[kind])
     if kind == "dataset":
         return _dataset_group(ctx, where, gname, g, path, notes)
     ns = g.get("n_motions", [10])
     ns = [ns] if isinstance(ns, int) else ns
     if not isinstance(ns, list) or not ns:
         ctx.fail(f"{where}.n_motions", "must be an integer or a non-empty list of integers")
-    ns = [C._int(ctx, f"{where}.n_motions", n, lo=3) for n in ns]
+    ns = [R.integer(ctx, f"{where}.n_motions", n, lo=3) for n in ns]
     sig = g.get("sigma", [0.0])
     sig = [sig] if isinstance(sig, int | float) else sig
     if not isinstance(sig, list) or not sig:
         ctx.fail(f"{where}.sigma", "must be a number or a non-empty list of numbers (rad)")
-    sig = [round(C._num(ctx, f"{where}.sigma", s, lo=0.0), 12) for s in sig]
-    factor = C._num(ctx, f"{where}.sigma_t_factor", g.get("sigma_t_factor", 0.1), lo=0.0)
-    trials = C._int(ctx, f"{where}.trials", g.get("trials", 1), lo=1)
+    sig = [round(R.number(ctx, f"{where}.sigma", s, lo=0.0), 12) for s in sig]
+    factor = R.number(ctx, f"{where}.sigma_t_factor", g.get("sigma_t_factor", 0.1), lo=0.0)
+    trials = R.integer(ctx, f"{where}.trials", g.get("trials", 1), lo=1)
     extra: dict[str, Any] = {}
     if kind == "synthetic":
-        share = C._num(ctx, f"{where}.outlier_share", g.get("outlier_share", 0.0), lo=0.0)
+        share = R.number(ctx, f"{where}.outlier_share", g.get("outlier_share", 0.0), lo=0.0)
         if share >= 0.5:
             ctx.fail(f"{where}.outlier_share", f"{share} must be < 0.5 (outliers must stay a minority)")
         if share > 0:
             rad = g.get("outlier_rad", [0.5, 1.5])
             if not (isinstance(rad, list) and len(rad) == 2):
                 ctx.fail(f"{where}.outlier_rad", "must be [low, high] (rad)")
-            rad = [C._num(ctx, f"{where}.outlier_rad", r, lo=0.0) for r in rad]
+            rad = [R.number(ctx, f"{where}.outlier_rad", r, lo=0.0) for r in rad]
             extra = {"outlier_share": share, "outlier_rad": rad,
-                     "outlier_t": C._num(ctx, f"{where}.outlier_t", g.get("outlier_t", 0.1), lo=0.0)}
+                     "outlier_t": R.number(ctx, f"{where}.outlier_t", g.get("outlier_t", 0.1), lo=0.0)}
     else:
         kr = g.get("kappa_range", [0.05, 0.15])
         if not (isinstance(kr, list) and len(kr) == 2):
             ctx.fail(f"{where}.kappa_range", "must be [low, high]")
-        kr = [C._num(ctx, f"{where}.kappa_range", k, lo=0.0) for k in kr]
+        kr = [R.number(ctx, f"{where}.kappa_range", k, lo=0.0) for k in kr]
         if kr[0] >= kr[1]:
             ctx.fail(f"{where}.kappa_range", f"empty range {kr}")
-        extra = {"axis_spread": C._num(ctx, f"{where}.axis_spread", g.get("axis_spread", 0.2), positive=True),
+        extra = {"axis_spread": R.number(ctx, f"{where}.axis_spread", g.get("axis_spread", 0.2), positive=True),
                  "kappa_range": kr}
     out = []
     for n in ns:
@@ -296,17 +291,16 @@ def _group(ctx, where: str, gname: str, g: dict, seed: int, path: Path, notes: l
 
 
 def _dataset_group(ctx, where: str, gname: str, g: dict, path: Path, notes: list[str]) -> list[Problem]:
-    from handeye_bench.bench import config as C
     from handeye_bench.bench.config import FORMATS, SETUPS, resolve_data_path
     from handeye_bench.bench.testsets.data import _poses
 
     if "path" not in g:
         ctx.fail(f"{where}.path", "missing: the pose file of a dataset group")
-    file = resolve_data_path(C._str(ctx, f"{where}.path", g["path"]), path)
-    fmt = C._choice(ctx, f"{where}.format", g.get("format", "auto"), FORMATS)
-    setup = C._choice(ctx, f"{where}.setup", g.get("setup", "eye-in-hand"), SETUPS)
-    mode = C._choice(ctx, f"{where}.motions", g.get("motions", "windows"), ("windows", "all-pairs"))
-    window = C._int(ctx, f"{where}.window", g.get("window", 15), lo=3)
+    file = resolve_data_path(R.string(ctx, f"{where}.path", g["path"]), path)
+    fmt = R.choice(ctx, f"{where}.format", g.get("format", "auto"), FORMATS)
+    setup = R.choice(ctx, f"{where}.setup", g.get("setup", "eye-in-hand"), SETUPS)
+    mode = R.choice(ctx, f"{where}.motions", g.get("motions", "windows"), ("windows", "all-pairs"))
+    window = R.integer(ctx, f"{where}.window", g.get("window", 15), lo=3)
     if not file.is_file():
         notes.append(f"group {gname!r}: dataset file absent ({file}): skipped")
         return []
