@@ -392,7 +392,7 @@ def _study(ctx: _Ctx, where: str, name: str, st: dict, scenarios: dict, repeats:
             ctx.fail(f"{where}.solvers", "empty list")
         kept = []
         for s in solv:
-            if s not in solver_pkg.BACKENDS and not (s.startswith("cvxpy-") and s in _solver_registry()):
+            if not solver_pkg.is_registered(s):
                 known = ", ".join(_solver_registry())
                 ctx.fail(f"{where}.solvers", f"unknown solver {s!r} (known: {known})")
             if not solver_pkg.is_available(s):
@@ -428,11 +428,7 @@ def _solver_registry() -> dict:
     """Every backend name: ``solvers.BACKENDS`` plus ``cvxpy-<name>`` for each solver CVXPY has installed."""
     from handeye_bench import solvers as solver_pkg
 
-    reg = getattr(solver_pkg, "registry", None)
-    try:
-        return reg() if reg is not None else dict(solver_pkg.BACKENDS)
-    except ImportError:
-        return dict(solver_pkg.BACKENDS)
+    return solver_pkg.registry()
 
 
 # --- small typed readers -------------------------------------------------------------------------------

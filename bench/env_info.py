@@ -16,10 +16,10 @@ from pathlib import Path
 
 from handeye_bench.bench.config import source_root
 
-#: Distributions whose versions matter for results or timings.
-PACKAGES = ("numpy", "scipy", "clarabel", "ecos", "scs", "qoco", "cvxpy", "cvxpy-base", "proxsuite", "casadi",
-            "sedumipy", "opencv-python", "opencv-python-headless", "pandas", "pyarrow", "dask", "distributed",
-            "threadpoolctl", "rich")
+#: Distributions whose versions matter for results or timings, besides each backend's own
+#: (:func:`packages` adds every declared ``Backend.distribution``).
+PACKAGES = ("numpy", "scipy", "cvxpy", "cvxpy-base", "casadi", "opencv-python", "opencv-python-headless",
+            "pandas", "pyarrow", "dask", "distributed", "threadpoolctl", "rich")
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
 
@@ -36,9 +36,9 @@ def solver_versions() -> dict[str, str | None]:
     from handeye_bench import solvers
 
     try:
-        names = list(solvers.registry()) if hasattr(solvers, "registry") else list(solvers.BACKENDS)
+        names = list(solvers.registry())
     except Exception:  # noqa: BLE001 — CVXPY missing or broken: the native backends still count
-        names = list(solvers.BACKENDS)
+        names = [b.name for b in solvers.BACKENDS]
     out = {}
     for name in names:
         try:
@@ -46,6 +46,14 @@ def solver_versions() -> dict[str, str | None]:
         except Exception:  # noqa: BLE001 — a broken backend is reported as missing
             out[name] = None
     return out
+
+
+def packages() -> tuple[str, ...]:
+    """:data:`PACKAGES` and the distribution of every registered native backend."""
+    from handeye_bench import solvers
+
+    declared = tuple(b.distribution for b in solvers.BACKENDS if b.distribution)
+    return tuple(dict.fromkeys((*PACKAGES, *declared)))
 
 
 def cpu_model() -> str | None:
@@ -103,7 +111,7 @@ def environment(config_hash: str | None = None, seed: int | None = None) -> dict
         "logical_cores": os.cpu_count(),
         "physical_cores": physical_cores(),
         "solvers": solver_versions(),
-        "packages": {p: _version(p) for p in PACKAGES},
+        "packages": {p: _version(p) for p in packages()},
         "blas": blas_info(),
         "thread_env": {k: os.environ.get(k) for k in THREAD_VARS},
         "git": git_info(),

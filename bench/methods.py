@@ -68,19 +68,19 @@ def solve_conic(motions: Motions, formulation: str, form: str, opts: MethodOptio
         return run_active_set(motions, formulation, opts, method)
     if opts.extra.get("strategy", "monolithic") not in ("monolithic", "active-set"):
         raise HandEyeError(f"unknown strategy {opts.extra['strategy']!r}: use 'monolithic' or 'active-set'")
-    solver = opts.solver or "clarabel"
+    solver = opts.solver or solvers.default_solver("SOCP" if form == "linf" else "QP")
     t0 = time.perf_counter()
     blocks = FORMULATIONS[formulation](motions, **dict(opts.formulation))
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
     t1 = time.perf_counter()
-    sol = solvers.solve(data, solver, opts.settings, check=False)
+    sol = solvers.solve(data.conic, solver, opts.settings, check=False)
     if not sol.ok:
         return failed(method, solver, sol.status, sol.message or sol.raw_status, build_s=t1 - t0,
                       solve_s=sol.solver_time_s, total_s=time.perf_counter() - t0)
     R, t = data.recover(sol.z)
     total = time.perf_counter() - t0
     # The independent check verifies the answer; it is not part of data → X, so it runs after the timer.
-    sol = solvers.attach_check(data, sol, opts.settings)
+    sol = solvers.attach_check(data.conic, sol, opts.settings)
     if not sol.ok:
         return failed(method, solver, sol.status, sol.message, build_s=t1 - t0, solve_s=sol.solve_s or 0.0,
                       total_s=total)
@@ -96,7 +96,7 @@ def _conic(name: str, formulation: str, form: str) -> Method:
         return solve_conic(motions, formulation, form, opts, name)
 
     kind = "SOCP" if form == "linf" else "QP"
-    return Method(name, form, "clarabel", run, lambda: True, formulation, kind,
+    return Method(name, form, solvers.default_solver(kind), run, lambda: True, formulation, kind,
                   f"{'L-infinity' if form == 'linf' else 'least squares'} over the {formulation} blocks ({kind})")
 
 

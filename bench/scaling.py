@@ -5,8 +5,8 @@ monolithic SOCP against the active set, with peak memory.
 report plots (``solver``, ``strategy``, ``motions``, ``wall_median_s``, ``solver_median_s``,
 ``peak_mem_mib``, ``rounds``, ``working_set_size``) and the rest of :func:`bench.timing.time_method`'s
 record. Monolithic solves grow linearly in N with a large constant (Clarabel ≈ 2 s at 10⁴), so each
-backend's monolithic rows stop at ``max_monolithic`` motions (ECOS and SCS lower still, see
-:data:`MONOLITHIC_CAP`); the active set runs on the whole grid. Repeats shrink as N grows so the default
+backend's monolithic rows stop at the ``max_monolithic`` motions its declaration gives (SCS lower); the
+active set runs on the whole grid. Repeats shrink as N grows so the default
 grid takes about two minutes. Peak memory is tracemalloc's (Python and numpy allocations; memory that a
 native solver allocates itself is not seen), measured in one extra untimed run.
 """
@@ -21,10 +21,7 @@ from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.bench.timing import DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, time_method
 
 DEFAULT_MOTIONS = (10, 100, 1000, 10_000, 100_000, 1_000_000)
-DEFAULT_SOLVERS = ("clarabel", "ecos", "scs", "qoco")
 DEFAULT_STRATEGIES = ("monolithic", "active-set")
-#: Largest N of a monolithic solve per backend in the default study (the time per row stays ≤ ~5 s).
-MONOLITHIC_CAP = {"clarabel": 10_000, "ecos": 10_000, "scs": 1000, "qoco": 10_000}
 COLUMNS = ("solver", "strategy", "motions", "wall_median_s", "wall_p10_s", "wall_p90_s", "solver_median_s",
            "build_median_s", "peak_mem_mib", "rounds", "working_set_size", "lower_bound", "upper_bound",
            "status", "repeats", "method", "seed", "sigma_r", "sigma_t", "blas_architecture",
@@ -42,23 +39,31 @@ def repeats_for(n: int) -> int:
     return 3
 
 
-def scaling_study(motions: Iterable[int] = DEFAULT_MOTIONS, solvers: Sequence[str] = DEFAULT_SOLVERS,
+def default_solvers() -> tuple[str, ...]:
+    """The backends of the default study: every registered native, light-cost SOCP backend."""
+    from handeye_bench import solvers
+
+    return tuple(b.name for b in solvers.BACKENDS if b.native and b.cost == "light" and "SOCP" in b.problem_classes)
+
+
+def scaling_study(motions: Iterable[int] = DEFAULT_MOTIONS, solvers: Sequence[str] | None = None,
                   strategies: Sequence[str] = DEFAULT_STRATEGIES, method: str = "linf-dq", seed: int = 0,
                   sigma_r: float = DEFAULT_SIGMA_R, sigma_t: float = DEFAULT_SIGMA_T,
                   max_monolithic: int | None = None, memory: bool = True, repeats: int | None = None,
                   progress: bool = False) -> pd.DataFrame:
-    """Time ``method`` per (solver, strategy, N); see the module docstring. ``max_monolithic`` overrides
-    :data:`MONOLITHIC_CAP` for every backend; ``repeats`` overrides :func:`repeats_for`. Backends that
-    are not installed are left out."""
+    """Time ``method`` per (solver, strategy, N); see the module docstring. ``solvers`` defaults to
+    :func:`default_solvers`; ``max_monolithic`` overrides each backend's declared ``max_monolithic``;
+    ``repeats`` overrides :func:`repeats_for`. Backends that are not installed are left out."""
     from handeye_bench import solvers as solver_registry
 
+    solvers = default_solvers() if solvers is None else solvers
     available = [s for s in solvers if s in solver_registry.available_solvers]
     rows = []
     for n in sorted(set(int(m) for m in motions)):
         data = synthetic_motions(n, sigma_r, sigma_t, seed).motions
         for solver in available:
             for strategy in strategies:
-                cap = max_monolithic if max_monolithic is not None else MONOLITHIC_CAP.get(solver, 10_000)
+                cap = max_monolithic if max_monolithic is not None else solver_registry.backend(solver).max_monolithic
                 if strategy == "monolithic" and n > cap:
                     continue
                 rec = time_method(method, solver=solver, strategy=strategy, repeats=repeats or repeats_for(n),

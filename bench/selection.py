@@ -41,7 +41,7 @@ def run_selected(motions: Motions, formulation: str, opts, method: str) -> Estim
         threshold = float(threshold)
     except (TypeError, ValueError):
         raise HandEyeError(f"--threshold must be a number, got {threshold!r}") from None
-    solver = opts.solver or "clarabel"
+    solver = opts.solver or solvers.default_solver("SOCP")
     t_start = time.perf_counter()
     times: dict = {"build_s": 0.0, "solve_s": 0.0, "iterations": 0, "status": "optimal"}
 
@@ -55,7 +55,7 @@ def run_selected(motions: Motions, formulation: str, opts, method: str) -> Estim
         t0 = time.perf_counter()
         data = linf_socp(blocks)
         times["build_s"] += time.perf_counter() - t0
-        sol = solvers.solve(data, solver, opts.settings)
+        sol = solvers.solve(data.conic, solver, opts.settings)
         times["solve_s"] += sol.solver_time_s
         times["iterations"] += sol.iterations or 0
         times["status"] = sol.status  # the final round's status is the estimate's

@@ -44,7 +44,7 @@ def solve_callable(solver: str, settings):
         t0 = time.perf_counter()
         data = linf_socp(blocks)
         t1 = time.perf_counter()
-        sol = solvers.solve(data, solver, settings)
+        sol = solvers.solve(data.conic, solver, settings)
         solve_s = sol.solver_time_s
         if not sol.ok:
             return active_set.WorkingSolve(False, None, float("nan"), sol.status, solve_s, t1 - t0,
@@ -57,7 +57,7 @@ def solve_callable(solver: str, settings):
 
 def run_active_set(motions, formulation: str, opts, method: str) -> Estimate:
     """``--strategy active-set`` for the L∞ method ``method`` on formulation ``formulation``."""
-    solver = opts.solver or "clarabel"
+    solver = opts.solver or solvers.default_solver("SOCP")
     t0 = time.perf_counter()
     model = fast_residuals.model(formulation, motions, **dict(opts.formulation))
     t_model = time.perf_counter() - t0

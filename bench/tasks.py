@@ -36,10 +36,6 @@ import numpy as np
 from handeye_bench.bench.config import DEBUG_METHODS, Config
 
 SCHEMA_VERSION = 1
-FAILED_STATUSES = ("infeasible", "max_iter", "time_limit", "error")
-OK_STATUSES = ("optimal", "inaccurate")
-#: Backends much slower per solve than the native ones (scheduled first, for balance at the end).
-_HEAVY_SOLVER_PREFIXES = ("sedumi",)
 
 
 @dataclass(frozen=True)
@@ -90,9 +86,17 @@ def _solver_ok(solver: str, problem_class: str) -> bool:
     from handeye_bench import solvers
 
     try:
-        return problem_class in solvers.backend(solver).PROBLEM_CLASSES
+        return problem_class in solvers.backend(solver).problem_classes
     except ImportError:
         return False
+
+
+def _weight(solver: str) -> float:
+    """The scheduling weight of a task on ``solver``: its backend's cost class, or 1 for a baseline's own
+    solver (Ipopt, OpenCV, a closed form), which is no registered backend."""
+    from handeye_bench import solvers
+
+    return solvers.backend(solver).weight if solvers.is_registered(solver) else 1.0
 
 
 def expand(cfg: Config) -> list[Task]:
@@ -158,11 +162,10 @@ def _task(cfg: Config, study, sc, point: dict, method: str, family: str, solver:
     data_seed = seed_of("data", cfg.seed, point["n_motions"], trial) if point["kind"] == "synthetic" else None
     labels = {"study": study.name, "scenario": sc.name, "family": family,
               "path": sc.path, "dataset": os.path.basename(sc.path) if sc.path else None}
-    heavy = solver.startswith(_HEAVY_SOLVER_PREFIXES)
     key = (method, solver, profile, canonical(study.options), canonical(study.formulation), point["kind"],
            point.get("n_motions", point.get("n_poses")))
     return Task(tid, inputs, labels, data_seed, seed_of("method", tid), study.repeats, study.time_limit,
-                cfg.kill_grace, cfg.warmup, 10.0 if heavy else 1.0, cfg.debug, key)
+                cfg.kill_grace, cfg.warmup, _weight(solver), cfg.debug, key)
 
 
 # --- execution ---------------------------------------------------------------------------------------

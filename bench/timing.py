@@ -182,7 +182,15 @@ def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, 
             for k in specs}
 
 
-def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", repeats: int = 300,
+def native_socp_backends() -> list[str]:
+    """The installed native backends of light cost that take SOCPs (the timing targets' candidates)."""
+    from handeye_bench import solvers
+
+    return [b.name for b in solvers.BACKENDS if b.native and b.cost == "light" and "SOCP" in b.problem_classes
+            and solvers.is_available(b.name)]
+
+
+def native_solve_ratio(form: str = "dq", n: int = 10, solver: str | None = None, repeats: int = 300,
                        seed: int = 0) -> dict[str, Any]:
     """P2: wall time of the backend's own solve call (``solvers.backend(name).solve``) and of the
     dispatched :func:`solvers.solve` (with its independent check) against the solver-reported time, on
@@ -192,14 +200,16 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", 
     solver also reports its own setup (``SETUP_REPORTED``: ECOS, SCS, QOCO), the reported **setup +
     solve** (``native_over_reported_total``): the wall time the solver itself accounts for, so that this
     ratio is what the suite adds. Clarabel reports no setup time; there both ratios are the same.
+    ``solver`` defaults to :func:`solvers.default_solver` of SOCPs.
     """
     from handeye_bench.formulations import FORMULATIONS, linf_socp
 
     from handeye_bench import solvers
 
-    data = linf_socp(FORMULATIONS[form](synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions))
+    solver = solver or solvers.default_solver("SOCP")
+    data = linf_socp(FORMULATIONS[form](synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions)).conic
     mod, st = solvers.backend(solver), Settings()
-    with_setup = bool(getattr(mod, "SETUP_REPORTED", False))
+    with_setup = mod.setup_reported
     for _ in range(5):
         mod.solve(data, st)
         solvers.solve(data, solver, st)
@@ -228,7 +238,10 @@ def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
     """Issue 7's targets P1–P3 measured side by side in one run (``python -m handeye_bench.bench.timing``)."""
     out: dict[str, Any] = {"blas": blas_record()}
     small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
-    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in ("clarabel", "ecos", "qoco")}
+    from handeye_bench import solvers
+
+    native = native_socp_backends()
+    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in native}
     specs["opencv-daniilidis"] = ("opencv-daniilidis", MethodOptions())
     specs["daniilidis"] = ("daniilidis", MethodOptions())
     specs = {k: v for k, v in specs.items() if get_method(v[0]).available()}
@@ -238,14 +251,15 @@ def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
         best = min((k for k in p1 if k.startswith("linf-dq")), key=lambda k: p1[k]["wall_median_s"])
         out["P1_ratio"] = {"fastest": best,
                            "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
-    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in ("clarabel", "ecos", "scs", "qoco")]
+    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in native]
     mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
-    act = MethodOptions(solver="clarabel", extra={"strategy": "active-set"})
-    p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver="clarabel")),
+    default = solvers.default_solver("SOCP")
+    act = MethodOptions(solver=default, extra={"strategy": "active-set"})
+    p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver=default)),
                        "active-set": ("linf-dq", act)}, mid, repeats=3, warmup=1)
     out["P3_10k"] = {**p3, "speedup": p3["monolithic"]["wall_median_s"] / p3["active-set"]["wall_median_s"]}
     if large:
-        out["P3_1m"] = time_method("linf-dq", solver="clarabel", strategy="active-set", motions=1_000_000,
+        out["P3_1m"] = time_method("linf-dq", solver=default, strategy="active-set", motions=1_000_000,
                                    repeats=5, memory=True)
     return out
 

@@ -1,9 +1,9 @@
-"""Abstract cone data ``min ½ zᵀPz + cᵀz  s.t.  A z + s = b,  s ∈ K`` derived from a formulation's blocks.
+"""The formulation side of a conic problem: :class:`HandEyeProblem` holds the :class:`~formulations.conic.
+ConicProblem` a backend solves, plus what the solution means (``recover``, ``residuals``, sizes, label).
 
-K is a product of cones in a canonical order: ``zero`` rows (s = 0), then ``nonneg`` rows (s ≥ 0), then
-second-order cones ``SOC(k) = {(s0, s̄) : ‖s̄‖₂ ≤ s0}`` of the given sizes. This is Clarabel's and SCS's form;
-other backends map it once (spec §5). ``A`` is CSC and built directly in CSC layout, column by column,
-without a COO round trip and without the structural zeros of the blocks.
+:func:`linf_socp` and :func:`l2_qp` derive both from a formulation's blocks. ``A`` is CSC and built
+directly in CSC layout, column by column, without a COO round trip and without the structural zeros of the
+blocks.
 """
 
 from __future__ import annotations
@@ -12,65 +12,35 @@ import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
 
 from .blocks import Blocks
+from .conic import Cones, ConicProblem, ProblemClass, Structure, vouch
 
-ProblemClass = Literal["LP", "SOCP", "QP"]
-
-
-@dataclass(frozen=True)
-class Cones:
-    """Cone sizes in canonical order: zero, nonnegative, then one SOC per entry of ``soc``."""
-
-    zero: int = 0
-    nonneg: int = 0
-    soc: tuple[int, ...] = ()
-
-    @property
-    def rows(self) -> int:
-        return self.zero + self.nonneg + int(sum(self.soc))
+__all__ = ["Cones", "ConicProblem", "HandEyeProblem", "ProblemClass", "l2_qp", "linf_socp"]
 
 
 @dataclass(frozen=True, eq=False)
-class ConeData:
-    """One conic problem; ``z = [x; extra]`` where x has ``n_x`` entries and extra is δ (L∞) or nothing.
+class HandEyeProblem:
+    """One hand-eye estimate as a conic problem; ``z = [x; extra]`` where x has ``n_x`` entries and extra
+    is δ (L∞) or nothing (L2).
 
-    ``recover`` maps z to (R_X, t_X); ``residuals`` maps z to per-motion residuals; ``offset`` is the
-    constant to add to the objective (Σ‖d_i‖² for L2) so that it equals the formulation's cost.
+    ``conic`` is what a backend solves (``solvers.solve(problem.conic, ...)``); ``recover`` maps z to
+    (R_X, t_X); ``residuals`` maps z to per-motion residuals; ``offset`` (``conic.offset``) is the constant
+    added to the conic objective (Σ‖d_i‖² for L2) so that it equals the formulation's cost.
     """
 
-    c: np.ndarray
-    A: sp.csc_matrix
-    b: np.ndarray
-    cones: Cones
+    conic: ConicProblem
     n_x: int
     recover: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
     residuals: Callable[[np.ndarray], np.ndarray]
-    P: sp.csc_matrix | None = None
-    offset: float = 0.0
     label: str = ""
-    #: An object shared by every ConeData whose A has this exact sparsity structure (the cached CSC layout
-    #: of :func:`linf_socp`), or None: backends may key per-structure work on it instead of hashing A's
-    #: index arrays. Never set it on data whose A was built or changed otherwise.
-    structure: object | None = None
 
     @property
-    def problem_class(self) -> ProblemClass:
-        if self.P is not None:
-            return "QP"
-        return "SOCP" if self.cones.soc else "LP"
-
-    @property
-    def n(self) -> int:
-        return len(self.c)
-
-    @property
-    def m(self) -> int:
-        return len(self.b)
+    def offset(self) -> float:
+        return self.conic.offset
 
 
 def _top_rows(blocks: Blocks) -> tuple[np.ndarray, np.ndarray]:
@@ -80,7 +50,7 @@ def _top_rows(blocks: Blocks) -> tuple[np.ndarray, np.ndarray]:
     return top, btop
 
 
-def linf_socp(blocks: Blocks) -> ConeData:
+def linf_socp(blocks: Blocks) -> HandEyeProblem:
     """The L∞ problem ``min δ s.t. ‖C_i x − d_i‖ ≤ δ`` (paper eqs. 12 and 19) on z = [x; δ].
 
     Rows: equalities (zero cone), inequalities (nonnegative), then per motion SOC(1 + r) with
@@ -96,10 +66,13 @@ def linf_socp(blocks: Blocks) -> ConeData:
     vals[st.top_pos] = top.reshape(-1)[st.top_src]
     vals[st.c_pos] = blocks.C.reshape(-1)[st.c_src]
     vals[st.indptr[n]:] = -1.0
+    vals.flags.writeable = False  # owned here: the problem keeps it without a copy
     # scipy's constructor re-validates the structure on every call (~10 µs at N = 10, several times that
-    # amid a solve); the per-shape template was validated once, so a shallow copy takes the new values
+    # amid a solve); the per-shape template was validated once, so a shallow copy takes the new values and
+    # shares the template's read-only index arrays (vouched for: the problem's structure token is then an
+    # identity look-up, not a hash)
     A = copy.copy(st.template)
-    A.data, A.indices, A.indptr = vals, st.indices.copy(), st.indptr.copy()
+    A.data = vals
     b = np.zeros(k + N * (r + 1))
     b[:k] = btop
     if blocks.d.any():
@@ -107,8 +80,22 @@ def linf_socp(blocks: Blocks) -> ConeData:
     c = np.zeros(n + 1)
     c[n] = 1.0
     cones = Cones(blocks.eq.k, blocks.ineq.k, (r + 1,) * N)
-    return ConeData(c, A, b, cones, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}",
-                    structure=st)
+    conic = ConicProblem(_owned(c), A, _owned(b), cones)
+    return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
+
+
+def _owned(a: np.ndarray) -> np.ndarray:
+    """Mark an array this module just made read-only, so the problem keeps it without a copy."""
+    a.flags.writeable = False
+    return a
+
+
+def _owned_csc(M: sp.csc_matrix) -> sp.csc_matrix:
+    """:func:`_owned` for the three arrays of a CSC matrix this module just built."""
+    for a in (M.data, M.indices, M.indptr):
+        if a.base is None:
+            a.flags.writeable = False
+    return M
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,6 +107,7 @@ class _Structure:
     c_pos: np.ndarray
     c_src: np.ndarray
     template: sp.csc_matrix  # A with this structure (values zero), built and checked by scipy once
+    token: Structure  # the structure token of every A built on ``indices``/``indptr`` (vouched for)
 
     @property
     def nnz(self) -> int:
@@ -151,16 +139,19 @@ def _linf_structure(N: int, r: int, n: int, k: int, pattern: bytes, top_mask: by
     ptr.append(ptr[-1] + N)
     itype = np.int32 if max(ptr[-1], k + N * (r + 1)) < 2**31 - 1 else np.int64
     indices, indptr = np.concatenate(idx).astype(itype), np.asarray(ptr, dtype=itype)
-    template = sp.csc_matrix((np.zeros(len(indices)), indices.copy(), indptr.copy()), shape=(k + N * (r + 1), n + 1))
-    template.has_sorted_indices = True
-    st = _Structure(indices, indptr, np.concatenate(tpos), np.concatenate(tsrc), np.concatenate(cpos),
-                    np.concatenate(csrc), template)
-    for arr in (st.indices, st.indptr, st.top_pos, st.top_src, st.c_pos, st.c_src):
+    for arr in (indices, indptr):
         arr.flags.writeable = False
-    return st
+    shape = (k + N * (r + 1), n + 1)
+    template = sp.csc_matrix((np.zeros(len(indices)), indices, indptr), shape=shape)
+    template.has_sorted_indices = True
+    template.indices, template.indptr = indices, indptr  # scipy may have re-wrapped them: share the originals
+    pos = [np.concatenate(a) for a in (tpos, tsrc, cpos, csrc)]
+    for arr in pos:
+        arr.flags.writeable = False
+    return _Structure(indices, indptr, *pos, template, vouch(indptr, indices, shape))
 
 
-def l2_qp(blocks: Blocks) -> ConeData:
+def l2_qp(blocks: Blocks) -> HandEyeProblem:
     """The L2 analogue ``min Σ‖C_i x − d_i‖²`` under the same linear rows (spec §5), on z = x.
 
     ``P = 2 Σ C_iᵀC_i`` (full symmetric CSC; backends take the triangle they need), ``c = −2 Σ C_iᵀ d_i``,
@@ -173,13 +164,6 @@ def l2_qp(blocks: Blocks) -> ConeData:
     top, btop = _top_rows(blocks)
     A = sp.csc_matrix(top) if len(btop) else sp.csc_matrix((0, n))
     cones = Cones(blocks.eq.k, blocks.ineq.k, ())
-    return ConeData(c, A, btop, cones, n, blocks.recover, blocks.residuals, P=sp.csc_matrix(P),
-                    offset=float(np.sum(d * d)), label=f"l2-{blocks.name}")
-
-
-def _csc(cols_idx: list[np.ndarray], cols_val: list[np.ndarray], m: int) -> sp.csc_matrix:
-    indptr = np.concatenate([[0], np.cumsum([len(i) for i in cols_idx])])
-    A = sp.csc_matrix((np.concatenate(cols_val), np.concatenate(cols_idx), indptr),
-                      shape=(m, len(cols_idx)))
-    A.has_sorted_indices = True
-    return A
+    conic = ConicProblem(_owned(c), _owned_csc(A), _owned(btop), cones, P=_owned_csc(sp.csc_matrix(P)),
+                         offset=float(np.sum(d * d)))
+    return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"l2-{blocks.name}")

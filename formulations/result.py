@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .geometry import make_transform
+from .status import OK_STATUSES
 
 
 @dataclass(frozen=True, eq=False)
@@ -17,7 +18,7 @@ class Estimate:
     Times are seconds: ``build_s`` = problem construction (cone data assembly; CasADi ``nlpsol`` build),
     ``solve_s`` = the solver's own reported solve time (wall time of the solve call where the solver
     reports none), ``total_s`` = wall time data → X. ``status`` is one of
-    :data:`solvers.base.STATUSES` (``optimal`` for closed forms that returned a finite answer).
+    :data:`formulations.status.STATUSES` (``optimal`` for closed forms that returned a finite answer).
     ``residuals`` are the per-motion residuals of the method's own formulation (or None), for the motions
     listed in ``info["kept"]`` when the method drops some.
     """
@@ -41,7 +42,7 @@ class Estimate:
 
     @property
     def ok(self) -> bool:
-        return self.status in ("optimal", "inaccurate") and bool(
+        return self.status in OK_STATUSES and bool(
             np.all(np.isfinite(self.R)) and np.all(np.isfinite(self.t)))
 
 

@@ -1,62 +1,109 @@
-"""Conic and QP backends behind one interface (see :mod:`solvers.base`).
+"""Conic and QP backends behind one interface (see :mod:`solvers.base` and :mod:`solvers.declaration`).
 
-``BACKENDS`` maps a backend name to its module (``".module"``) or to a CVXPY solver
-(``".cvxpy_solver:NAME"``); adding a backend is one module and one line here. Every solver CVXPY reports
-as installed is added as ``cvxpy-<name>`` automatically (:func:`registry`). ``available_solvers`` lists
-the importable ones (computed on first use, since finding CVXPY's solvers imports CVXPY).
-``solve(data, name, settings)`` dispatches, refuses a problem class the backend does not take before
-solving, and attaches the independent residual check (:mod:`solvers.verify`) to the answer.
+``BACKENDS`` is the registry: one :class:`~solvers.declaration.Backend` declaration per native backend,
+each from its own file; adding a backend is that file and one line here. Every solver CVXPY reports as
+installed is added as a ``cvxpy-<name>`` route (:func:`registry`; ``cvxpy-clarabel``, ``cvxpy-ecos`` and
+``cvxpy-scs`` are always listed). ``available_solvers`` lists the importable ones (computed on first use,
+since finding CVXPY's solvers imports CVXPY). ``solve(problem, name, settings)`` dispatches, refuses a
+problem class the backend does not take before solving, and attaches the independent residual check
+(:mod:`solvers.verify`) to the answer. ``default_solver(problem_class)`` is the backend a method uses when
+none is named.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import importlib
-from functools import cache
-from typing import Any
 
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import ConicProblem
 from handeye_bench.formulations.errors import HandEyeError, ProblemClassError
+from handeye_bench.formulations.status import FAILED_STATUSES, OK_STATUSES, STATUSES, Status
 
-from .base import PROFILES, STATUSES, Settings, Solution, failure, guarded
+from . import clarabel_solver, cvxpy_solver, ecos_solver, proxsuite_solver, qoco_solver, scs_solver, sedumi_solver
+from .base import PROFILES, Settings, Solution, failure, guarded
+from .cache import BoundedCache
+from .declaration import Backend
 
-#: name → module path (relative to this package), or module:CVXPY-solver. Order = display order.
-BACKENDS: dict[str, str] = {
-    "clarabel": ".clarabel_solver",
-    "ecos": ".ecos_solver",
-    "scs": ".scs_solver",
-    "sedumi": ".sedumi_solver",
-    "proxsuite": ".proxsuite_solver",
-    "qoco": ".qoco_solver",
-    "cvxpy-clarabel": ".cvxpy_solver:CLARABEL",
-    "cvxpy-ecos": ".cvxpy_solver:ECOS",
-    "cvxpy-scs": ".cvxpy_solver:SCS",
-}
+#: The registry: native backends, in display order.
+BACKENDS: list[Backend] = [
+    clarabel_solver.BACKEND,
+    ecos_solver.BACKEND,
+    scs_solver.BACKEND,
+    sedumi_solver.BACKEND,
+    proxsuite_solver.BACKEND,
+    qoco_solver.BACKEND,
+]
+#: CVXPY solvers always listed as routes (``cvxpy-<name>``), installed or not, before the other installed ones.
+CVXPY_ROUTES: tuple[str, ...] = ("CLARABEL", "ECOS", "SCS")
+
+#: Generated cvxpy-* declarations (building one imports CVXPY), and installed versions per backend name
+#: (a package-metadata look-up costs ~0.3 ms, and a version does not change within a process).
+_ROUTES: BoundedCache[str, Backend] = BoundedCache("backends")
+_VERSIONS: BoundedCache[str, tuple[str | None]] = BoundedCache("backends")
 
 
-@cache
-def registry() -> dict[str, str]:
-    """``BACKENDS`` plus one ``cvxpy-<name>`` entry per further solver CVXPY has installed."""
-    from . import cvxpy_solver
+def register(backend: Backend) -> None:
+    """Add ``backend`` to the registry (what the one line in :data:`BACKENDS` does, at run time)."""
+    if is_registered(backend.name):
+        raise HandEyeError(f"solver {backend.name!r} is already registered")
+    BACKENDS.append(backend)
+    _VERSIONS.pop(backend.name)
 
-    reg = dict(BACKENDS)
-    for solver in cvxpy_solver.installed():
-        reg.setdefault(cvxpy_solver.PREFIX + solver.lower(), f".cvxpy_solver:{solver}")
+
+def unregister(name: str) -> None:
+    """Remove the native backend ``name`` from the registry (the reverse of :func:`register`)."""
+    BACKENDS[:] = [b for b in BACKENDS if b.name != name]
+    _VERSIONS.pop(name)
+
+
+def _native(name: str) -> Backend | None:
+    for b in BACKENDS:
+        if b.name == name:
+            return b
+    return None
+
+
+def _route(solver: str) -> Backend:
+    name = cvxpy_solver.PREFIX + solver.lower()
+    def build() -> Backend:
+        # the route takes the option names its native backend declares (same solver, same names)
+        dist = cvxpy_solver.distribution_of(solver)
+        native = next((b for b in BACKENDS if b.native and dist is not None and b.distribution == dist), None)
+        return cvxpy_solver.route(solver, native.options if native is not None else None)
+
+    return _ROUTES.get_or_build(name, build)
+
+
+def registry() -> dict[str, Backend]:
+    """Every backend by name: :data:`BACKENDS`, then the ``cvxpy-<name>`` routes (imports CVXPY)."""
+    reg = {b.name: b for b in BACKENDS}
+    for solver in (*CVXPY_ROUTES, *cvxpy_solver.installed()):
+        route = _route(solver)
+        reg.setdefault(route.name, route)
     return reg
 
 
-@cache
-def backend(name: str) -> Any:
-    """The backend ``name``: a module (or a CVXPY backend object) with NAME, PROBLEM_CLASSES, version()
-    and solve(data, settings). Raises HandEyeError for an unknown name."""
-    target = BACKENDS.get(name)
-    if target is None and name.startswith("cvxpy-"):
-        target = registry().get(name)
-    if target is None:
+def is_registered(name: str) -> bool:
+    """Whether ``name`` is a backend of :func:`registry` (a ``cvxpy-*`` name makes CVXPY load)."""
+    return _native(name) is not None or (name.startswith(cvxpy_solver.PREFIX) and name in registry())
+
+
+def backend(name: str) -> Backend:
+    """The declaration of backend ``name``. Raises HandEyeError for an unknown name."""
+    b = _native(name)
+    if b is None and name.startswith(cvxpy_solver.PREFIX):
+        b = registry().get(name)
+    if b is None:
         raise HandEyeError(f"unknown solver {name!r}: known solvers are {', '.join(registry())}")
-    module, _, inner = target.partition(":")
-    mod = importlib.import_module(module, __name__)
-    return mod.backend_for(inner) if inner else mod
+    return b
+
+
+def default_solver(problem_class: str) -> str:
+    """The backend a method uses when none is named: the first registered native backend of light cost
+    that takes ``problem_class`` and certifies infeasibility (so a failed solve says why)."""
+    for b in BACKENDS:
+        if b.native and b.cost == "light" and b.certifies_infeasibility and problem_class in b.problem_classes:
+            return b.name
+    raise HandEyeError(f"no registered backend takes {problem_class} problems")
 
 
 def is_available(name: str) -> bool:
@@ -66,7 +113,6 @@ def is_available(name: str) -> bool:
         return False
 
 
-@cache
 def _available() -> tuple[str, ...]:
     return tuple(n for n in registry() if is_available(n))
 
@@ -88,50 +134,49 @@ class BackendInfo:
 def solver_table() -> list[BackendInfo]:
     """Every registered backend: name, version (None if missing), importable, problem classes."""
     rows = []
-    for name in registry():
+    for name, b in registry().items():
         try:
-            mod = backend(name)
-            ver, classes = mod.version(), tuple(sorted(mod.PROBLEM_CLASSES))
+            ver, classes = b.version(), tuple(sorted(b.problem_classes))
         except ImportError:
             ver, classes = None, ()
         rows.append(BackendInfo(name, ver, ver is not None, classes))
     return rows
 
 
-@cache
 def _installed_version(name: str) -> str | None:
-    # Package metadata look-ups cost ~0.3 ms; a backend's version does not change within a process.
-    return backend(name).version()
+    return _VERSIONS.get_or_build(name, lambda: (backend(name).version(),))[0]
 
 
-def solve(data: ConeData, name: str, settings: Settings | None = None, check: bool = True) -> Solution:
-    """Solve ``data`` with backend ``name`` and attach the independent check (``Solution.check``).
+def solve(problem: ConicProblem, name: str, settings: Settings | None = None, check: bool = True) -> Solution:
+    """Solve ``problem`` with backend ``name`` and attach the independent check (``Solution.check``).
 
     ``check=False`` skips the check, for callers that time the solve and run :func:`attach_check` after
     their timer stops (the check is verification, not part of data → X).
 
-    Raises ``ProblemClassError`` before solving when the backend does not take ``data.problem_class``,
+    Raises ``ProblemClassError`` before solving when the backend does not take ``problem.problem_class``,
     and ``HandEyeError`` for an unknown or uninstalled backend; never raises for solver failures (a
     solver that raises, returns NaN or hits a limit gives a failure record, see ``guarded``).
     """
+    if not isinstance(problem, ConicProblem):
+        raise TypeError(f"solvers.solve takes a ConicProblem (a HandEyeProblem's .conic), not {type(problem).__name__}")
     settings = settings or Settings()
-    mod = backend(name)
-    if data.problem_class not in mod.PROBLEM_CLASSES:
-        takes = "/".join(sorted(mod.PROBLEM_CLASSES)) or "no"
-        raise ProblemClassError(f"solver {name!r} takes {takes} problems, not {data.problem_class}")
+    b = backend(name)
+    if problem.problem_class not in b.problem_classes:
+        takes = "/".join(sorted(b.problem_classes)) or "no"
+        raise ProblemClassError(f"solver {name!r} takes {takes} problems, not {problem.problem_class}")
     if _installed_version(name) is None:
         raise HandEyeError(f"solver {name!r} is not installed")
-    sol = guarded(name, mod.solve, data, settings)
-    return attach_check(data, sol, settings) if check else sol
+    sol = guarded(name, b.solve, problem, settings)
+    return attach_check(problem, sol, settings) if check else sol
 
 
-def attach_check(data: ConeData, sol: Solution, settings: Settings) -> Solution:
+def attach_check(problem: ConicProblem, sol: Solution, settings: Settings) -> Solution:
     """``sol`` with the independent residual check of :mod:`solvers.verify` attached (never raises)."""
     from .verify import verify
 
     name = sol.solver
     try:
-        return dataclasses.replace(sol, check=verify(data, sol, settings))
+        return dataclasses.replace(sol, check=verify(problem, sol, settings))
     except Exception as exc:  # noqa: BLE001 — a check that cannot run must not stop the caller either
         return failure(name, "error", f"check failed: {type(exc).__name__}: {exc}", sol.wall_s,
                        sol.raw_status)
@@ -145,5 +190,7 @@ def __getattr__(attr: str):
     raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")
 
 
-__all__ = ["BACKENDS", "PROFILES", "STATUSES", "BackendInfo", "Settings", "Solution", "available_solvers",
-           "attach_check", "backend", "is_available", "registry", "solve", "solver_table"]
+__all__ = ["BACKENDS", "CVXPY_ROUTES", "FAILED_STATUSES", "OK_STATUSES", "PROFILES", "STATUSES", "Backend",
+           "BackendInfo", "Settings", "Solution", "Status", "attach_check", "available_solvers", "backend",
+           "default_solver", "is_available", "is_registered", "register", "registry", "solve",
+           "solver_table", "unregister"]

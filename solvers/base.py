@@ -1,32 +1,28 @@
 """The uniform backend interface: settings in, one normalised ``Solution`` out.
 
-Every backend module (one file per solver, in the spirit of qpsolvers) defines
-
-    NAME: str                     # registry name, e.g. "clarabel"
-    PROBLEM_CLASSES: frozenset    # of "LP", "SOCP", "QP"
-    SETUP_REPORTED: bool          # optional (default False): ``setup_s`` is the solver's own figure
-    def version() -> str | None   # None when not importable
-    def solve(data: ConeData, settings: Settings) -> Solution
-
-``solve`` never raises for solver trouble: a solver that raises, returns NaN or hits a limit gives a
-``Solution`` with a failure status. A backend never knows which formulation it solves.
+Every backend (one file per solver, in the spirit of qpsolvers) ends with one declaration
+(:class:`solvers.declaration.Backend`) naming its ``solve(problem: ConicProblem, settings: Settings) ->
+Solution``. ``solve`` never raises for solver trouble: a solver that raises, returns NaN or hits a limit
+gives a ``Solution`` with a failure status. A backend never knows which formulation it solves.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+from handeye_bench.formulations.status import OK_STATUSES, STATUSES, Status
 
 if TYPE_CHECKING:
     from .verify import Check
 
-Status = Literal["optimal", "inaccurate", "infeasible", "max_iter", "time_limit", "error"]
-STATUSES: tuple[Status, ...] = ("optimal", "inaccurate", "infeasible", "max_iter", "time_limit", "error")
+__all__ = ["DEFAULT_CHECK_TOL", "PROFILES", "STATUSES", "FrozenOptions", "Settings", "Solution", "Status",
+           "Tolerance", "dist_version", "failure", "guarded"]
+
 ProfileName = Literal["default", "high", "low"]
 
 
@@ -49,14 +45,40 @@ PROFILES: dict[str, Tolerance | None] = {
 DEFAULT_CHECK_TOL = Tolerance(1e-7, 1e-7)
 
 
+class FrozenOptions(Mapping[str, object]):
+    """A read-only copy of a solver-options mapping: changing the caller's dict afterwards changes nothing
+    here, so a key computed from it (``Settings.cache_key``) cannot go stale."""
+
+    __slots__ = ("_items",)
+
+    def __init__(self, options: Mapping[str, object] | None = None) -> None:
+        self._items = dict(options or {})
+
+    def __getitem__(self, key: str) -> object:
+        return self._items[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __repr__(self) -> str:
+        return f"FrozenOptions({self._items!r})"
+
+    def __reduce__(self):
+        return FrozenOptions, (self._items,)
+
+
 @dataclass(frozen=True)
 class Settings:
     """Solver settings: a profile name, an optional time limit (s) and iteration cap, solver options, and
     whether a backend may reuse its solver across solves of one structure (``reuse``).
 
     ``options`` are passed to the backend unchanged under its own names, after the profile's options, so
-    they override them. ``time_limit`` and ``max_iter`` are mapped to each backend's own option where it
-    has one (:mod:`solvers.profiles`); where it has none the solve notes that in ``Solution.message``.
+    they override them; they are copied into a read-only :class:`FrozenOptions` on construction.
+    ``time_limit`` and ``max_iter`` are mapped to each backend's own option where it has one (its
+    declaration's ``options``); where it has none the solve notes that in ``Solution.message``.
     """
 
     profile: str = "default"
@@ -69,6 +91,8 @@ class Settings:
     reuse: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.options, FrozenOptions):
+            object.__setattr__(self, "options", FrozenOptions(self.options))
         if self.profile not in PROFILES:
             raise ValueError(f"unknown settings profile {self.profile!r}: use one of {sorted(PROFILES)}")
 
@@ -77,7 +101,7 @@ class Settings:
         """A hashable key of everything that decides a solver's options (profile, limits, verbosity,
         options; not ``reuse``), or None when an option value is unhashable. Keys the per-settings caches
         of the backends (option tables, Clarabel settings objects, kept solvers); computed once per
-        Settings (they are frozen, their options not to be changed)."""
+        Settings (they are frozen, and so are their options)."""
         key = (self.profile, self.time_limit, self.max_iter, self.verbose, tuple(self.options.items()))
         try:
             hash(key)
@@ -134,7 +158,7 @@ class Solution:
     @property
     def ok(self) -> bool:
         """A usable primal answer: solver says optimal or inaccurate and z is finite."""
-        return self.status in ("optimal", "inaccurate") and self.z is not None and bool(
+        return self.status in OK_STATUSES and self.z is not None and bool(
             np.all(np.isfinite(self.z)))
 
 
@@ -152,7 +176,7 @@ def guarded(name: str, func, data, settings: Settings) -> Solution:
     except Exception as exc:  # noqa: BLE001 — a backend failure must not stop the caller
         return failure(name, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
     bad_z = sol.z is not None and not np.all(np.isfinite(sol.z))
-    if sol.status in ("optimal", "inaccurate") and (sol.z is None or bad_z):
+    if sol.status in OK_STATUSES and (sol.z is None or bad_z):
         return Solution(name, "error", sol.raw_status, None, float("nan"), sol.iterations, sol.setup_s,
                         sol.solve_s, sol.wall_s, message="solver returned no or non-finite values",
                         compile_s=sol.compile_s)

@@ -1,27 +1,33 @@
-"""Clarabel (interior point, Rust) on the canonical cone data, which is Clarabel's own form.
+"""Clarabel (interior point, Rust) on the conic problem, which is Clarabel's own form.
 
 Reuse (``Settings.reuse``) is opt-in here: Clarabel can update P, q, A and b on a fixed structure, but the
 update keeps the equilibration computed from the first data, so an updated solver's answer depends on
 which data it saw first (by up to 3.4e-6, measured). With the option ``equilibrate_enable = False`` the
-updated solve is bit-identical to a fresh one (tested), and only then is a solver kept and reused.
+updated solve is bit-identical to a fresh one (tested), and only then is a solver kept and reused
+(:data:`REUSE`, through :func:`solvers.cache.borrow`).
 """
 
 from __future__ import annotations
 
 import time
-from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .cache import BoundedCache, borrow, memo
+from .declaration import Backend, OptionNames, ReusePolicy
 from .profiles import native_options
-from .reuse import MAX_NNZ, SolverCache, structure_key
 
 NAME = "clarabel"
-PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
-SETUP_REPORTED = False  # no setup time in its info: setup_s is the measured constructor wall
+OPTIONS = OptionNames(("tol_feas", "tol_gap_abs"), ("tol_gap_rel",), "time_limit", ("max_iter",),
+                      extra_high=(("tol_ktratio", 1e-9),))
+#: Clarabel's update keeps the equilibration it computed from the first data, which moved answers by up
+#: to 3.4e-6 depending on the order of the data (measured); with ``equilibrate_enable = False`` an updated
+#: solver gives the bits of a fresh one (tested). Reuse is therefore opt-in through that option.
+REUSE = ReusePolicy(frozenset({"LP", "SOCP", "QP"}), lambda opts: opts.get("equilibrate_enable", True) is False,
+                    "bit-identical to a fresh solve only with equilibrate_enable = False")
 
 _STATUS = {
     "Solved": "optimal",
@@ -41,8 +47,11 @@ def version() -> str | None:
     return dist_version("clarabel")
 
 
+_SETTINGS: BoundedCache[tuple, object] = BoundedCache("clarabel_settings")
+
+
 def make_settings(settings: Settings):
-    """Clarabel settings for a profile (names from :mod:`solvers.profiles`; options override them).
+    """Clarabel settings for a profile (names from :data:`OPTIONS`; options override them).
 
     Cached per distinct ``Settings`` (Clarabel copies them into each solver), since building the settings
     object costs about as much as a small solve's setup.
@@ -50,14 +59,7 @@ def make_settings(settings: Settings):
     key = settings.cache_key
     if key is None:  # unhashable option values: build afresh
         return _build_settings(settings)
-    if key not in _SETTINGS:
-        if len(_SETTINGS) > 32:
-            _SETTINGS.clear()
-        _SETTINGS[key] = _build_settings(settings)
-    return _SETTINGS[key]
-
-
-_SETTINGS: dict[tuple, object] = {}
+    return _SETTINGS.get_or_build(key, lambda: _build_settings(settings))
 
 
 def _build_settings(settings: Settings):
@@ -65,7 +67,7 @@ def _build_settings(settings: Settings):
 
     s = clarabel.DefaultSettings()
     s.verbose = settings.verbose
-    opts, _ = native_options(NAME, settings)
+    opts, _ = native_options(NAME, OPTIONS, settings)
     for key, value in opts.items():
         if not hasattr(s, key):
             raise ValueError(f"unknown Clarabel setting {key!r}")
@@ -73,73 +75,67 @@ def _build_settings(settings: Settings):
     return s
 
 
-def cones_of(data: ConeData) -> list:
-    return _cones(data.cones)
+def cones_of(problem: ConicProblem) -> list:
+    return _cones(problem.cones)
 
 
-@lru_cache(maxsize=64)
-def _cones(data_cones) -> list:
+@memo("cones")
+def _cones(cones: Cones) -> list:
     import clarabel
 
-    cones = []
-    if data_cones.zero:
-        cones.append(clarabel.ZeroConeT(data_cones.zero))
-    if data_cones.nonneg:
-        cones.append(clarabel.NonnegativeConeT(data_cones.nonneg))
-    cones.extend(clarabel.SecondOrderConeT(k) for k in data_cones.soc)
-    return cones
+    out = []
+    if cones.zero:
+        out.append(clarabel.ZeroConeT(cones.zero))
+    if cones.nonneg:
+        out.append(clarabel.NonnegativeConeT(cones.nonneg))
+    out.extend(clarabel.SecondOrderConeT(k) for k in cones.soc)
+    return out
 
 
-def p_upper(data: ConeData) -> sp.csc_matrix:
-    if data.P is None:
-        return _empty(data.n)
-    return sp.triu(data.P, format="csc")
+def p_upper(problem: ConicProblem) -> sp.csc_matrix:
+    if problem.P is None:
+        return _empty(problem.n)
+    return sp.triu(problem.P, format="csc")
 
 
-@lru_cache(maxsize=16)
+@memo("empty_p")
 def _empty(n: int) -> sp.csc_matrix:
     return sp.csc_matrix((n, n))
 
 
-#: Solvers kept per thread for ``Settings.reuse`` (only with equilibration off; see :func:`solve`).
-CACHE = SolverCache(8)
+#: Solvers kept per thread for ``Settings.reuse`` (only with equilibration off; see :data:`REUSE`).
+CACHE: BoundedCache[tuple, tuple] = BoundedCache("solvers", per_thread=True)
 
 
-def _reusable(settings: Settings) -> bool:
-    # Clarabel's update keeps the equilibration it computed from the first data, which moved answers by
-    # up to 3.4e-6 depending on the order of the data (measured); with ``equilibrate_enable = False`` an
-    # updated solver gives the bits of a fresh one (tested). Reuse is therefore opt-in through that option.
-    return (settings.reuse and settings.options.get("equilibrate_enable", True) is False
-            and settings.cache_key is not None)
-
-
-def solve(data: ConeData, settings: Settings) -> Solution:
+def solve(problem: ConicProblem, settings: Settings) -> Solution:
     import clarabel
 
     t0 = time.perf_counter()
-    P, c, b = p_upper(data), np.asarray(data.c, dtype=float), np.asarray(data.b, dtype=float)
-    reuse = _reusable(settings) and len(data.A.indices) <= MAX_NNZ
-    key = (structure_key(data, data.A, P), settings.cache_key) if reuse else None
-    solver = CACHE.get(key) if reuse else None
-    reused = solver is not None
-    if reused:
-        solver.update(P=P, q=c, A=data.A, b=b) if data.P is not None else solver.update(q=c, A=data.A, b=b)
-    else:
-        solver = clarabel.DefaultSolver(P, c, data.A, b, cones_of(data), make_settings(settings))
-    t1 = time.perf_counter()
-    sol = solver.solve()
-    wall = time.perf_counter() - t0
-    raw = str(sol.status)
-    status = _STATUS.get(raw, "error")
-    info = solver.get_info() if hasattr(solver, "get_info") else None
-    setup = getattr(info, "setup_time", None) if info is not None else None
-    out = Solution(
-        NAME, status, raw, np.array(sol.x), float(sol.obj_val) + data.offset, int(sol.iterations),
-        float(setup) if setup is not None else t1 - t0, float(sol.solve_time), wall,
-        y=np.array(sol.z), s=np.array(sol.s), message="reused solver" if reused else "")
-    if reuse:
-        if status != "optimal" or not solver.is_data_update_allowed():
-            CACHE.drop(key)  # a failed solve is not kept
-        elif not reused:
-            CACHE.keep(key, solver)
+    P, c, b, A = p_upper(problem), problem.c, problem.b, problem.A
+    key = REUSE.key(problem, settings, settings.options, P)
+    with borrow(CACHE, key) as loan:
+        if loan.reused:
+            solver = loan.solver
+            solver.update(P=P, q=c, A=A, b=b) if problem.P is not None else solver.update(q=c, A=A, b=b)
+        else:
+            solver = clarabel.DefaultSolver(P, c, A, b, cones_of(problem), make_settings(settings))
+        t1 = time.perf_counter()
+        sol = solver.solve()
+        wall = time.perf_counter() - t0
+        raw = str(sol.status)
+        status = _STATUS.get(raw, "error")
+        info = solver.get_info() if hasattr(solver, "get_info") else None
+        setup = getattr(info, "setup_time", None) if info is not None else None
+        out = Solution(
+            NAME, status, raw, np.array(sol.x), float(sol.obj_val) + problem.offset, int(sol.iterations),
+            float(setup) if setup is not None else t1 - t0, float(sol.solve_time), wall,
+            y=np.array(sol.z), s=np.array(sol.s), message="reused solver" if loan.reused else "")
+        loan.status = status
+        loan.solver = solver if solver.is_data_update_allowed() else None
     return out
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP"}), version=version, solve=solve, options=OPTIONS,
+    setup_reported=False,  # no setup time in its info: setup_s is the measured constructor wall
+    reuse=REUSE, distribution="clarabel", description="Clarabel interior point (Rust), LP/SOCP/QP")

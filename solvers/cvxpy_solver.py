@@ -20,35 +20,42 @@ Duals are returned in the canonical order and convention (y ∈ K*, ``c + P z + 
 
 from __future__ import annotations
 
-import hashlib
 import os
 import sys
 import threading
 import time
 import warnings
-from collections import OrderedDict
 from dataclasses import dataclass, field
-from functools import cache
 
 import numpy as np
 import scipy.sparse as sp
-from handeye_bench.formulations.cone import ConeData, Cones
+from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, dist_version
-from .profiles import names_for, native_options
+from .cache import BoundedCache, memo
+from .declaration import Backend, OptionNames
+from .profiles import native_options
 
 PREFIX = "cvxpy-"
 #: Distribution that provides each CVXPY solver (for versions); others show CVXPY's version only.
 _DIST = {"CLARABEL": "clarabel", "ECOS": "ecos", "ECOS_BB": "ecos", "SCS": "scs", "OSQP": "osqp",
          "PROXQP": "proxsuite", "HIGHS": "highspy", "SCIPY": "scipy", "MOSEK": "mosek", "GUROBI": "gurobipy",
          "CVXOPT": "cvxopt", "PIQP": "piqp", "DAQP": "daqp", "QOCO": "qoco", "COPT": "coptpy"}
-CACHE_SIZE = 32
-
+#: Option names of CVXPY solvers that have no native backend here (the others use their native
+#: backend's declared names: CVXPY forwards options to the solver under the same names).
+OPTIONS: dict[str, OptionNames] = {
+    "OSQP": OptionNames(("eps_abs",), ("eps_rel",), "time_limit", ("max_iter",), extra_high=(("polishing", True),)),
+    # HiGHS: its QP solver regularises the Hessian by 1e-7 by default, which alone left dual residuals of
+    # 1e-7 on the L2 problems (measured); ``high`` turns the regularisation off.
+    "HIGHS": OptionNames(("primal_feasibility_tolerance", "dual_feasibility_tolerance"), (), "time_limit",
+                         ("simplex_iteration_limit", "ipm_iteration_limit", "qp_iteration_limit"),
+                         extra_high=(("qp_regularization_value", 0.0),), quiet=(("output_flag", False),)),
+}
 
 _dist = dist_version
 
 
-@cache
+@memo("backends")
 def installed() -> tuple[str, ...]:
     """CVXPY's installed solvers (imports CVXPY; empty when CVXPY is missing)."""
     try:
@@ -58,7 +65,7 @@ def installed() -> tuple[str, ...]:
     return tuple(cvxpy.installed_solvers())
 
 
-@cache
+@memo("backends")
 def classes_for(solver: str) -> frozenset[str]:
     """Problem classes CVXPY sends to ``solver``: zero + nonneg cones ⇒ LP; SOC ⇒ SOCP; a quadratic
     objective (conic interface that takes P, or a QP interface) ⇒ QP. A QP is *not* offered to an SOC
@@ -103,16 +110,12 @@ class _Model:
     lock: threading.Lock = field(default_factory=threading.Lock)
 
 
-_MODELS: OrderedDict[tuple, _Model] = OrderedDict()
-_MODELS_LOCK = threading.Lock()
+_MODELS: BoundedCache[tuple, _Model] = BoundedCache("models")
 
 
-def _pattern_key(data: ConeData, solver: str) -> tuple:
-    """Shape key: solver, sizes, cones, and a digest of A's (and P's) sparsity pattern."""
-    h = hashlib.blake2b(digest_size=16)
-    for arr in (data.A.indptr, data.A.indices):
-        h.update(np.ascontiguousarray(arr, dtype=np.int64).tobytes())
-    return (solver, data.n, data.m, data.cones, data.P is not None, h.hexdigest())
+def _pattern_key(data: ConicProblem, solver: str) -> tuple:
+    """Shape key: solver, sizes, cones, A's structure token (derived from A) and whether P is present."""
+    return (solver, data.n, data.m, data.cones, data.P is not None, data.structure)
 
 
 def _soc_runs(cones: Cones) -> list[tuple[int, int, int]]:
@@ -128,7 +131,7 @@ def _soc_runs(cones: Cones) -> list[tuple[int, int, int]]:
     return runs
 
 
-def _build(data: ConeData) -> _Model:
+def _build(data: ConicProblem) -> _Model:
     import cvxpy as cp
 
     t0 = time.perf_counter()
@@ -170,19 +173,14 @@ def _build(data: ConeData) -> _Model:
     return _Model(problem, z, A, b, c, F, zero, nonneg, socs, time.perf_counter() - t0)
 
 
-def _model(data: ConeData, solver: str) -> tuple[_Model, bool]:
+def _model(data: ConicProblem, solver: str) -> tuple[_Model, bool]:
     """The cached model of this shape (built on a miss); True when it was just built."""
     key = _pattern_key(data, solver)
-    with _MODELS_LOCK:
-        model = _MODELS.get(key)
-        if model is not None:
-            _MODELS.move_to_end(key)
-            return model, False
+    model = _MODELS.get(key)
+    if model is not None:
+        return model, False
     model = _build(data)
-    with _MODELS_LOCK:
-        _MODELS[key] = model
-        while len(_MODELS) > CACHE_SIZE:
-            _MODELS.popitem(last=False)
+    _MODELS.put(key, model)
     return model, True
 
 
@@ -192,8 +190,7 @@ def cache_info() -> dict[str, int]:
 
 
 def clear_cache() -> None:
-    with _MODELS_LOCK:
-        _MODELS.clear()
+    _MODELS.clear()
 
 
 def _factor(P: sp.spmatrix) -> np.ndarray:
@@ -202,7 +199,7 @@ def _factor(P: sp.spmatrix) -> np.ndarray:
     return np.sqrt(np.clip(lam, 0.0, None))[:, None] * V.T
 
 
-def _assign(model: _Model, data: ConeData) -> None:
+def _assign(model: _Model, data: ConicProblem) -> None:
     model.c.value = np.asarray(data.c, dtype=float)
     if model.F is not None:
         model.F.value = _factor(data.P)
@@ -213,7 +210,7 @@ def _assign(model: _Model, data: ConeData) -> None:
         model.b.value = np.asarray(data.b, dtype=float)
 
 
-def _duals(model: _Model, data: ConeData) -> np.ndarray | None:
+def _duals(model: _Model, data: ConicProblem) -> np.ndarray | None:
     y = np.zeros(data.m)
     k0, k1 = data.cones.zero, data.cones.zero + data.cones.nonneg
     try:
@@ -257,18 +254,12 @@ def _status(raw: str, settings: Settings, wall: float, iters: int | None, cap: i
 
 
 @dataclass(frozen=True)
-class CvxpyBackend:
-    """One CVXPY solver as a backend with the interface of :mod:`solvers.base`."""
+class _Route:
+    """The solve of one CVXPY solver (``solver``: CVXPY's name, e.g. "CLARABEL") as a backend."""
 
-    solver: str  # CVXPY's solver name, e.g. "CLARABEL"
-
-    @property
-    def NAME(self) -> str:  # noqa: N802 — same attribute name as the backend modules
-        return PREFIX + self.solver.lower()
-
-    @property
-    def PROBLEM_CLASSES(self) -> frozenset[str]:  # noqa: N802
-        return classes_for(self.solver)
+    solver: str
+    name: str
+    options: OptionNames
 
     def version(self) -> str | None:
         cvx = _dist("cvxpy") or _dist("cvxpy-base")
@@ -277,10 +268,10 @@ class CvxpyBackend:
         inner = _dist(_DIST[self.solver]) if self.solver in _DIST else None
         return f"cvxpy {cvx}, {self.solver.lower()} {inner}" if inner else f"cvxpy {cvx}"
 
-    def solve(self, data: ConeData, settings: Settings) -> Solution:
+    def solve(self, data: ConicProblem, settings: Settings) -> Solution:
         t0 = time.perf_counter()
         model, fresh = _model(data, self.solver)
-        opts, notes = native_options(self.solver, settings)
+        opts, notes = native_options(self.solver, self.options, settings)
         if not settings.verbose:
             _silence_banner(self.solver)
         with model.lock, warnings.catch_warnings():
@@ -302,15 +293,17 @@ class CvxpyBackend:
         objective = float(value) + data.offset if value is not None and np.isfinite(value) else float("nan")
         notes.append("compiled" if fresh else "cached")
         iters = None if stats.num_iters is None else int(stats.num_iters)
-        caps = [opts[k] for k in names_for(self.NAME).max_iter if k in opts]
+        caps = [opts[k] for k in self.options.max_iter if k in opts]
         cap = int(caps[0]) if caps else None
-        return Solution(self.NAME, _status(raw, settings, wall, iters, cap), raw, z, objective, iters,
+        return Solution(self.name, _status(raw, settings, wall, iters, cap), raw, z, objective, iters,
                         stats.setup_time,
                         stats.solve_time, wall, y=y, s=None if z is None else data.b - data.A @ z,
                         message="; ".join(notes), compile_s=compile_s)
 
 
-@cache
+
+
+@memo("backends")
 def _silence_banner(solver: str) -> None:
     """HiGHS prints a banner to the C-level stdout on the first ``Highs()`` of a process, whatever its
     options, which would corrupt ``--json`` output. Construct that first instance once with fd 1 sent to
@@ -330,6 +323,17 @@ def _silence_banner(solver: str) -> None:
         os.close(saved)
 
 
-@cache
-def backend_for(solver: str) -> CvxpyBackend:
-    return CvxpyBackend(solver.upper())
+def distribution_of(solver: str) -> str | None:
+    """The package that provides CVXPY solver ``solver`` (None when not listed)."""
+    return _DIST.get(solver.upper())
+
+
+def route(solver: str, options: OptionNames | None = None) -> Backend:
+    """The declaration of CVXPY solver ``solver`` as backend ``cvxpy-<solver>``: the problem classes CVXPY
+    sends it (finding them imports CVXPY), ``options`` (the native backend's names; default: :data:`OPTIONS`
+    or none)."""
+    solver = solver.upper()
+    r = _Route(solver, PREFIX + solver.lower(), options or OPTIONS.get(solver, OptionNames()))
+    return Backend(name=r.name, problem_classes=classes_for(solver), version=r.version, solve=r.solve,
+                   options=r.options, native=False, certifies_infeasibility=False,
+                   description=f"{solver} through CVXPY (DPP, compiled once per shape)")

@@ -1,26 +1,37 @@
-"""ECOS (interior point, C) on the canonical cone data: ``min cᵀx  s.t.  A x = b,  G x + s = h,  s ∈ K``.
+"""ECOS (interior point, C) on the conic problem: ``min cᵀx  s.t.  A x = b,  G x + s = h,  s ∈ K``.
 
 The zero-cone rows become ECOS's equalities ``A x = b``; the nonnegative and SOC rows, already in ECOS's
 order (``l`` then ``q``), become ``G x + s = h``. ECOS's duals (y for the equalities, z for the cone rows)
 satisfy ``c + Aᵀy + Gᵀz = 0`` with z ∈ K, i.e. the canonical convention, so ``y = [y_eq; z]`` in canonical
 row order. ECOS takes no quadratic objective (LP/SOCP only) and has no time limit.
+
+Fast path: ``ecos.solve`` only checks its scipy inputs and unpacks them into the extension's
+``_ecos.csolve``; on the ECOS versions this was validated on (:data:`FAST_PATH`, bit-identical, tested)
+the split arrays go to ``csolve`` directly, which skips four scipy constructions per solve (~0.1 ms at
+N = 10). Other versions call ``ecos.solve``.
 """
 
 from __future__ import annotations
 
 import time
-from functools import lru_cache
 
 import numpy as np
-from handeye_bench.formulations.cone import ConeData, Cones
+import scipy.sparse as sp
+from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .cache import memo
+from .declaration import Backend, OptionNames
+from .internals import validated
 from .profiles import native_options
 from .row_split import split_arrays
 
 NAME = "ecos"
-PROBLEM_CLASSES = frozenset({"LP", "SOCP"})
-SETUP_REPORTED = True  # setup_s is ECOS info["timing"]["tsetup"]
+#: ECOS: feastol is a (scaled) residual bound, abstol/reltol the gap bounds; no time limit; reltol = 0 is
+#: sent as 1e-14 (negligible against abs = 1e-9).
+OPTIONS = OptionNames(("feastol", "abstol"), ("reltol",), None, ("max_iters",), min_rel=1e-14)
+#: ECOS versions whose ``_ecos.csolve`` the fast path was validated on (and the pin in pyproject.toml).
+FAST_RANGE = ("2.0.14", "2.1")
 
 # ECOS exit flags (ecos.h): 0 optimal, 1 primal infeasible, 2 dual infeasible, +10 "close to" those,
 # -1 max iterations, -2 numerical problems, -3 outside cone, -4 interrupted, -7 fatal.
@@ -32,31 +43,40 @@ def version() -> str | None:
     return dist_version("ecos")
 
 
-@lru_cache(maxsize=64)
+def fast_path() -> bool:
+    """Whether this ECOS is one the private ``_ecos.csolve`` call was validated on."""
+    return validated("ecos", *FAST_RANGE)
+
+
+@memo("dims")
 def dims_of(cones: Cones) -> dict[str, object]:
     """ECOS's cone dictionary (cached per cone structure)."""
     return {"l": int(cones.nonneg), "q": [int(k) for k in cones.soc], "e": 0}
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
-    # ``ecos.solve`` only checks its scipy inputs and unpacks them into ``_ecos.csolve``; calling the
-    # extension with the split arrays directly skips four scipy constructions per solve (~0.1 ms at N = 10).
-    import _ecos  # the extension module that ecos.solve wraps
-
+def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -> Solution:
+    """``fast`` None: the private fast path where :func:`fast_path` says so; True/False force one path."""
     t0 = time.perf_counter()
-    k = data.cones.zero
-    A = data.A if data.A.has_sorted_indices else data.A.sorted_indices()
-    (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(A, k, np.int64, data.structure)
-    b = np.asarray(data.b, dtype=float)
-    opts, notes = native_options(NAME, settings)
+    k = problem.cones.zero
+    (Ad, Ai, Ap), (Gd, Gi, Gp) = split_arrays(problem, k, np.int64)
+    b, c = problem.b, problem.c
+    opts, notes = native_options(NAME, OPTIONS, settings)
     opts.setdefault("verbose", settings.verbose)
-    m, n = A.shape[0] - k, A.shape[1]
-    c = np.asarray(data.c, dtype=float)
-    dims = dims_of(data.cones)
-    if k:
-        res = _ecos.csolve((m, n, k), c, Gd, Gi, Gp, b[k:], dims, Ad, Ai, Ap, b[:k], **opts)
+    m, n = problem.m - k, problem.n
+    dims = dims_of(problem.cones)
+    if fast_path() if fast is None else fast:
+        import _ecos  # the extension module that ecos.solve wraps
+
+        if k:
+            res = _ecos.csolve((m, n, k), c, Gd, Gi, Gp, b[k:], dims, Ad, Ai, Ap, b[:k], **opts)
+        else:
+            res = _ecos.csolve((m, n, 0), c, Gd, Gi, Gp, b[k:], dims, **opts)
     else:
-        res = _ecos.csolve((m, n, 0), c, Gd, Gi, Gp, b[k:], dims, **opts)
+        import ecos
+
+        G = sp.csc_matrix((Gd, Gi, Gp), shape=(m, n))
+        A = sp.csc_matrix((Ad, Ai, Ap), shape=(k, n)) if k else None
+        res = ecos.solve(c, G, b[k:], dims, A, b[:k] if k else None, **opts)
     wall = time.perf_counter() - t0
     info = res["info"]
     flag = int(info["exitFlag"])
@@ -64,5 +84,11 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     y = np.concatenate([np.asarray(res["y"], dtype=float).reshape(-1)[:k], np.asarray(res["z"], dtype=float)])
     s = np.concatenate([np.zeros(k), np.asarray(res["s"], dtype=float)])
     return Solution(NAME, _STATUS.get(flag, "error"), f"{flag}: {info.get('infostring', '')}",
-                    np.asarray(res["x"], dtype=float), float(info["pcost"]) + data.offset, int(info["iter"]),
+                    np.asarray(res["x"], dtype=float), float(info["pcost"]) + problem.offset, int(info["iter"]),
                     timing.get("tsetup"), timing.get("tsolve"), wall, y=y, s=s, message="; ".join(notes))
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"LP", "SOCP"}), version=version, solve=solve, options=OPTIONS,
+    setup_reported=True,  # setup_s is ECOS info["timing"]["tsetup"]
+    distribution="ecos", description="ECOS interior point (C), LP/SOCP")

@@ -20,13 +20,14 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .declaration import Backend, OptionNames
 from .profiles import native_options
 
 NAME = "proxsuite"
-PROBLEM_CLASSES = frozenset({"QP"})
+OPTIONS = OptionNames(("eps_abs",), ("eps_rel",), None, ("max_iter",))
 DENSE_MAX_N = 0
 
 _STATUS = {"PROXQP_SOLVED": "optimal", "PROXQP_MAX_ITER_REACHED": "max_iter",
@@ -38,7 +39,7 @@ def version() -> str | None:
     return dist_version("proxsuite")
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
+def solve(data: ConicProblem, settings: Settings) -> Solution:
     from proxsuite import proxqp
 
     t0 = time.perf_counter()
@@ -53,9 +54,10 @@ def solve(data: ConeData, settings: Settings) -> Solution:
         H, Aeq, C = P.toarray(), A[:k0].toarray(), A[k0:k1].toarray()
         qp = proxqp.dense.QP(n, k0, k1 - k0)
     else:
-        H, Aeq, C = sp.csc_matrix(P), sp.csc_matrix(A[:k0]), sp.csc_matrix(A[k0:k1])
+        # copies: ProxQP's binding takes only writable CSC arrays, and the problem's are read-only
+        H, Aeq, C = P.copy(), sp.csc_matrix(A[:k0]), sp.csc_matrix(A[k0:k1])
         qp = proxqp.sparse.QP(n, k0, k1 - k0)
-    opts, notes = native_options(NAME, settings)
+    opts, notes = native_options(NAME, OPTIONS, settings)
     qp.settings.verbose = settings.verbose
     qp.settings.compute_timings = True
     if settings.tolerance is not None:
@@ -81,3 +83,8 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     return Solution(NAME, _STATUS.get(raw, "error"), raw, x, obj + data.offset, int(info.iter),
                     float(info.setup_time) * 1e-6, float(info.solve_time) * 1e-6, wall, y=y,
                     s=b - data.A @ x, message="; ".join(notes))
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"QP"}), version=version, solve=solve, options=OPTIONS,
+    distribution="proxsuite", description="ProxSuite ProxQP (proximal augmented Lagrangian, C++), QP")

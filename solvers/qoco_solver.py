@@ -8,8 +8,10 @@ no time limit and no infeasibility certificate (a problem without solution ends 
 with a numerical error, both failure records).
 
 The Python package's ``QOCO.setup`` converts every matrix with ``astype`` and rebuilds the upper triangle
-of P (about 0.1 ms at N = 10, a third of the solve); this module hands QOCO's extension the CSC arrays
-directly, with the row split's index structure cached per shape (:mod:`solvers.row_split`).
+of P (about 0.1 ms at N = 10, a third of the solve); on the QOCO versions this was validated on
+(:data:`FAST_RANGE`, bit-identical to the public API, tested) this module hands QOCO's extension (``ext``)
+the CSC arrays directly, with the row split's index structure cached per shape (:mod:`solvers.row_split`);
+other versions go through ``qoco.QOCO.setup`` / ``solve``.
 
 Reuse (``Settings.reuse``, on by default, LP and SOCP): QOCO can take new matrix values and vectors on a
 fixed structure (``update_matrix_data`` / ``update_vector_data``). With its default ``ruiz_iters = 0`` it
@@ -18,30 +20,39 @@ solver object updated to new data returns the same bits (answer, duals, iteratio
 (tested over random orders in ``tests/test_backends.py``). No solver is reused with Ruiz equilibration
 on (option ``ruiz_iters > 0``: the first data's scaling would persist and the answers move), nor for
 problems with a P (the L2 QPs: an updated solver's iteration count could differ from a fresh one's, same
-answer, different record). Each thread keeps its last 8 solvers (:data:`CACHE`, see
-:mod:`solvers.reuse`), keyed by sparsity structure, dimensions and options; a failed solve drops its
-solver, and problems above :data:`solvers.reuse.MAX_NNZ` non-zeros are not kept. A reused solve runs no
-setup, so it reports ``setup_s = 0``.
+answer, different record). Each thread keeps its last few solvers (:data:`CACHE`, size in
+:mod:`solvers.cache`), keyed by sparsity structure, dimensions and options, through
+:func:`solvers.cache.borrow`: a failed solve or an exception drops its solver, and problems above
+:data:`solvers.declaration.MAX_NNZ` non-zeros are not kept. A reused solve runs no setup, so it reports
+``setup_s = 0``.
 """
 
 from __future__ import annotations
 
 import time
-from functools import cache
 from types import SimpleNamespace
 
 import numpy as np
 import scipy.sparse as sp
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .cache import BoundedCache, borrow, memo
+from .declaration import Backend, OptionNames, ReusePolicy
+from .internals import validated
 from .profiles import native_options
-from .reuse import MAX_NNZ, SolverCache, structure_key
 from .row_split import split_plan
 
 NAME = "qoco"
-PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
-SETUP_REPORTED = True  # setup_s is QOCO solution.setup_time_sec
+#: QOCO: abstol/reltol bound the residuals and the gap (its defaults 1e-7); no time limit.
+OPTIONS = OptionNames(("abstol",), ("reltol",), None, ("max_iters",))
+#: Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
+#: answer (by up to 4e-5 in x, measured); QPs are not reused: an updated QOCO solver reported 1 iteration
+#: where a fresh one reported 0 on 42 of 96 L2 problems at ``high`` (same x and duals, another record).
+REUSE = ReusePolicy(frozenset({"LP", "SOCP"}), lambda opts: not opts.get("ruiz_iters"),
+                    "bit-identical to a fresh solve on LPs and SOCPs without Ruiz equilibration")
+#: QOCO versions whose extension (``QOCO().ext``) the fast path was validated on (the pin in pyproject).
+FAST_RANGE = ("0.3.2", "0.4")
 
 # QOCO's exit codes (qoco_status in the C sources, listed by the Python interface's ``solvecodes``).
 _STATUS = {"QOCO_SOLVED": "optimal", "QOCO_SOLVED_INACCURATE": "inaccurate", "QOCO_MAX_ITER": "max_iter",
@@ -52,7 +63,12 @@ def version() -> str | None:
     return dist_version("qoco")
 
 
-@cache
+def fast_path() -> bool:
+    """Whether this QOCO is one the direct extension calls were validated on."""
+    return validated("qoco", *FAST_RANGE)
+
+
+@memo("backends")
 def _ext():
     """QOCO's compiled extension (the builtin linear algebra) and its exit-code names."""
     import qoco
@@ -66,7 +82,7 @@ def _csc(ext, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: 
 
 
 #: Solvers kept per thread for reuse (one per sparsity structure × options).
-CACHE = SolverCache(8)
+CACHE: BoundedCache[tuple, tuple] = BoundedCache("solvers", per_thread=True)
 
 
 def clear_cache() -> None:
@@ -85,65 +101,95 @@ def _settings(ext, opts: dict[str, object], verbose: bool):
     return st
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
+class _Public:
+    """The public ``qoco.QOCO`` object behind the two calls the fast path makes on the extension's solver
+    (``solve``, ``solution``, updates), for QOCO versions the fast path was not validated on."""
+
+    def __init__(self, n, m, k, Pu, c, Am, b, Gm, h, nonneg, q, opts, verbose) -> None:
+        import qoco
+
+        ext = _ext()[0]
+        _settings(ext, opts, verbose)  # refuse unknown options: the public setup would ignore them
+        self.q = qoco.QOCO()
+        self.q.setup(n, m, k, Pu, c, Am, b, Gm, h, nonneg, len(q), q, **{"verbose": bool(verbose), **opts})
+        self.solution = None
+
+    def solve(self) -> None:
+        res = self.q.solve()  # the status comes back as its name: map it to the extension's code
+        self.solution = SimpleNamespace(**{**vars(res), "status": self.q.solvecodes.index(res.status)})
+
+    def update_matrix_data(self, P, A, G) -> None:
+        self.q.update_matrix_data(P, A, G)
+
+    def update_vector_data(self, c, b, h) -> None:
+        self.q.update_vector_data(c, b, h)
+
+
+def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -> Solution:
+    """``fast`` None: the extension fast path where :func:`fast_path` says so; True/False force one path."""
     ext, codes = _ext()
     t0 = time.perf_counter()
-    k = data.cones.zero
-    A = data.A if data.A.has_sorted_indices else data.A.sorted_indices()
+    fast = fast_path() if fast is None else fast
+    k = problem.cones.zero
+    A = problem.A
     m, n = A.shape[0] - k, A.shape[1]
-    c = np.ascontiguousarray(data.c, dtype=float)
-    b = np.ascontiguousarray(data.b, dtype=float)
-    opts, notes = native_options(NAME, settings)
-    Pu = sp.triu(data.P, format="csc") if data.P is not None else None
-    # Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
-    # answer (by up to 4e-5 in x, measured): no reuse then.
-    skey = settings.cache_key
-    # QPs are not reused: an updated QOCO solver reported 1 iteration where a fresh one reported 0 on 42
-    # of 96 L2 problems at ``high`` (same x and duals, but a different record), measured.
-    reuse = (settings.reuse and skey is not None and not opts.get("ruiz_iters") and data.P is None
-             and len(A.indices) <= MAX_NNZ)
-    key = (structure_key(data, A, Pu), skey) if reuse else None
-    entry = CACHE.get(key) if reuse else None
-    reused = entry is not None
+    c, b = problem.c, problem.b
+    opts, notes = native_options(NAME, OPTIONS, settings)
+    Pu = sp.triu(problem.P, format="csc") if problem.P is not None else None
+    key = REUSE.key(problem, settings, opts, Pu)
+    if key is not None:
+        key = (*key, fast)
     vectors = c.tobytes() + b.tobytes()
-    if reused:  # the hot path: the kept solver takes the new values
-        solver, (order, n_top) = entry[0], entry[1]
-        vals = A.data.take(order)
-        solver.update_matrix_data(None if Pu is None else Pu.data.astype(float), vals[:n_top] if k else None,
-                                  vals[n_top:] if m else None)
-        if vectors != entry[2]:  # c and b are often the same from one problem to the next (L∞: always)
-            solver.update_vector_data(c, b[:k].copy() if k else None, b[k:].copy() if m else None)
-    else:
-        plan, (Ap, Ai), (Gp, Gi) = split_plan(A, k, np.int32, data.structure)
-        vals = A.data.take(plan[0])
-        st = _settings(ext, opts, settings.verbose)
-        if Pu is not None:
-            P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
+    with borrow(CACHE, key) as loan:
+        if loan.reused:  # the hot path: the kept solver takes the new values
+            solver, ((order, n_top), last) = loan.solver, loan.keep_state
+            vals = A.data.take(order)
+            solver.update_matrix_data(None if Pu is None else Pu.data.astype(float), vals[:n_top] if k else None,
+                                      vals[n_top:] if m else None)
+            if vectors != last:  # c and b are often the same from one problem to the next (L∞: always)
+                solver.update_vector_data(c.copy(), b[:k].copy() if k else None, b[k:].copy() if m else None)
         else:
-            P = ext.CSC(None)
-        Am = _csc(ext, vals[:plan[1]], Ai, Ap, (k, n)) if k else ext.CSC(None)
-        Gm = _csc(ext, vals[plan[1]:], Gi, Gp, (m, n)) if m else ext.CSC(None)
-        q = np.asarray(data.cones.soc, dtype=np.int32)
-        solver = ext.QOCOSolver(n, m, k, P, c, Am, b[:k].copy(), Gm, b[k:].copy(), int(data.cones.nonneg), len(q),
-                                q, st)
-        entry = [solver, plan, vectors]
-    solver.solve()
-    wall = time.perf_counter() - t0
-    res = solver.solution
-    # copy out before the solver is reused or freed: the solution's arrays view memory the solver owns
-    x = np.array(res.x, dtype=float)
-    y = np.concatenate((res.y[:k], res.z)).astype(float, copy=False)
-    s = np.concatenate((np.zeros(k), res.s))
-    code = int(res.status)
-    raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
-    status = _STATUS.get(raw, "error")
-    if reuse:
-        if status != "optimal":
-            CACHE.drop(key)  # a failed solve is not kept
-        elif reused:
-            entry[2] = vectors
-        else:
-            CACHE.keep(key, entry)
-    return Solution(NAME, status, raw, x, float(res.obj) + data.offset, int(res.iters),
-                    0.0 if reused else float(res.setup_time_sec), float(res.solve_time_sec), wall, y=y, s=s,
-                    message="; ".join(notes + (["reused solver"] if reused else [])))
+            plan, (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
+            vals = A.data.take(plan[0])
+            q = np.asarray(problem.cones.soc, dtype=np.int32)
+            if fast:
+                st = _settings(ext, opts, settings.verbose)
+                if Pu is not None:
+                    P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32),
+                             (n, n))
+                else:
+                    P = ext.CSC(None)
+                Am = _csc(ext, vals[:plan[1]], Ai, Ap, (k, n)) if k else ext.CSC(None)
+                Gm = _csc(ext, vals[plan[1]:], Gi, Gp, (m, n)) if m else ext.CSC(None)
+                solver = ext.QOCOSolver(n, m, k, P, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
+                                        int(problem.cones.nonneg), len(q), q, st)
+            else:
+                Am = sp.csc_matrix((vals[:plan[1]], Ai, Ap), shape=(k, n)) if k else None
+                Gm = sp.csc_matrix((vals[plan[1]:], Gi, Gp), shape=(m, n)) if m else None
+                solver = _Public(n, m, k, Pu, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
+                                 int(problem.cones.nonneg), q, opts, settings.verbose)
+            loan.solver = solver
+        loan.keep_state = (plan if not loan.reused else loan.keep_state[0], vectors)
+        solver.solve()
+        wall = time.perf_counter() - t0
+        res = solver.solution
+        # copy out before the solver is reused or freed: the solution's arrays view memory the solver owns
+        x = np.array(res.x, dtype=float)
+        y = np.concatenate((res.y[:k], res.z)).astype(float, copy=False)
+        s = np.concatenate((np.zeros(k), res.s))
+        code = int(res.status)
+        raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
+        status = _STATUS.get(raw, "error")
+        loan.status = status
+        out = Solution(NAME, status, raw, x, float(res.obj) + problem.offset, int(res.iters),
+                       0.0 if loan.reused else float(res.setup_time_sec), float(res.solve_time_sec), wall,
+                       y=y, s=s, message="; ".join(notes + (["reused solver"] if loan.reused else [])))
+    return out
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP"}), version=version, solve=solve, options=OPTIONS,
+    setup_reported=True,  # setup_s is QOCO solution.setup_time_sec
+    reuse=REUSE,
+    certifies_infeasibility=False,  # a problem without solution ends at the iteration cap or an error
+    distribution="qoco", description="QOCO interior point for SOCPs with a quadratic objective (C), LP/SOCP/QP")

@@ -7,7 +7,7 @@ takes QPs too. SCS reports setup/solve times in milliseconds; they are converted
 
 Accuracy: SCS is a first-order (ADMM) method. Its ``eps_abs``/``eps_rel`` bound the residuals of the
 unscaled problem, so the ``high`` profile (1e-9, 0) is a real target, but reaching it may take many
-iterations; the profile therefore raises ``max_iters`` to 2e5 (see :mod:`solvers.profiles`).
+iterations.
 
 Reuse: SCS can update only b and c of a solved workspace (``SCS.update``); every problem here carries its
 data in A, so ``Settings.reuse`` does not apply and each solve sets SCS up afresh.
@@ -16,18 +16,21 @@ data in A, so ``Settings.reuse`` does not apply and each solve sets SCS up afres
 from __future__ import annotations
 
 import time
-from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
-from handeye_bench.formulations.cone import ConeData, Cones
+from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .cache import memo
+from .declaration import Backend, OptionNames
 from .profiles import native_options
 
 NAME = "scs"
-PROBLEM_CLASSES = frozenset({"LP", "SOCP", "QP"})
-SETUP_REPORTED = True  # setup_s is SCS info["setup_time"]
+#: SCS: eps_abs/eps_rel bound primal, dual residuals and gap (on the unscaled data); its default iteration
+#: cap (1e5) is kept. The infeasibility tolerance is tightened with the others at ``high``.
+OPTIONS = OptionNames(("eps_abs",), ("eps_rel",), "time_limit_secs", ("max_iters",),
+                      extra_high=(("eps_infeas", 1e-12),))
 
 # SCS status_val (glbopts.h): 1 solved, 2 solved/inaccurate, -1 unbounded, -2 infeasible, -6/-7 their
 # inaccurate forms, -3 indeterminate, -4 failure, -5 interrupted, 0 unfinished.
@@ -39,19 +42,19 @@ def version() -> str | None:
     return dist_version("scs")
 
 
-@lru_cache(maxsize=64)
+@memo("dims")
 def cone_of(cones: Cones) -> dict[str, object]:
     """SCS's cone dictionary (cached per cone structure)."""
     return {"z": int(cones.zero), "l": int(cones.nonneg), "q": [int(k) for k in cones.soc]}
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
+def solve(data: ConicProblem, settings: Settings) -> Solution:
     import scs
 
     t0 = time.perf_counter()
-    opts, notes = native_options(NAME, settings)
+    opts, notes = native_options(NAME, OPTIONS, settings)
     opts.setdefault("verbose", settings.verbose)
-    problem = {"A": data.A, "b": np.asarray(data.b, dtype=float), "c": np.asarray(data.c, dtype=float)}
+    problem = {"A": data.A, "b": data.b, "c": data.c}
     cones = data.cones
     pad = data.m == 0
     if pad:  # SCS needs m ≥ 1: an unconstrained QP (l2-kron) gets one trivial zero-cone row 0ᵀz = 0
@@ -79,3 +82,10 @@ def solve(data: ConeData, settings: Settings) -> Solution:
                     wall, y=np.asarray(sol["y"], dtype=float)[int(pad):],
                     s=np.asarray(sol["s"], dtype=float)[int(pad):],
                     message="; ".join(notes))
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP"}), version=version, solve=solve, options=OPTIONS,
+    setup_reported=True,  # setup_s is SCS info["setup_time"]
+    max_monolithic=1000,  # first order, slowest monolithic growth in N: the scaling rows stay ≤ ~5 s
+    distribution="scs", description="SCS splitting conic solver (first order, C), LP/SOCP/QP")

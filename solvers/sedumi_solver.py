@@ -17,16 +17,18 @@ the profile's absolute tolerance. ``sedumi()`` returns no timing, so ``solve_s``
 from __future__ import annotations
 
 import time
-from functools import lru_cache
 
 import numpy as np
-from handeye_bench.formulations.cone import ConeData, Cones
+from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .cache import memo
+from .declaration import Backend, OptionNames
 from .profiles import native_options
 
 NAME = "sedumi"
-PROBLEM_CLASSES = frozenset({"LP", "SOCP"})
+#: SeDuMi: ``eps`` is its one accuracy target (relative, on its own scaled measure); no time limit.
+OPTIONS = OptionNames(("eps",), (), None, ("maxiter",))
 
 
 def version() -> str | None:
@@ -40,7 +42,7 @@ def version() -> str | None:
     return v
 
 
-@lru_cache(maxsize=64)
+@memo("dims")
 def k_of(cones: Cones) -> dict[str, object]:
     """SeDuMi's K structure (cached per cone structure)."""
     return {"f": int(cones.zero), "l": int(cones.nonneg), "q": [int(k) for k in cones.soc]}
@@ -57,11 +59,11 @@ def _status(info: dict, max_iter: int) -> str:
     return "inaccurate" if int(info.get("numerr", 0)) == 1 else "optimal"
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
+def solve(data: ConicProblem, settings: Settings) -> Solution:
     from sedumipy import sedumi
 
     t0 = time.perf_counter()
-    pars, notes = native_options(NAME, settings)
+    pars, notes = native_options(NAME, OPTIONS, settings)
     pars.setdefault("fid", 1 if settings.verbose else 0)
     max_iter = int(pars.get("maxiter", 150))  # 150 = SeDuMi's default (checkpars)
     c = np.asarray(data.c, dtype=float)
@@ -78,3 +80,9 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     return Solution(NAME, status, raw, z, float(c @ z) + data.offset, int(info.get("iter", 0)), None,
                     t2 - t1, t2 - t0, y=dual, s=np.asarray(data.b, dtype=float) - data.A @ z,
                     message="; ".join(notes))
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"LP", "SOCP"}), version=version, solve=solve, options=OPTIONS,
+    cost="heavy",  # the Python port: ~100× a native interior point per solve
+    distribution="sedumipy", description="SeDuMi (the paper's solver) through sedumipy, LP/SOCP")

@@ -25,12 +25,12 @@ False so callers can tell the two apart.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
-from handeye_bench.formulations.cone import ConeData, Cones
+from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, Tolerance
+from .cache import memo
 
 #: Residuals may exceed the profile tolerance by this factor (solvers scale their own stopping rules).
 SLACK = 10.0
@@ -65,7 +65,7 @@ class Check:
                 "tol_abs": self.tolerance.abs, "tol_rel": self.tolerance.rel}
 
 
-@lru_cache(maxsize=64)
+@memo("soc_runs")
 def _soc_runs(cones: Cones) -> tuple[tuple[int, int, int], ...]:
     """Runs of consecutive equal-sized SOCs as (first row within the SOC part, size k, count), cached per
     cone structure: each run is one contiguous (count, k) block, so no index arrays are needed."""
@@ -115,7 +115,7 @@ def _norm_inf(v: np.ndarray) -> float:
     return float(np.abs(v).max(initial=0.0))  # method form: less call overhead than np.max on small arrays
 
 
-def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: Settings) -> Check:
+def check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | None, settings: Settings) -> Check:
     """Recompute residuals of (z, y) on ``data`` and judge them against ``settings.check_tolerance``."""
     tol = settings.check_tolerance
     nan = float("nan")
@@ -151,6 +151,6 @@ def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: 
     return Check(r_p, sig_p, r_d, r_k, sig_d, gap, sig_g, p_obj + data.offset, tol, not reason, True, reason)
 
 
-def verify(data: ConeData, sol: Solution, settings: Settings) -> Check:
+def verify(data: ConicProblem, sol: Solution, settings: Settings) -> Check:
     """The :class:`Check` of a backend's :class:`Solution`."""
     return check(data, sol.z, sol.y, settings)

@@ -150,7 +150,7 @@ def test_linf_socp_layout_matches_dense_definition(motions):
 
     for form in ("kron", "dq", "screw"):
         blocks = FORMULATIONS[form](motions.subset(np.arange(7)))
-        data = linf_socp(blocks)
+        data = linf_socp(blocks).conic
         N, r, n = blocks.C.shape
         top = np.vstack([blocks.eq.D, -blocks.ineq.D])
         dense = np.zeros((len(top) + N * (r + 1), n + 1))

@@ -13,9 +13,10 @@ from functools import cache
 import numpy as np
 import pytest
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
+from handeye_bench.formulations import FORMULATIONS, Cones, ConicProblem, HandEyeProblem, l2_qp, linf_socp
 from handeye_bench.formulations.errors import HandEyeError, ProblemClassError
-from handeye_bench.solvers.base import STATUSES, Settings
+from handeye_bench.formulations.status import FAILED_STATUSES, STATUSES
+from handeye_bench.solvers.base import Settings
 from handeye_bench.solvers.profiles import names_for
 
 from handeye_bench import solvers
@@ -27,7 +28,7 @@ AVAILABLE = solvers.available_solvers
 
 
 def takes(cls: str) -> list[str]:
-    return [n for n in AVAILABLE if cls in solvers.backend(n).PROBLEM_CLASSES]
+    return [n for n in AVAILABLE if cls in solvers.backend(n).problem_classes]
 
 
 SOCP, QP, LP = takes("SOCP"), takes("QP"), takes("LP")
@@ -41,17 +42,17 @@ def motions(seed: int, noisy: bool = True):
 
 
 @cache
-def socp(form: str, seed: int, noisy: bool = True) -> ConeData:
+def socp(form: str, seed: int, noisy: bool = True) -> HandEyeProblem:
     return linf_socp(FORMULATIONS[form](motions(seed, noisy).motions))
 
 
 @cache
-def qp(form: str, seed: int, noisy: bool = True) -> ConeData:
+def qp(form: str, seed: int, noisy: bool = True) -> HandEyeProblem:
     return l2_qp(FORMULATIONS[form](motions(seed, noisy).motions))
 
 
 @cache
-def lp(form: str, seed: int) -> ConeData:
+def lp(form: str, seed: int) -> HandEyeProblem:
     """Element-wise L∞ (an LP): min δ s.t. −δ ≤ (C_i x − d_i)_j ≤ δ, plus the formulation's linear rows."""
     blocks = FORMULATIONS[form](motions(seed).motions)
     N, r, n = blocks.C.shape
@@ -66,8 +67,8 @@ def lp(form: str, seed: int) -> ConeData:
     c[-1] = 1.0
     import scipy.sparse as sp
 
-    return ConeData(c, sp.csc_matrix(A), b, Cones(blocks.eq.k, blocks.ineq.k + 2 * N * r), n, blocks.recover,
-                    blocks.residuals, label=f"lp-{form}")
+    conic = ConicProblem(c, sp.csc_matrix(A), b, Cones(blocks.eq.k, blocks.ineq.k + 2 * N * r))
+    return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"lp-{form}")
 
 
 #: Per-backend options for the tightest accuracy each one reaches here (a backend not listed runs at
@@ -90,7 +91,7 @@ def tight_options(name: str) -> dict[str, object]:
 def reference(form: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Clarabel at its tightest (gap ≈ 1e-13): the point every backend is compared with."""
     data = socp(form, seed)
-    sol = solvers.solve(data, "clarabel", Settings("high", options=tight_options("clarabel")))
+    sol = solvers.solve(data.conic, "clarabel", Settings("high", options=tight_options("clarabel")))
     assert sol.ok and sol.verified, sol.check
     return data.recover(sol.z)
 
@@ -118,7 +119,7 @@ def test_socp_high_agrees_and_verifies(name: str, form: str) -> None:
     ‖Δt‖/‖t‖ ≤ HIGH_T_REL (see above for why not 1e-5)."""
     for seed in SEEDS:
         data = socp(form, seed)
-        sol = solvers.solve(data, name, Settings("high"))
+        sol = solvers.solve(data.conic, name, Settings("high"))
         assert sol.status == "optimal", (seed, sol.status, sol.raw_status, sol.message)
         assert sol.verified, (seed, sol.check)
         R, t = data.recover(sol.z)
@@ -134,7 +135,7 @@ def test_socp_tight_agrees(name: str, form: str) -> None:
     """With each backend's tightest options the answers agree to 1e-5 in R (Frobenius) and t (relative)."""
     for seed in SEEDS:
         data = socp(form, seed)
-        sol = solvers.solve(data, name, Settings("high", options=tight_options(name)))
+        sol = solvers.solve(data.conic, name, Settings("high", options=tight_options(name)))
         assert sol.ok, (seed, sol.status, sol.raw_status)
         R, t = data.recover(sol.z)
         R_ref, t_ref = reference(form, seed)
@@ -148,7 +149,7 @@ def test_socp_low_within_low_tolerance(name: str, form: str) -> None:
     """At ``low`` the answers move, but the independent residuals stay within 10 × 1e-3."""
     for seed in SEEDS:
         data = socp(form, seed)
-        sol = solvers.solve(data, name, Settings("low"))
+        sol = solvers.solve(data.conic, name, Settings("low"))
         assert sol.ok, (seed, sol.status, sol.raw_status)
         assert sol.verified, (seed, sol.check)
         assert sol.check.tolerance.abs == 1e-3
@@ -161,7 +162,7 @@ def test_socp_low_within_low_tolerance(name: str, form: str) -> None:
 def test_socp_noise_free_recovers_x(name: str, form: str) -> None:
     for seed in SEEDS[:2]:
         data = socp(form, seed, noisy=False)
-        sol = solvers.solve(data, name, Settings("high"))
+        sol = solvers.solve(data.conic, name, Settings("high"))
         assert sol.ok, (seed, sol.status, sol.raw_status)
         R, t = data.recover(sol.z)
         truth = motions(seed, noisy=False)
@@ -172,8 +173,9 @@ def test_socp_noise_free_recovers_x(name: str, form: str) -> None:
 # ------------------------------------------------------------------------------------------------------ QP
 
 
-def kkt_solution(data: ConeData) -> np.ndarray:
+def kkt_solution(problem: HandEyeProblem) -> np.ndarray:
     """Closed-form L2 answer: the KKT system [[P, Aᵀ], [A, 0]] [z; ν] = [−c; b] of the equality-only QP."""
+    data = problem.conic
     assert data.cones.nonneg == 0 and not data.cones.soc
     A = data.A.toarray()
     k, n = A.shape
@@ -196,7 +198,7 @@ def test_qp_agrees_with_kkt(name: str, form: str) -> None:
     for seed in SEEDS[:2]:
         data = qp(form, seed)
         z_star = kkt_solution(data)
-        sol = solvers.solve(data, name, Settings("high"))
+        sol = solvers.solve(data.conic, name, Settings("high"))
         assert sol.z is not None, (seed, sol.status, sol.message)
         assert np.max(np.abs(sol.z - z_star)) <= 1e-6 * max(1.0, np.max(np.abs(z_star))), seed
         R, t = data.recover(sol.z)
@@ -221,10 +223,10 @@ HIGH_SOLVE_SHORTFALL = {
 def test_qp_noise_free_recovers_x(name: str) -> None:
     for form in FORMS:
         data = qp(form, 0, noisy=False)
-        sol = solvers.solve(data, name, Settings("high"))
+        sol = solvers.solve(data.conic, name, Settings("high"))
         if name in HIGH_SOLVE_SHORTFALL and sol.z is None:
             assert sol.status == "error" and sol.message, (form, sol.status)
-            sol = solvers.solve(data, name, Settings("default"))
+            sol = solvers.solve(data.conic, name, Settings("default"))
         assert sol.z is not None, (form, sol.status)
         R, t = data.recover(sol.z)
         truth = motions(0, noisy=False)
@@ -238,11 +240,11 @@ def test_qp_with_inequality_rows(name: str) -> None:
     blocks = FORMULATIONS["dq"](motions(0).motions, normalisation="halfspace")
     data = l2_qp(blocks)
     eq = l2_qp(FORMULATIONS["dq"](motions(0).motions))
-    sol = solvers.solve(data, name, Settings("high"))
+    sol = solvers.solve(data.conic, name, Settings("high"))
     assert sol.z is not None, sol.status
     z_star = kkt_solution(eq)
     assert np.max(np.abs(sol.z - z_star)) <= 1e-5
-    assert sol.y is not None and sol.y[data.cones.zero] >= -1e-8  # y ∈ K* on the nonneg row
+    assert sol.y is not None and sol.y[data.conic.cones.zero] >= -1e-8  # y ∈ K* on the nonneg row
 
 
 # ------------------------------------------------------------------------------------------------------ LP
@@ -256,8 +258,8 @@ LP_HIGH_SHORTFALL = {"cvxpy-osqp"}
 @pytest.mark.parametrize("name", LP)
 def test_lp_objective_agrees(name: str) -> None:
     """The element-wise L∞ LP (zero + nonneg rows): optimal values agree (the LP optimum may be a face)."""
-    ref = solvers.solve(lp("dq", 0), "clarabel", Settings("high"))
-    sol = solvers.solve(lp("dq", 0), name, Settings("high"))
+    ref = solvers.solve(lp("dq", 0).conic, "clarabel", Settings("high"))
+    sol = solvers.solve(lp("dq", 0).conic, name, Settings("high"))
     if name in LP_HIGH_SHORTFALL:
         assert sol.status in ("max_iter", "inaccurate") and not sol.verified, sol.status
         return
@@ -269,15 +271,15 @@ def test_lp_objective_agrees(name: str) -> None:
 # ------------------------------------------------------------------------------------------ refusal, failure
 
 
-def some_data(name: str) -> ConeData:
-    classes = solvers.backend(name).PROBLEM_CLASSES
+def some_data(name: str) -> HandEyeProblem:
+    classes = solvers.backend(name).problem_classes
     return socp("dq", 0) if "SOCP" in classes else qp("dq", 0) if "QP" in classes else lp("dq", 0)
 
 
 @pytest.mark.parametrize("name", AVAILABLE)
 def test_wrong_problem_class_refused(name: str) -> None:
-    classes = solvers.backend(name).PROBLEM_CLASSES
-    for data in (socp("dq", 0), qp("dq", 0)):
+    classes = solvers.backend(name).problem_classes
+    for data in (socp("dq", 0).conic, qp("dq", 0).conic):
         if data.problem_class in classes:
             continue
         with pytest.raises(ProblemClassError, match=f"{name}.*not {data.problem_class}"):
@@ -286,14 +288,14 @@ def test_wrong_problem_class_refused(name: str) -> None:
 
 def test_ecos_and_proxsuite_refusals() -> None:
     with pytest.raises(ProblemClassError, match="'ecos' takes LP/SOCP problems, not QP"):
-        solvers.solve(qp("kron", 0), "ecos")
+        solvers.solve(qp("kron", 0).conic, "ecos")
     with pytest.raises(ProblemClassError, match="'proxsuite' takes QP problems, not SOCP"):
-        solvers.solve(socp("kron", 0), "proxsuite")
+        solvers.solve(socp("kron", 0).conic, "proxsuite")
     with pytest.raises(HandEyeError, match="unknown solver 'nope'"):
-        solvers.solve(socp("kron", 0), "nope")
+        solvers.solve(socp("kron", 0).conic, "nope")
 
 
-FAILED = ("max_iter", "time_limit", "error")
+FAILED = FAILED_STATUSES - {"infeasible"}  # a limit or an error: never "infeasible" on these problems
 
 
 @pytest.mark.parametrize("name", AVAILABLE)
@@ -301,7 +303,7 @@ def test_iteration_cap_gives_failure_record(name: str) -> None:
     if not names_for(name).max_iter:
         pytest.skip(f"{name} has no iteration cap option")
     data = some_data(name)
-    sol = solvers.solve(data, name, Settings("high", max_iter=1))
+    sol = solvers.solve(data.conic, name, Settings("high", max_iter=1))
     assert sol.status in FAILED, (sol.status, sol.raw_status)
     assert not sol.ok
 
@@ -309,30 +311,30 @@ def test_iteration_cap_gives_failure_record(name: str) -> None:
 @pytest.mark.parametrize("name", AVAILABLE)
 def test_time_limit_gives_failure_record(name: str) -> None:
     data = some_data(name)
-    sol = solvers.solve(data, name, Settings("high", time_limit=1e-9))
+    sol = solvers.solve(data.conic, name, Settings("high", time_limit=1e-9))
     if not names_for(name).time_limit:
         assert "time_limit ignored" in sol.message  # said, not silently dropped
         return
     assert sol.status in FAILED, (sol.status, sol.raw_status)
 
 
-@pytest.mark.parametrize("name", AVAILABLE)
-def test_nan_data_gives_record_not_exception(name: str) -> None:
-    good = some_data(name)
-    b = good.b.copy()
-    b[-1] = np.nan
-    c = good.c.copy()
-    c[0] = np.nan
-    bad = ConeData(c, good.A, b, good.cones, good.n_x, good.recover, good.residuals, P=good.P)
-    sol = solvers.solve(bad, name, Settings("high"))
-    assert sol.status in STATUSES
-    assert not sol.verified  # never a "success" on garbage
+@pytest.mark.parametrize("field", ["c", "b", "A", "P"])
+def test_nan_data_is_refused_when_the_problem_is_built(field: str) -> None:
+    """Non-finite data never reaches a backend: the conic problem refuses it, naming the field."""
+    import dataclasses
+
+    good = qp("dq", 0).conic
+    arrays = {"c": good.c.copy(), "b": good.b.copy(), "A": good.A.copy(), "P": good.P.copy()}
+    target = arrays[field].data if field in ("A", "P") else arrays[field]
+    target[-1] = np.nan
+    with pytest.raises(HandEyeError, match=f"conic problem: {field} has non-finite entries"):
+        dataclasses.replace(good, **{field: arrays[field]})
 
 
 @pytest.mark.parametrize("name", AVAILABLE)
 def test_raising_solver_gives_error_record(name: str) -> None:
     """An option the solver rejects makes it raise; that is an ``error`` record, not an exception."""
-    sol = solvers.solve(some_data(name), name, Settings(options={"no_such_option_xyz": 1}))
+    sol = solvers.solve(some_data(name).conic, name, Settings(options={"no_such_option_xyz": 1}))
     assert sol.status in STATUSES
     if sol.status == "error":
         assert sol.message
@@ -350,18 +352,18 @@ def test_registry_and_table() -> None:
     for r in solvers.solver_table():
         assert r.importable == (r.name in AVAILABLE)
         assert set(r.as_dict()) == {"name", "version", "importable", "problem_classes"}
-    assert solvers.backend("proxsuite").PROBLEM_CLASSES == frozenset({"QP"})
-    assert "QP" not in solvers.backend("ecos").PROBLEM_CLASSES
+    assert solvers.backend("proxsuite").problem_classes == frozenset({"QP"})
+    assert "QP" not in solvers.backend("ecos").problem_classes
 
 
 @pytest.mark.parametrize("name", [n for n in AVAILABLE if n.startswith("cvxpy-")])
 def test_cvxpy_compiles_once_per_shape(name: str) -> None:
     """Second solve of the same shape (new data, same sparsity) reuses the compiled DPP problem."""
-    first = solvers.solve(some_data(name), name, Settings("high", options={}))
+    first = solvers.solve(some_data(name).conic, name, Settings("high", options={}))
     data2 = {"SOCP": lambda: socp("dq", 1), "QP": lambda: qp("dq", 1), "LP": lambda: lp("dq", 1)}[
-        some_data(name).problem_class]()
-    second = solvers.solve(data2, name, Settings("high"))
-    third = solvers.solve(data2, name, Settings("high"))
+        some_data(name).conic.problem_class]()
+    second = solvers.solve(data2.conic, name, Settings("high"))
+    third = solvers.solve(data2.conic, name, Settings("high"))
     assert first.compile_s is not None and second.compile_s is not None
     assert "cached" in second.message and "cached" in third.message
     assert third.compile_s < 0.5 * max(first.compile_s, 1e-3) or "compiled" not in first.message
@@ -394,7 +396,7 @@ for name in ("clarabel", "ecos", "scs", "proxsuite"):
         for seed in range(4):
             b = FORMULATIONS[f](synthetic_motions(10, 0.05, 0.005, seed=seed).motions)
             data = l2_qp(b) if name == "proxsuite" else linf_socp(b)
-            h.update(solvers.solve(data, name, Settings("default")).z.tobytes())
+            h.update(solvers.solve(data.conic, name, Settings("default")).z.tobytes())
     out.append(name + ":" + h.hexdigest()[:16])
 print(" ".join(out))
 """
@@ -431,11 +433,11 @@ def test_qoco_reuse_gives_the_bits_of_a_fresh_solve(form: str) -> None:
     items = socps + qps
     rng = np.random.default_rng(7)
     for profile in ("default", "high", "low"):
-        fresh = [solvers.solve(d, "qoco", Settings(profile, reuse=False)) for d in items]
+        fresh = [solvers.solve(d.conic, "qoco", Settings(profile, reuse=False)) for d in items]
         qoco_solver.clear_cache()
         reused = 0
         for i in [*rng.permutation(len(items)), *rng.permutation(len(items))]:
-            sol = solvers.solve(items[i], "qoco", Settings(profile))
+            sol = solvers.solve(items[i].conic, "qoco", Settings(profile))
             reused += "reused solver" in sol.message
             assert ("reused solver" in sol.message) <= (i < len(socps)), i  # QPs: never
             assert sol.verified, (i, sol.check)
@@ -451,20 +453,20 @@ def test_qoco_reuse_keys_on_options_and_drops_failures() -> None:
 
     data = socp("dq", 0)
     qoco_solver.clear_cache()
-    solvers.solve(data, "qoco", Settings("high"))
-    assert "reused" not in solvers.solve(data, "qoco", Settings("low")).message  # other options: new solver
-    assert "reused" in solvers.solve(data, "qoco", Settings("high")).message
-    capped = solvers.solve(data, "qoco", Settings("high", max_iter=1))
+    solvers.solve(data.conic, "qoco", Settings("high"))
+    assert "reused" not in solvers.solve(data.conic, "qoco", Settings("low")).message  # other options: new solver
+    assert "reused" in solvers.solve(data.conic, "qoco", Settings("high")).message
+    capped = solvers.solve(data.conic, "qoco", Settings("high", max_iter=1))
     assert capped.status == "max_iter"
-    again = solvers.solve(data, "qoco", Settings("high", max_iter=1))
+    again = solvers.solve(data.conic, "qoco", Settings("high", max_iter=1))
     assert "reused" not in again.message  # a failed solve is not kept
     # Ruiz equilibration keeps the first data's scaling through an update (answers moved by 1e-5 when it
     # was reused): never reused, so the bits stay those of a fresh solve
     ruiz = Settings(options={"ruiz_iters": 5})
     for seed in (0, 1, 0):
-        sol = solvers.solve(socp("kron", seed), "qoco", ruiz)
+        sol = solvers.solve(socp("kron", seed).conic, "qoco", ruiz)
         assert "reused" not in sol.message
-        assert np.array_equal(sol.z, solvers.solve(socp("kron", seed), "qoco", Settings(options=ruiz.options,
+        assert np.array_equal(sol.z, solvers.solve(socp("kron", seed).conic, "qoco", Settings(options=ruiz.options,
                                                                                          reuse=False)).z)
 
 
@@ -476,13 +478,13 @@ def test_clarabel_reuses_only_without_equilibration() -> None:
     items = [socp(form, seed) for form in ("dq", "kron") for seed in SEEDS] + [qp("dq", s) for s in SEEDS]
     clarabel_solver.CACHE.clear()
     for d in items[:3]:
-        assert "reused" not in solvers.solve(d, "clarabel", Settings()).message
+        assert "reused" not in solvers.solve(d.conic, "clarabel", Settings()).message
     assert len(clarabel_solver.CACHE) == 0
     off = Settings(options={"equilibrate_enable": False})
-    fresh = [solvers.solve(d, "clarabel", Settings(options=off.options, reuse=False)) for d in items]
+    fresh = [solvers.solve(d.conic, "clarabel", Settings(options=off.options, reuse=False)) for d in items]
     reused = 0
     for i in [*np.random.default_rng(3).permutation(len(items)), *range(len(items))]:
-        sol = solvers.solve(items[i], "clarabel", off)
+        sol = solvers.solve(items[i].conic, "clarabel", off)
         reused += "reused" in sol.message
         assert np.array_equal(sol.z, fresh[i].z), i
         assert np.array_equal(sol.y, fresh[i].y), i
@@ -492,11 +494,11 @@ def test_clarabel_reuses_only_without_equilibration() -> None:
 
 @pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
 def test_large_problems_are_not_kept(monkeypatch) -> None:
-    from handeye_bench.solvers import qoco_solver
+    from handeye_bench.solvers import declaration, qoco_solver
 
     data = socp("dq", 1)
-    monkeypatch.setattr(qoco_solver, "MAX_NNZ", data.A.nnz - 1)
+    monkeypatch.setattr(declaration, "MAX_NNZ", data.conic.A.nnz - 1)
     qoco_solver.clear_cache()
     for _ in range(2):
-        assert "reused" not in solvers.solve(data, "qoco", Settings()).message
+        assert "reused" not in solvers.solve(data.conic, "qoco", Settings()).message
     assert len(qoco_solver.CACHE) == 0

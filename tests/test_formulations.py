@@ -35,7 +35,7 @@ def test_noise_free_recovery(name, form):
     s = synthetic_motions(10, 0.0, 0.0, seed=7)
     blocks = FORMULATIONS[name](s.motions)
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
-    sol = solvers.solve(data, "clarabel", Settings("high"))
+    sol = solvers.solve(data.conic, "clarabel", Settings("high"))
     assert sol.status == "optimal"
     R, t = data.recover(sol.z)
     assert np.linalg.norm(R - s.R_X) <= 1e-6
@@ -48,7 +48,7 @@ def test_noise_free_recovery_from_poses(setup, name):
     p = synthetic_poses(12, 0.0, 0.0, seed=4, setup=setup)
     m = motions_from_poses(p.hand, p.eye, setup)
     data = linf_socp(FORMULATIONS[name](m))
-    sol = solvers.solve(data, "clarabel", Settings("high"))
+    sol = solvers.solve(data.conic, "clarabel", Settings("high"))
     X_user = invert_transform(make_transform(*data.recover(sol.z)))
     assert np.linalg.norm(X_user[:3, :3] - p.X_true[:3, :3]) <= 1e-6
     assert _rel(X_user[:3, 3], p.X_true[:3, 3]) <= 1e-6
@@ -59,7 +59,7 @@ def test_all_pairs_gives_n_choose_2_motions_and_exact_recovery():
     m = motions_from_poses(p.hand, p.eye, pairs="all")
     assert m.n == 15
     data = linf_socp(FORMULATIONS["dq"](m))
-    X_user = invert_transform(make_transform(*data.recover(solvers.solve(data, "clarabel").z)))
+    X_user = invert_transform(make_transform(*data.recover(solvers.solve(data.conic, "clarabel").z)))
     np.testing.assert_allclose(X_user, p.X_true, atol=1e-6)
 
 
@@ -182,9 +182,9 @@ def test_too_few_motions_refused():
 def test_cone_data_layout():
     s = synthetic_motions(4, 0.01, 0.001, seed=0)
     d = linf_socp(FORMULATIONS["dq"](s.motions))
+    d, k = d.conic, linf_socp(FORMULATIONS["kron"](s.motions)).conic
     assert d.cones.zero == 2 and d.cones.nonneg == 0 and d.cones.soc == (7,) * 4
     assert d.A.shape == (2 + 28, 9) and d.problem_class == "SOCP"
-    k = linf_socp(FORMULATIONS["kron"](s.motions))
     assert k.cones.soc == (13,) * 4 and k.A.shape == (52, 13)
     # The matrix built column by column equals the dense stacked definition of spec §5.
     blocks = FORMULATIONS["kron"](s.motions)
@@ -202,9 +202,9 @@ def test_halfspace_normalisation_is_equivalent_to_equality(gauge):
     s = synthetic_motions(10, 0.01, 0.001, seed=4)
     eq = linf_socp(FORMULATIONS["dq"](s.motions, gauge=gauge))
     hs = linf_socp(FORMULATIONS["dq"](s.motions, normalisation="halfspace", gauge=gauge))
-    assert hs.cones.nonneg == 1 and hs.cones.zero == int(gauge)
-    Re, te = eq.recover(solvers.solve(eq, "clarabel", Settings("high")).z)
-    Rh, th = hs.recover(solvers.solve(hs, "clarabel", Settings("high")).z)
+    assert hs.conic.cones.nonneg == 1 and hs.conic.cones.zero == int(gauge)
+    Re, te = eq.recover(solvers.solve(eq.conic, "clarabel", Settings("high")).z)
+    Rh, th = hs.recover(solvers.solve(hs.conic, "clarabel", Settings("high")).z)
     assert np.linalg.norm(Re - Rh) < 1e-5 and np.linalg.norm(te - th) < 1e-5
 
 
@@ -212,7 +212,7 @@ def test_kron_refit_t_reduces_translation_error_at_small_scale():
     s = synthetic_motions(10, 0.02, 0.0005, seed=1)
     base = linf_socp(FORMULATIONS["kron"](s.motions))
     refit = linf_socp(FORMULATIONS["kron"](s.motions, refit_t=True))
-    z = solvers.solve(base, "clarabel").z
+    z = solvers.solve(base.conic, "clarabel").z
     assert np.array_equal(base.recover(z)[0], refit.recover(z)[0])
     assert not np.allclose(base.recover(z)[1], refit.recover(z)[1])
 

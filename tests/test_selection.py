@@ -98,7 +98,7 @@ def test_core_is_solver_agnostic():
     m, _ = _with_outliers()
     build = FORMULATIONS["dq"]
     res_l2 = select_motions(m, build, l2_start, 0.02, "support")
-    res_inf = select_motions(m, build, lambda b: solvers.solve(linf_socp(b), "clarabel").z, 0.02, "support")
+    res_inf = select_motions(m, build, lambda b: solvers.solve(linf_socp(b).conic, "clarabel").z, 0.02, "support")
     for res in (res_l2, res_inf):
         assert set(OUTLIERS) <= set(res.removed.tolist()) and res.delta <= 0.02
         assert len(res.rounds) >= 2 and res.blocks.n_motions == len(res.kept)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
+from handeye_bench.formulations import FORMULATIONS, Cones, ConicProblem, HandEyeProblem, l2_qp, linf_socp
 from handeye_bench.solvers.base import Settings, Tolerance
 from handeye_bench.solvers.verify import Check, check, cone_distance
 
@@ -33,8 +33,8 @@ def test_dual_cone_of_zero_rows_is_free() -> None:
     assert list(d) == [0.0, 0.0, -1.0]
 
 
-def _clarabel(data: ConeData):
-    return solvers.solve(data, "clarabel", Settings("high"))
+def _clarabel(data: HandEyeProblem):
+    return solvers.solve(data.conic, "clarabel", Settings("high"))
 
 
 @pytest.mark.parametrize("form", ["kron", "dq"])
@@ -42,20 +42,20 @@ def test_optimal_answer_passes_and_perturbed_fails(form: str) -> None:
     data = linf_socp(FORMULATIONS[form](synthetic_motions(10, 0.01, 0.001, 0).motions))
     sol = _clarabel(data)
     settings = Settings("high")
-    good = check(data, sol.z, sol.y, settings)
+    good = check(data.conic, sol.z, sol.y, settings)
     assert isinstance(good, Check) and good.success and good.certified
     assert good.primal_res <= 1e-8 and good.dual_res <= 1e-8 and good.gap <= 1e-8
     assert abs(good.primal_objective - sol.objective) <= 1e-9
     # δ too small by 1e-6: the SOCs are violated → primal residual
     z = sol.z.copy()
     z[-1] -= 1e-6
-    bad = check(data, z, sol.y, settings)
+    bad = check(data.conic, z, sol.y, settings)
     assert not bad.success and bad.reason.startswith("primal residual")
     # wrong dual sign convention: y ∉ K* and Aᵀy + c ≠ 0
-    flipped = check(data, sol.z, -sol.y, settings)
+    flipped = check(data.conic, sol.z, -sol.y, settings)
     assert not flipped.success and "dual" in flipped.reason
     # the same answer passes the looser profile
-    assert check(data, z, sol.y, Settings("low")).success
+    assert check(data.conic, z, sol.y, Settings("low")).success
 
 
 def test_gap_detected() -> None:
@@ -64,7 +64,7 @@ def test_gap_detected() -> None:
     sol = _clarabel(data)
     z = sol.z.copy()
     z[-1] += 1e-4  # a larger δ stays feasible
-    c = check(data, z, sol.y, Settings("high"))
+    c = check(data.conic, z, sol.y, Settings("high"))
     assert c.primal_res <= 1e-8 and c.dual_res <= 1e-8
     assert not c.success and c.reason.startswith("duality gap")
     assert abs(c.gap - 1e-4) < 1e-6
@@ -73,7 +73,7 @@ def test_gap_detected() -> None:
 def test_qp_dual_residual_uses_p() -> None:
     data = l2_qp(FORMULATIONS["dq"](synthetic_motions(10, 0.01, 0.001, 0).motions))
     sol = _clarabel(data)
-    c = check(data, sol.z, sol.y, Settings("high"))
+    c = check(data.conic, sol.z, sol.y, Settings("high"))
     assert c.success
     # objective recomputed with the offset equals the formulation's Σ‖C_i x − d_i‖²
     assert abs(c.primal_objective - sol.objective) <= 1e-10
@@ -82,14 +82,13 @@ def test_qp_dual_residual_uses_p() -> None:
 def test_without_duals_only_primal_feasibility() -> None:
     data = linf_socp(FORMULATIONS["kron"](synthetic_motions(10, 0.01, 0.001, 0).motions))
     sol = _clarabel(data)
-    c = check(data, sol.z, None, Settings("high"))
+    c = check(data.conic, sol.z, None, Settings("high"))
     assert c.success and not c.certified
     assert c.dual_res is None and c.gap is None
 
 
 def test_non_finite_or_missing_z_fails() -> None:
-    data = ConeData(np.array([1.0]), sp.csc_matrix(np.array([[-1.0]])), np.array([0.0]), Cones(nonneg=1), 1,
-                    lambda z: (np.eye(3), np.zeros(3)), lambda z: np.zeros(1))
+    data = ConicProblem(np.array([1.0]), sp.csc_matrix(np.array([[-1.0]])), np.array([0.0]), Cones(nonneg=1))
     assert not check(data, None, None, Settings()).success
     assert not check(data, np.array([np.nan]), None, Settings()).success
     ok = check(data, np.array([0.0]), np.array([1.0]), Settings())
@@ -98,7 +97,7 @@ def test_non_finite_or_missing_z_fails() -> None:
 
 def test_solve_attaches_check() -> None:
     data = linf_socp(FORMULATIONS["screw"](synthetic_motions(10, 0.01, 0.001, 2).motions))
-    sol = solvers.solve(data, "clarabel", Settings("low"))
+    sol = solvers.solve(data.conic, "clarabel", Settings("low"))
     assert sol.check is not None and sol.verified
     assert sol.check.tolerance == Tolerance(1e-3, 1e-3)
     assert set(sol.check.as_dict()) >= {"primal_res", "dual_res", "gap", "success"}

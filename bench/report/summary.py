@@ -25,10 +25,14 @@ def study(tasks: pd.DataFrame, name: str) -> pd.DataFrame:
 
 
 def _default_solver_rows(df: pd.DataFrame) -> pd.DataFrame:
-    """For conic methods keep one backend (clarabel if present) and the default profile."""
+    """For conic methods keep one backend (the default backend of their problem class if present) and the
+    default profile."""
+    from handeye_bench import solvers
+
     conic = df["family"].isin(["linf", "l2"])
-    keep = ~conic | ((df["solver"] == "clarabel") & (df["profile"] == "default"))
-    if conic.any() and not keep[conic].any():  # no clarabel rows: take the first backend listed
+    default = df["family"].map({"linf": solvers.default_solver("SOCP"), "l2": solvers.default_solver("QP")})
+    keep = ~conic | ((df["solver"] == default) & (df["profile"] == "default"))
+    if conic.any() and not keep[conic].any():  # no default-backend rows: take the first backend listed
         first = df.loc[conic, "solver"].iloc[0]
         keep = ~conic | ((df["solver"] == first) & (df["profile"] == "default"))
     return df[keep]

@@ -26,7 +26,7 @@ def pytest_benchmark_update_machine_info(config, machine_info: dict) -> None:
     from handeye_bench.bench.timing import blas_record
 
     machine_info["solvers"] = env_info.solver_versions()
-    machine_info["packages"] = {p: env_info._version(p) for p in env_info.PACKAGES}
+    machine_info["packages"] = {p: env_info._version(p) for p in env_info.packages()}
     machine_info["blas"] = env_info.blas_info()
     machine_info["blas_kernel"] = blas_record()
     machine_info["thread_env"] = {k: os.environ.get(k) for k in env_info.THREAD_VARS}

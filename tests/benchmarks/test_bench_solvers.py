@@ -18,6 +18,7 @@ from handeye_bench.bench.methods import METHODS, MethodOptions, estimate
 from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.bench.timing import fresh
 from handeye_bench.formulations import FORMULATIONS, linf_socp
+from handeye_bench.formulations.status import OK_STATUSES
 from handeye_bench.solvers.base import Settings
 
 from handeye_bench import solvers
@@ -32,7 +33,7 @@ SETTINGS = Settings()
 
 
 def socp_backends() -> list[str]:
-    return [n for n in solvers.available_solvers if "SOCP" in solvers.backend(n).PROBLEM_CLASSES]
+    return [n for n in solvers.available_solvers if "SOCP" in solvers.backend(n).problem_classes]
 
 
 @cache
@@ -42,7 +43,7 @@ def motions(n: int, seed: int = 0):
 
 @cache
 def cone_data(form: str, n: int):
-    return linf_socp(FORMULATIONS[form](motions(n)))
+    return linf_socp(FORMULATIONS[form](motions(n))).conic
 
 
 def _cases():
@@ -64,7 +65,7 @@ def test_native(benchmark, form, n, name):
     data = cone_data(form, n)
     mod = solvers.backend(name)
     sol = benchmark(mod.solve, data, SETTINGS)
-    assert sol.status in ("optimal", "inaccurate"), sol.message
+    assert sol.status in OK_STATUSES, sol.message
     benchmark.extra_info.update(solver_reported_s=sol.solve_s, setup_s=sol.setup_s, iterations=sol.iterations,
                                 status=sol.status, kind="native")
 
