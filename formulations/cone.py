@@ -14,12 +14,19 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+import scipy
 import scipy.sparse as sp
 
 from .blocks import Blocks
 from .conic import Cones, ConicProblem, ProblemClass, Structure, vouch
 
 __all__ = ["Cones", "ConicProblem", "HandEyeProblem", "ProblemClass", "l2_qp", "linf_socp"]
+
+#: scipy versions on which :func:`linf_socp`'s shallow copy of its per-shape CSC template (private: it
+#: relies on csc_matrix keeping ``data``/``indices``/``indptr`` as plain attributes) was validated to give
+#: the same matrix as scipy's public constructor (tests/test_internals.py); others use the constructor.
+FAST_TEMPLATE_RANGE = ((1, 17), (1, 18))
+FAST_TEMPLATE = FAST_TEMPLATE_RANGE[0] <= tuple(int(p) for p in scipy.__version__.split(".")[:2]) < FAST_TEMPLATE_RANGE[1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,11 +75,14 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
     vals[st.indptr[n]:] = -1.0
     vals.flags.writeable = False  # owned here: the problem keeps it without a copy
     # scipy's constructor re-validates the structure on every call (~10 µs at N = 10, several times that
-    # amid a solve); the per-shape template was validated once, so a shallow copy takes the new values and
-    # shares the template's read-only index arrays (vouched for: the problem's structure token is then an
-    # identity look-up, not a hash)
-    A = copy.copy(st.template)
-    A.data = vals
+    # amid a solve); the per-shape template was validated once, so on the scipy versions this was checked
+    # on (FAST_TEMPLATE) a shallow copy takes the new values. Either way A shares the template's read-only
+    # index arrays (vouched for: the problem's structure token is then an identity look-up, not a hash).
+    if FAST_TEMPLATE:
+        A = copy.copy(st.template)
+        A.data = vals
+    else:
+        A = sp.csc_matrix((vals, st.indices, st.indptr), shape=st.template.shape)
     b = np.zeros(k + N * (r + 1))
     b[:k] = btop
     if blocks.d.any():

@@ -1,0 +1,71 @@
+"""The private fast paths (ECOS's ``_ecos.csolve``, QOCO's extension, linf_socp's shallow-copied scipy
+template) give exactly the bits of the public APIs they stand in for: z, y, s and iterations, on several
+problems (LP, SOCP, QP; the three formulations; noisy and noise-free)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.formulations import FORMULATIONS, cone, l2_qp, linf_socp
+from handeye_bench.solvers import ecos_solver, qoco_solver
+from handeye_bench.solvers.base import Settings
+
+from handeye_bench import solvers
+
+from .test_backends import lp
+
+
+def problems(with_qp: bool) -> list:
+    out = [linf_socp(FORMULATIONS[f](synthetic_motions(10, s, 0.1 * s, seed).motions)).conic
+           for f in ("dq", "kron", "screw") for s, seed in ((0.01, 0), (0.0, 1), (0.05, 2))]
+    out.append(lp("dq", 0).conic)
+    if with_qp:
+        out += [l2_qp(FORMULATIONS[f](synthetic_motions(10, 0.01, 0.001, 0).motions)).conic for f in ("dq", "kron")]
+    return out
+
+
+def same_bits(a, b) -> None:
+    assert a.status == b.status and a.iterations == b.iterations, (a.status, b.status, a.iterations, b.iterations)
+    for x, y in ((a.z, b.z), (a.y, b.y), (a.s, b.s)):
+        assert np.array_equal(x, y), np.abs(x - y).max()
+    assert a.objective == b.objective
+
+
+@pytest.mark.skipif("ecos" not in solvers.available_solvers, reason="ecos is not installed")
+@pytest.mark.parametrize("profile", ["default", "high"])
+def test_ecos_fast_path_equals_public_api(profile: str) -> None:
+    assert ecos_solver.fast_path()  # the installed ECOS is one it was validated on (pyproject's pin)
+    for p in problems(with_qp=False):
+        same_bits(ecos_solver.solve(p, Settings(profile), fast=True), ecos_solver.solve(p, Settings(profile), fast=False))
+
+
+@pytest.mark.skipif("qoco" not in solvers.available_solvers, reason="qoco is not installed")
+@pytest.mark.parametrize("profile", ["default", "high"])
+def test_qoco_fast_path_equals_public_api(profile: str) -> None:
+    assert qoco_solver.fast_path()
+    items = problems(with_qp=True)
+    fresh = Settings(profile, reuse=False)
+    for p in items:
+        same_bits(qoco_solver.solve(p, fresh, fast=True), qoco_solver.solve(p, fresh, fast=False))
+    # and through reuse: both paths keep and update their own solver objects, in the same order
+    qoco_solver.clear_cache()
+    for p in items + items[::-1]:
+        a, b = qoco_solver.solve(p, Settings(profile), fast=True), qoco_solver.solve(p, Settings(profile), fast=False)
+        same_bits(a, b)
+        assert ("reused" in a.message) == ("reused" in b.message)
+
+
+def test_scipy_template_equals_public_constructor(monkeypatch) -> None:
+    assert cone.FAST_TEMPLATE  # the installed scipy is one it was validated on
+    for form in ("dq", "kron", "screw"):
+        blocks = FORMULATIONS[form](synthetic_motions(12, 0.01, 0.001, 3).motions)
+        fast = linf_socp(blocks).conic
+        monkeypatch.setattr(cone, "FAST_TEMPLATE", False)
+        public = linf_socp(blocks).conic
+        monkeypatch.setattr(cone, "FAST_TEMPLATE", True)
+        for x, y in ((fast.A.data, public.A.data), (fast.A.indices, public.A.indices),
+                     (fast.A.indptr, public.A.indptr), (fast.b, public.b), (fast.c, public.c)):
+            assert x.dtype == y.dtype and np.array_equal(x, y)
+        assert fast.structure == public.structure and fast.A.shape == public.A.shape
+        same_bits(solvers.solve(fast, "clarabel"), solvers.solve(public, "clarabel"))
