@@ -234,8 +234,71 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str | None = None,
             "dispatch_over_reported": float(np.median(dispatch)) / rep_med}
 
 
+def poses_to_x(hand: np.ndarray, eye: np.ndarray, solver: str, settings: Settings, check: bool,
+               method: str = "linf-dq") -> tuple[np.ndarray, np.ndarray]:
+    """The user's call from poses to X (what ``handeye_bench.calibrate`` chains): motions from the
+    eye-in-hand poses, the κ_t refusal of degenerate data, the formulation's conic problem, the solve and
+    the recovery; with ``check`` the independent residual check of the answer as well."""
+    from handeye_bench.formulations import FORMULATIONS, l2_qp, linf_socp
+    from handeye_bench.formulations.motions import motions_from_poses
+
+    from handeye_bench import solvers
+
+    m = get_method(method)
+    motions = motions_from_poses(hand, eye, "eye-in-hand")
+    motions.check()
+    blocks = FORMULATIONS[m.formulation](motions)
+    problem = linf_socp(blocks) if m.family == "linf" else l2_qp(blocks)
+    sol = solvers.solve(problem.conic, solver, settings, check=check)
+    return problem.recover(sol.z)
+
+
+def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int = 20) -> dict[str, Any]:
+    """P5: poses → X (:func:`poses_to_x`, N motions from N + 1 poses) with each native SOCP backend,
+    without and with the independent check, against ``cv2.calibrateHandEye`` (Daniilidis) on the same
+    poses (OpenCV's call including the lists of rotations and translations it takes); all interleaved
+    round-robin in one loop, medians. ``ratio`` is the fastest backend without the check over OpenCV,
+    ``ratio_with_check`` the same backend with it."""
+    import cv2
+
+    motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
+    eye, hand = motions.absolute_poses()  # A^abs = target2cam, B^abs = gripper2base (eye-in-hand)
+    st = Settings()
+
+    def opencv():
+        return cv2.calibrateHandEye(list(hand[:, :3, :3]), list(hand[:, :3, 3]), list(eye[:, :3, :3]),
+                                    list(eye[:, :3, 3]), method=cv2.CALIB_HAND_EYE_DANIILIDIS)
+
+    calls: dict[str, Any] = {"opencv-daniilidis": opencv}
+    for s in native_socp_backends():
+        calls[f"{s}"] = lambda s=s: poses_to_x(hand, eye, s, st, False)
+        calls[f"{s}+check"] = lambda s=s: poses_to_x(hand, eye, s, st, True)
+    for _ in range(warmup):
+        for f in calls.values():
+            f()
+    times: dict[str, list[float]] = {k: [] for k in calls}
+    gc.collect()
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            for key, f in calls.items():
+                t0 = time.perf_counter()
+                f()
+                times[key].append(time.perf_counter() - t0)
+    finally:
+        if gc_was:
+            gc.enable()
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    cv = med["opencv-daniilidis"]
+    best = min((k for k in med if k != "opencv-daniilidis" and not k.endswith("+check")), key=med.get)
+    return {"motions": n, "poses": n + 1, "repeats": repeats, "median_s": med, "fastest": best,
+            "ratio": med[best] / cv, "ratio_with_check": med[best + "+check"] / cv}
+
+
 def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
-    """Issue 7's targets P1–P3 measured side by side in one run (``python -m handeye_bench.bench.timing``)."""
+    """The performance targets measured side by side in one run (``python -m handeye_bench.bench.timing``):
+    issue 7's P1–P3 and issue 15's P5 (poses → X against OpenCV, :func:`pose_level_ratio`)."""
     out: dict[str, Any] = {"blas": blas_record()}
     small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
     from handeye_bench import solvers
@@ -252,6 +315,12 @@ def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
         out["P1_ratio"] = {"fastest": best,
                            "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
     out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in native]
+    try:
+        import cv2  # noqa: F401
+    except ImportError:
+        out["P5 poses → X"] = "OpenCV is not installed (the [opencv] extra)"
+    else:
+        out["P5 poses → X"] = pose_level_ratio(repeats=repeats)
     mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
     default = solvers.default_solver("SOCP")
     act = MethodOptions(solver=default, extra={"strategy": "active-set"})

@@ -26,7 +26,8 @@ __all__ = ["Cones", "ConicProblem", "HandEyeProblem", "ProblemClass", "l2_qp", "
 #: relies on csc_matrix keeping ``data``/``indices``/``indptr`` as plain attributes) was validated to give
 #: the same matrix as scipy's public constructor (tests/test_internals.py); others use the constructor.
 FAST_TEMPLATE_RANGE = ((1, 17), (1, 18))
-FAST_TEMPLATE = FAST_TEMPLATE_RANGE[0] <= tuple(int(p) for p in scipy.__version__.split(".")[:2]) < FAST_TEMPLATE_RANGE[1]
+_SCIPY = tuple(int(p) for p in scipy.__version__.split(".")[:2])
+FAST_TEMPLATE = FAST_TEMPLATE_RANGE[0] <= _SCIPY < FAST_TEMPLATE_RANGE[1]
 
 
 @dataclass(frozen=True, eq=False)

@@ -37,7 +37,8 @@ def same_bits(a, b) -> None:
 def test_ecos_fast_path_equals_public_api(profile: str) -> None:
     assert ecos_solver.fast_path()  # the installed ECOS is one it was validated on (pyproject's pin)
     for p in problems(with_qp=False):
-        same_bits(ecos_solver.solve(p, Settings(profile), fast=True), ecos_solver.solve(p, Settings(profile), fast=False))
+        st = Settings(profile)
+        same_bits(ecos_solver.solve(p, st, fast=True), ecos_solver.solve(p, st, fast=False))
 
 
 @pytest.mark.skipif("qoco" not in solvers.available_solvers, reason="qoco is not installed")
