@@ -254,11 +254,12 @@ def poses_to_x(hand: np.ndarray, eye: np.ndarray, solver: str, settings: Setting
 
 
 def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int = 20) -> dict[str, Any]:
-    """P5: poses → X (:func:`poses_to_x`, N motions from N + 1 poses) with each native SOCP backend,
-    without and with the independent check, against ``cv2.calibrateHandEye`` (Daniilidis) on the same
-    poses (OpenCV's call including the lists of rotations and translations it takes); all interleaved
-    round-robin in one loop, medians. ``ratio`` is the fastest backend without the check over OpenCV,
-    ``ratio_with_check`` the same backend with it."""
+    """P5: poses → X (:func:`poses_to_x`, N motions from N + 1 poses) against ``cv2.calibrateHandEye``
+    (Daniilidis) on the same poses (OpenCV's call including the lists of rotations and translations it
+    takes). A first interleaved pass (``repeats`` // 4 rounds, no check) picks the fastest native SOCP
+    backend; the measured pass then interleaves only OpenCV, that backend without the independent check
+    and with it, round-robin in one loop (so the three see the same machine and the same cache pressure),
+    and reports their medians. ``ratio`` is without the check over OpenCV, ``ratio_with_check`` with it."""
     import cv2
 
     motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
@@ -269,10 +270,20 @@ def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int
         return cv2.calibrateHandEye(list(hand[:, :3, :3]), list(hand[:, :3, 3]), list(eye[:, :3, :3]),
                                     list(eye[:, :3, 3]), method=cv2.CALIB_HAND_EYE_DANIILIDIS)
 
-    calls: dict[str, Any] = {"opencv-daniilidis": opencv}
-    for s in native_socp_backends():
-        calls[f"{s}"] = lambda s=s: poses_to_x(hand, eye, s, st, False)
-        calls[f"{s}+check"] = lambda s=s: poses_to_x(hand, eye, s, st, True)
+    def ours(s: str, check: bool):
+        return lambda: poses_to_x(hand, eye, s, st, check)
+
+    pick = _interleaved({s: ours(s, False) for s in native_socp_backends()}, max(repeats // 4, 10), warmup)
+    best = min(pick, key=pick.get)
+    med = _interleaved({"opencv-daniilidis": opencv, best: ours(best, False), best + "+check": ours(best, True)},
+                       repeats, warmup)
+    cv = med["opencv-daniilidis"]
+    return {"motions": n, "poses": n + 1, "repeats": repeats, "fastest": best, "selection_median_s": pick,
+            "median_s": med, "ratio": med[best] / cv, "ratio_with_check": med[best + "+check"] / cv}
+
+
+def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int) -> dict[str, float]:
+    """Median wall time (s) of each call, the calls run round-robin ``repeats`` times (GC off)."""
     for _ in range(warmup):
         for f in calls.values():
             f()
@@ -289,11 +300,7 @@ def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int
     finally:
         if gc_was:
             gc.enable()
-    med = {k: float(np.median(v)) for k, v in times.items()}
-    cv = med["opencv-daniilidis"]
-    best = min((k for k in med if k != "opencv-daniilidis" and not k.endswith("+check")), key=med.get)
-    return {"motions": n, "poses": n + 1, "repeats": repeats, "median_s": med, "fastest": best,
-            "ratio": med[best] / cv, "ratio_with_check": med[best + "+check"] / cv}
+    return {k: float(np.median(v)) for k, v in times.items()}
 
 
 def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:

@@ -18,7 +18,7 @@ import scipy
 import scipy.sparse as sp
 
 from .blocks import Blocks
-from .conic import Cones, ConicProblem, ProblemClass, Structure, vouch
+from .conic import Cones, ConicProblem, ProblemClass, Structure, hand_over, vouch
 
 __all__ = ["Cones", "ConicProblem", "HandEyeProblem", "ProblemClass", "l2_qp", "linf_socp"]
 
@@ -84,6 +84,7 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
         A.data = vals
     else:
         A = sp.csc_matrix((vals, st.indices, st.indptr), shape=st.template.shape)
+    hand_over(A)
     b = np.zeros(k + N * (r + 1))
     b[:k] = btop
     if blocks.d.any():
@@ -102,11 +103,11 @@ def _owned(a: np.ndarray) -> np.ndarray:
 
 
 def _owned_csc(M: sp.csc_matrix) -> sp.csc_matrix:
-    """:func:`_owned` for the three arrays of a CSC matrix this module just built."""
+    """:func:`_owned` for the three arrays of a CSC matrix this module just built (handed over)."""
     for a in (M.data, M.indices, M.indptr):
         if a.base is None:
             a.flags.writeable = False
-    return M
+    return hand_over(M)
 
 
 @dataclass(frozen=True, eq=False)

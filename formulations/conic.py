@@ -19,9 +19,11 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -108,6 +110,17 @@ def _readonly(arr: np.ndarray, dtype=None) -> np.ndarray:
     return a
 
 
+#: Attribute that :func:`hand_over` sets on a CSC matrix whose builder gives it up to one problem.
+_HANDED_OVER = "_conic_problem_owns"
+
+
+def hand_over(M: sp.csc_matrix) -> sp.csc_matrix:
+    """Give a freshly built CSC matrix with read-only, self-owned arrays to the problem it is passed to:
+    the problem keeps that very object instead of a shallow copy (its builder must not rebind its arrays)."""
+    setattr(M, _HANDED_OVER, True)
+    return M
+
+
 def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
     if not sp.issparse(M):
         raise HandEyeError(f"conic problem: {what} must be a scipy sparse matrix, got {type(M).__name__}")
@@ -115,7 +128,9 @@ def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
         raise HandEyeError(f"conic problem: {what} has shape {M.shape}, expected {(rows, cols)}")
     if M.format != "csc":
         M = sp.csc_matrix(M)
-    if all(_frozen(a) for a in (M.data, M.indices, M.indptr)) and M.has_sorted_indices:
+    if _frozen(M.data) and _frozen(M.indices) and _frozen(M.indptr) and M.has_sorted_indices:
+        if getattr(M, _HANDED_OVER, False):
+            return M
         return copy.copy(M)  # shares the read-only arrays; the caller's object may be rebound, not ours
     out = copy.copy(M)  # a new object over copied arrays (scipy's constructor would re-check them: ~20 µs)
     out.data, out.indices, out.indptr = M.data.astype(float, copy=True), M.indices.copy(), M.indptr.copy()
@@ -126,8 +141,18 @@ def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
     return out
 
 
+@lru_cache(maxsize=64)  # one entry per cone structure in use (as the per-shape layouts)
+def _cone_rows(cones: Cones) -> int:
+    """The rows of valid cone sizes (checked once per cone structure)."""
+    if min(cones.zero, cones.nonneg, *cones.soc, 0) < 0 or any(k < 1 for k in cones.soc):
+        raise HandEyeError(f"conic problem: cone sizes must be non-negative (SOC sizes ≥ 1): {cones}")
+    return cones.rows
+
+
 def _finite(arr: np.ndarray, what: str) -> None:
-    if not np.isfinite(arr).all():
+    # x·x is finite for finite x unless it overflows: one BLAS dot screens (~3× cheaper than isfinite().all()
+    # on these sizes), the exact test runs only where it says no
+    if not math.isfinite(arr.dot(arr)) and not np.isfinite(arr).all():
         raise HandEyeError(f"conic problem: {what} has non-finite entries (NaN or inf)")
 
 
@@ -158,10 +183,9 @@ class ConicProblem:
         cones = self.cones
         if not isinstance(cones, Cones):
             raise HandEyeError(f"conic problem: cones must be a Cones, got {type(cones).__name__}")
-        if min(cones.zero, cones.nonneg, *cones.soc, 0) < 0 or any(k < 1 for k in cones.soc):
-            raise HandEyeError(f"conic problem: cone sizes must be non-negative (SOC sizes ≥ 1): {cones}")
-        if cones.rows != m:
-            raise HandEyeError(f"conic problem: the cones cover {cones.rows} rows, b has {m}")
+        rows = _cone_rows(cones)
+        if rows != m:
+            raise HandEyeError(f"conic problem: the cones cover {rows} rows, b has {m}")
         A = _readonly_csc(self.A, m, n, "A")
         _finite(c, "c")
         _finite(b, "b")

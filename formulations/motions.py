@@ -57,7 +57,7 @@ class Motions:
                                  ("RB", self.RB, (n, 3, 3)), ("tB", self.tB, (n, 3))):
             if np.shape(arr) != shape:
                 raise HandEyeError(f"motion array {name} has shape {np.shape(arr)}, expected {shape}")
-            if not np.all(np.isfinite(arr)):
+            if not np.isfinite(arr).all():
                 raise HandEyeError(f"motion array {name} contains NaN or Inf")
 
     @property

@@ -12,6 +12,7 @@ none is named.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 from handeye_bench.formulations.conic import ConicProblem
@@ -144,7 +145,11 @@ def solver_table() -> list[BackendInfo]:
 
 
 def _installed_version(name: str) -> str | None:
-    return _VERSIONS.get_or_build(name, lambda: (backend(name).version(),))[0]
+    hit = _VERSIONS.get(name)
+    if hit is None:
+        hit = (backend(name).version(),)
+        _VERSIONS.put(name, hit)
+    return hit[0]
 
 
 def solve(problem: ConicProblem, name: str, settings: Settings | None = None, check: bool = True) -> Solution:
@@ -176,7 +181,9 @@ def attach_check(problem: ConicProblem, sol: Solution, settings: Settings) -> So
 
     name = sol.solver
     try:
-        return dataclasses.replace(sol, check=verify(problem, sol, settings))
+        out = copy.copy(sol)  # dataclasses.replace re-runs __init__ over 14 fields; the check is one
+        object.__setattr__(out, "check", verify(problem, sol, settings))
+        return out
     except Exception as exc:  # noqa: BLE001 — a check that cannot run must not stop the caller either
         return failure(name, "error", f"check failed: {type(exc).__name__}: {exc}", sol.wall_s,
                        sol.raw_status)

@@ -175,7 +175,7 @@ def guarded(name: str, func, data, settings: Settings) -> Solution:
         sol = func(data, settings)
     except Exception as exc:  # noqa: BLE001 — a backend failure must not stop the caller
         return failure(name, "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
-    bad_z = sol.z is not None and not np.all(np.isfinite(sol.z))
+    bad_z = sol.z is not None and not np.isfinite(sol.z).all()
     if sol.status in OK_STATUSES and (sol.z is None or bad_z):
         return Solution(name, "error", sol.raw_status, None, float("nan"), sol.iterations, sol.setup_s,
                         sol.solve_s, sol.wall_s, message="solver returned no or non-finite values",

@@ -24,8 +24,7 @@ from __future__ import annotations
 import functools
 import threading
 from collections import OrderedDict
-from collections.abc import Callable, Hashable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
@@ -68,13 +67,16 @@ class BoundedCache(Generic[K, V]):
         return entries
 
     def get(self, key: K) -> V | None:
-        """The entry for ``key`` (made the most recent), or None."""
-        with self._lock:
-            entries = self._entries()
-            value = entries.get(key)
-            if value is not None:
+        """The entry for ``key`` (made the most recent), or None. Lock-free: a dict look-up and
+        ``move_to_end`` are each atomic, and an entry evicted in between is simply not moved."""
+        entries = self._entries()
+        value = entries.get(key)
+        if value is not None:
+            try:
                 entries.move_to_end(key)
-            return value
+            except KeyError:
+                pass
+        return value
 
     def put(self, key: K, value: V) -> None:
         """Store ``value`` as the most recent entry, evicting the least recent beyond ``size``."""
@@ -121,17 +123,28 @@ class Loan:
     keep_state: Any = None  # anything the backend keeps beside its solver (e.g. a split plan)
 
 
-@contextmanager
-def borrow(cache: BoundedCache, key: Hashable | None) -> Iterator[Loan]:
+class borrow:  # noqa: N801 — used like a function: ``with borrow(cache, key) as loan``
     """Borrow the solver kept under ``key`` (``key`` None: reuse not allowed, nothing is kept).
 
     The entry is taken out of the cache for the duration, so a failure cannot leave it behind: on a
     normal exit with ``loan.status == "optimal"`` the solver (the reused one, or the new one the caller
     assigned to ``loan.solver``) is kept again as the most recent entry; on an exception or any other
-    status it is dropped (as it is when the caller sets ``loan.solver = None``).
+    status it is dropped (as it is when the caller sets ``loan.solver = None``). A class rather than a
+    ``contextlib.contextmanager`` generator: it runs on every solve, and this is ~3 µs cheaper.
     """
-    entry = cache.pop(key) if key is not None else None
-    loan = Loan(entry[0], True, keep_state=entry[1]) if entry is not None else Loan()
-    yield loan  # an exception propagates from here: the entry stays out of the cache
-    if key is not None and loan.status == "optimal" and loan.solver is not None:
-        cache.put(key, (loan.solver, loan.keep_state))
+
+    __slots__ = ("cache", "key", "loan")
+
+    def __init__(self, cache: BoundedCache, key: Hashable | None) -> None:
+        self.cache, self.key = cache, key
+
+    def __enter__(self) -> Loan:
+        entry = self.cache.pop(self.key) if self.key is not None else None
+        self.loan = Loan(entry[0], True, keep_state=entry[1]) if entry is not None else Loan()
+        return self.loan
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        loan = self.loan
+        if exc_type is None and self.key is not None and loan.status == "optimal" and loan.solver is not None:
+            self.cache.put(self.key, (loan.solver, loan.keep_state))
+        return False  # an exception propagates: the entry stays out of the cache

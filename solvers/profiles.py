@@ -24,7 +24,7 @@ def names_for(backend: str) -> OptionNames:
     return solvers.backend(backend).options
 
 
-_MEMO: BoundedCache[tuple, tuple[dict[str, object], list[str]]] = BoundedCache("options")
+_MEMO: BoundedCache[tuple, tuple[dict[str, object], list[str], OptionNames]] = BoundedCache("options")
 
 
 def native_options(solver: str, names: OptionNames, settings: Settings) -> tuple[dict[str, object], list[str]]:
@@ -36,7 +36,11 @@ def native_options(solver: str, names: OptionNames, settings: Settings) -> tuple
     skey = settings.cache_key
     if skey is None:  # unhashable option values
         return _native_options(solver, names, settings)
-    hit = _MEMO.get_or_build((solver, names, skey), lambda: _native_options(solver, names, settings))
+    key = (solver, id(names), skey)  # the names object lives in its declaration (hashing it costs ~1 µs)
+    hit = _MEMO.get(key)
+    if hit is None or hit[2] is not names:
+        hit = (*_native_options(solver, names, settings), names)
+        _MEMO.put(key, hit)
     return dict(hit[0]), list(hit[1])
 
 

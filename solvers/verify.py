@@ -111,6 +111,43 @@ def cone_distance(v: np.ndarray, cones: Cones, dual: bool = False) -> np.ndarray
     return out
 
 
+def _soc_residual(blk: np.ndarray) -> float:
+    """``‖v − Π_SOC(v)‖∞`` over a (count, k) block: the entries of :func:`_soc_distance` computed only for
+    the rows outside the cone (inside ones are 0, bar ``t = ∞``, whose t − t is NaN there too), so the
+    same value, bit for bit, at a fraction of the work when most cones are satisfied."""
+    t, x = blk[:, 0], blk[:, 1:]
+    nx = np.sqrt(np.einsum("ij,ij->i", x, x))
+    inside = nx <= t
+    if inside.all():
+        return 0.0
+    if np.isinf(t[inside]).any():
+        return float("nan")
+    out = ~inside
+    ts, xs, nxs = t[out], x[out], nx[out]
+    polar = nxs <= -ts
+    a = 0.5 * (ts + nxs)
+    with np.errstate(invalid="ignore"):
+        ratio = np.divide(a, nxs, out=np.zeros_like(a), where=nxs > 0)
+    scale = np.where(polar, 0.0, ratio)
+    r0 = np.abs(ts - np.where(polar, 0.0, a)).max()
+    r1 = np.abs(xs * (1.0 - scale)[:, None]).max(initial=0.0)
+    return float(np.max((r0, r1)))
+
+
+def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
+    """``‖cone_distance(v, cones, dual)‖∞`` (the same float, NaN included) without building the vector."""
+    k0, k1 = cones.zero, cones.zero + cones.nonneg
+    parts = [0.0]
+    if k0 and not dual:
+        parts.append(np.abs(v[:k0]).max())
+    if k1 > k0:
+        parts.append(np.abs(np.minimum(v[k0:k1], 0.0)).max())
+    for first, k, count in _soc_runs(cones):
+        lo = k1 + first
+        parts.append(_soc_residual(v[lo:lo + k * count].reshape(count, k)))
+    return float(np.max(parts)) if len(parts) > 1 else 0.0
+
+
 def _norm_inf(v: np.ndarray) -> float:
     return float(np.abs(v).max(initial=0.0))  # method form: less call overhead than np.max on small arrays
 
@@ -124,7 +161,7 @@ def check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | None, settin
     z = np.asarray(z, dtype=float)
     Az = data.A @ z
     s_hat = data.b - Az
-    r_p = _norm_inf(cone_distance(s_hat, data.cones))
+    r_p = cone_residual(s_hat, data.cones)
     sig_p = max(_norm_inf(data.b), _norm_inf(Az))
     Pz = data.P @ z if data.P is not None else np.zeros(data.n)
     p_obj = 0.5 * float(z @ Pz) + float(data.c @ z)
@@ -140,7 +177,7 @@ def check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | None, settin
     Aty = data.A.T @ y  # CSC transpose is a CSR view: no copy
     r_d = _norm_inf(Pz + Aty + data.c)
     sig_d = max(_norm_inf(data.c), _norm_inf(Pz), _norm_inf(Aty))
-    r_k = _norm_inf(cone_distance(y, data.cones, dual=True))
+    r_k = cone_residual(y, data.cones, dual=True)
     d_obj = -0.5 * float(z @ Pz) - float(data.b @ y)
     gap = abs(p_obj - d_obj)
     sig_g = max(abs(p_obj), abs(d_obj))

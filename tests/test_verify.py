@@ -101,3 +101,24 @@ def test_solve_attaches_check() -> None:
     assert sol.check is not None and sol.verified
     assert sol.check.tolerance == Tolerance(1e-3, 1e-3)
     assert set(sol.check.as_dict()) >= {"primal_res", "dual_res", "gap", "success"}
+
+
+def test_cone_residual_equals_the_norm_of_cone_distance() -> None:
+    """The check's residuals (cone_residual) are ‖cone_distance‖∞ bit for bit, NaN and ∞ included, on
+    inside, outside, polar and boundary SOC rows and signed zero / nonneg rows."""
+    from handeye_bench.solvers.verify import _norm_inf, cone_residual
+
+    rng = np.random.default_rng(5)
+    cones = Cones(zero=2, nonneg=3, soc=(4, 4, 4, 3, 1, 5, 5))
+    for trial in range(400):
+        v = rng.normal(size=cones.rows) * rng.choice([1e-9, 1.0, 1e3])
+        if trial % 3 == 0:  # mostly satisfied cones, as in a good answer
+            v[5:] = np.abs(v[5:]) * 0.1
+            v[[5, 9, 13, 16, 17, 22]] = 10.0
+        if trial % 7 == 0:
+            v[rng.integers(cones.rows)] = rng.choice([np.inf, -np.inf, np.nan, -0.0])
+        for dual in (False, True):
+            a = cone_residual(v, cones, dual)
+            with np.errstate(invalid="ignore"):  # ∞ − ∞ in the reference, on purpose
+                b = _norm_inf(cone_distance(v, cones, dual))
+            assert (np.isnan(a) and np.isnan(b)) or a == b, (trial, dual, a, b)
