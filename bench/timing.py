@@ -21,7 +21,8 @@ import gc
 import os
 import time
 import tracemalloc
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -86,10 +87,7 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
     for _ in range(max(warmup, 0)):
         last = estimate(fresh(base), method, opts)
     wall, solve, build, call = [], [], [], []
-    gc_was = gc.isenabled()
-    gc.collect()
-    gc.disable()  # a collection inside one repeat would be charged to that repeat
-    try:
+    with gc_paused():
         for _ in range(repeats):
             mo = fresh(base)
             t0 = time.perf_counter()
@@ -100,9 +98,6 @@ def time_method(method: str, *, solver: str | None = None, strategy: str = "mono
             wall.append(last.total_s)
             solve.append(last.solve_s)
             build.append(last.build_s)
-    finally:
-        if gc_was:
-            gc.enable()
     rec: dict[str, Any] = {
         "method": method,
         "solver": last.solver if last is not None else (solver or m.default_solver),
@@ -150,6 +145,20 @@ def peak_memory_mib(base: Motions, method: str, opts: MethodOptions) -> float:
     return (peak - before) / 2**20
 
 
+@contextmanager
+def gc_paused() -> Iterator[None]:
+    """Collect, then keep the garbage collector off while timing (a collection inside one repeat would be
+    charged to that repeat)."""
+    gc.collect()
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, repeats: int = 200,
                  warmup: int = 3) -> dict[str, dict[str, float]]:
     """Time several (method, options) on the same motions, interleaved round-robin so that a load change
@@ -161,10 +170,7 @@ def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, 
     wall: dict[str, list[float]] = {k: [] for k in specs}
     call: dict[str, list[float]] = {k: [] for k in specs}
     solve: dict[str, list[float]] = {k: [] for k in specs}
-    gc.collect()
-    gc_was = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         for _ in range(repeats):
             for key, (method, opts) in specs.items():
                 mo = fresh(data)
@@ -173,9 +179,6 @@ def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, 
                 call[key].append(time.perf_counter() - t0)
                 wall[key].append(est.total_s)  # data → X, as in time_method
                 solve[key].append(est.solve_s)
-    finally:
-        if gc_was:
-            gc.enable()
     return {k: {"wall_median_s": float(np.median(wall[k])), "wall_p10_s": _pct(wall[k], 10),
                 "wall_p90_s": _pct(wall[k], 90), "solver_median_s": float(np.median(solve[k])),
                 "call_median_s": float(np.median(call[k]))}
@@ -288,18 +291,12 @@ def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int) -> dict[st
         for f in calls.values():
             f()
     times: dict[str, list[float]] = {k: [] for k in calls}
-    gc.collect()
-    gc_was = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         for _ in range(repeats):
             for key, f in calls.items():
                 t0 = time.perf_counter()
                 f()
                 times[key].append(time.perf_counter() - t0)
-    finally:
-        if gc_was:
-            gc.enable()
     return {k: float(np.median(v)) for k, v in times.items()}
 
 
