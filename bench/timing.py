@@ -200,7 +200,7 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str | None = None,
     prebuilt cone data of one seeded problem; interleaved, medians.
 
     Two denominators: the reported **solve** phase alone (``native_over_reported``), and, where the
-    solver also reports its own setup (``SETUP_REPORTED``: ECOS, SCS, QOCO), the reported **setup +
+    solver also reports its own setup (``Backend.setup_reported``: ECOS, SCS, QOCO), the reported **setup +
     solve** (``native_over_reported_total``): the wall time the solver itself accounts for, so that this
     ratio is what the suite adds. Clarabel reports no setup time; there both ratios are the same.
     ``solver`` defaults to :func:`solvers.default_solver` of SOCPs.

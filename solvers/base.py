@@ -125,7 +125,8 @@ class Solution:
     ``z`` is the primal vector, ``y`` the dual of ``A z + s = b`` in the canonical cone order (None where
     the backend gives none), ``s`` the slack. Times are seconds: ``setup_s``/``solve_s`` as the solver
     reports them (None where it reports nothing; a backend whose solver reports no setup time may put
-    the measured wall of its constructor in ``setup_s`` and says so with ``SETUP_REPORTED = False``),
+    the measured wall of its constructor in ``setup_s`` and says so with ``setup_reported=False`` in its
+    declaration),
     ``wall_s`` measured around the whole backend call.
     ``check`` is filled by :func:`solvers.verify.verify` with independently recomputed residuals.
     """
