@@ -1,0 +1,49 @@
+"""Backend declarations are the one source of per-backend facts: the registry, the default backend, the
+settings profiles, the matrix's scheduling weight, the scaling and timing studies and the environment
+record all read them (no backend is named anywhere else)."""
+
+from __future__ import annotations
+
+import pytest
+from handeye_bench.bench import env_info, scaling, tasks, timing
+from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.solvers import clarabel_solver, ecos_solver, profiles
+from handeye_bench.solvers.base import Settings
+from handeye_bench.solvers.declaration import Backend, OptionNames
+
+from handeye_bench import solvers
+
+
+def test_every_native_backend_is_one_declaration() -> None:
+    names = [b.name for b in solvers.BACKENDS]
+    assert names == ["clarabel", "ecos", "scs", "sedumi", "proxsuite", "qoco"]
+    for b in solvers.BACKENDS:
+        assert isinstance(b, Backend) and isinstance(b.options, OptionNames) and b.native
+        assert b.problem_classes <= {"LP", "SOCP", "QP"} and b.distribution
+        assert solvers.backend(b.name) is b
+
+
+def test_default_solver_follows_the_declarations() -> None:
+    # the first native light backend that certifies infeasibility: Clarabel (QOCO does not certify)
+    assert {solvers.default_solver(c) for c in ("LP", "SOCP", "QP")} == {"clarabel"}
+    assert not solvers.backend("qoco").certifies_infeasibility
+    with pytest.raises(HandEyeError, match="no registered backend takes SDP"):
+        solvers.default_solver("SDP")
+
+
+def test_bench_reads_costs_caps_and_distributions_from_declarations() -> None:
+    assert scaling.default_solvers() == ("clarabel", "ecos", "scs", "qoco")  # native, light, SOCP
+    assert solvers.backend("scs").max_monolithic == 1000
+    assert tasks._weight("sedumi") == 10.0 and tasks._weight("clarabel") == 1.0
+    assert tasks._weight("ipopt") == 1.0  # a baseline's own solver is no backend
+    assert set(timing.native_socp_backends()) <= set(scaling.default_solvers())
+    assert {b.distribution for b in solvers.BACKENDS} <= set(env_info.packages())
+
+
+def test_profiles_use_the_declared_option_names() -> None:
+    opts, notes = profiles.native_options("ecos", ecos_solver.OPTIONS, Settings("high", time_limit=1.0))
+    assert opts == {"feastol": 1e-9, "abstol": 1e-9, "reltol": 1e-14} and notes == [
+        "ecos has no time limit; time_limit ignored"]
+    assert profiles.names_for("clarabel") is clarabel_solver.OPTIONS
+    assert profiles.names_for("cvxpy-clarabel") is clarabel_solver.OPTIONS  # a route takes its native names
+    assert profiles.names_for("cvxpy-ecos") is ecos_solver.OPTIONS
