@@ -261,8 +261,8 @@ def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int
     (Daniilidis) on the same poses (OpenCV's call including the lists of rotations and translations it
     takes). A first interleaved pass (``repeats`` // 4 rounds, no check) picks the fastest native SOCP
     backend; the measured pass then interleaves only OpenCV, that backend without the independent check
-    and with it, round-robin in one loop (so the three see the same machine and the same cache pressure),
-    and reports their medians. ``ratio`` is without the check over OpenCV, ``ratio_with_check`` with it."""
+    and with it, round-robin in one loop with a rotating order (so the three see the same machine and the
+    same cache pressure), and reports their medians. ``ratio`` is without the check over OpenCV, ``ratio_with_check`` with it."""
     import cv2
 
     motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
@@ -286,14 +286,18 @@ def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int
 
 
 def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int) -> dict[str, float]:
-    """Median wall time (s) of each call, the calls run round-robin ``repeats`` times (GC off)."""
+    """Median wall time (s) of each call, the calls run round-robin ``repeats`` times in a rotating order
+    (GC off)."""
     for _ in range(warmup):
         for f in calls.values():
             f()
     times: dict[str, list[float]] = {k: [] for k in calls}
+    items = list(calls.items())
     with gc_paused():
-        for _ in range(repeats):
-            for key, f in calls.items():
+        for r in range(repeats):
+            # rotate the order each round: each call follows every other equally often, so none always
+            # runs on the caches another one just filled (or flushed)
+            for key, f in items[r % len(items):] + items[:r % len(items)]:
                 t0 = time.perf_counter()
                 f()
                 times[key].append(time.perf_counter() - t0)

@@ -113,39 +113,42 @@ def cone_distance(v: np.ndarray, cones: Cones, dual: bool = False) -> np.ndarray
 
 def _soc_residual(blk: np.ndarray) -> float:
     """``‖v − Π_SOC(v)‖∞`` over a (count, k) block: the entries of :func:`_soc_distance` computed only for
-    the rows outside the cone (inside ones are 0, bar ``t = ∞``, whose t − t is NaN there too), so the
-    same value, bit for bit, at a fraction of the work when most cones are satisfied."""
+    the rows outside the cone (inside ones are 0), so the same value, bit for bit, at a fraction of the
+    work when most cones are satisfied. Blocks with an infinite or NaN entry take :func:`_soc_distance`
+    itself (where ∞ − ∞ makes even inside rows NaN)."""
     t, x = blk[:, 0], blk[:, 1:]
     nx = np.sqrt(np.einsum("ij,ij->i", x, x))
     inside = nx <= t
     if inside.all():
         return 0.0
-    if np.isinf(t[inside]).any():
-        return float("nan")
     out = ~inside
     ts, xs, nxs = t[out], x[out], nx[out]
-    polar = nxs <= -ts
     a = 0.5 * (ts + nxs)
-    with np.errstate(invalid="ignore"):
-        ratio = np.divide(a, nxs, out=np.zeros_like(a), where=nxs > 0)
+    if np.isinf(t).any() or not np.isfinite(a).all():  # ∞ or NaN about: the reference formula, quietly
+        with np.errstate(invalid="ignore"):
+            return _norm_inf(_soc_distance(blk))
+    polar = nxs <= -ts
+    # outside and not polar ⇒ ‖x̄‖ > |t| ≥ 0: the division is safe there; polar rows divide by 1 and are
+    # discarded (scale 0), as _soc_distance's guarded divide leaves them
+    ratio = a / np.where(polar, 1.0, nxs)
     scale = np.where(polar, 0.0, ratio)
     r0 = np.abs(ts - np.where(polar, 0.0, a)).max()
     r1 = np.abs(xs * (1.0 - scale)[:, None]).max(initial=0.0)
-    return float(np.max((r0, r1)))
+    return float(np.maximum(r0, r1))  # NaN-propagating, as the max over the whole vector
 
 
 def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
     """``‖cone_distance(v, cones, dual)‖∞`` (the same float, NaN included) without building the vector."""
     k0, k1 = cones.zero, cones.zero + cones.nonneg
-    parts = [0.0]
+    r = 0.0
     if k0 and not dual:
-        parts.append(np.abs(v[:k0]).max())
+        r = np.maximum(r, np.abs(v[:k0]).max())
     if k1 > k0:
-        parts.append(np.abs(np.minimum(v[k0:k1], 0.0)).max())
+        r = np.maximum(r, np.abs(np.minimum(v[k0:k1], 0.0)).max())
     for first, k, count in _soc_runs(cones):
         lo = k1 + first
-        parts.append(_soc_residual(v[lo:lo + k * count].reshape(count, k)))
-    return float(np.max(parts)) if len(parts) > 1 else 0.0
+        r = np.maximum(r, _soc_residual(v[lo:lo + k * count].reshape(count, k)))
+    return float(r)
 
 
 def _norm_inf(v: np.ndarray) -> float:
