@@ -262,7 +262,8 @@ def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int
     takes). A first interleaved pass (``repeats`` // 4 rounds, no check) picks the fastest native SOCP
     backend; the measured pass then interleaves only OpenCV, that backend without the independent check
     and with it, round-robin in one loop with a rotating order (so the three see the same machine and the
-    same cache pressure), and reports their medians. ``ratio`` is without the check over OpenCV, ``ratio_with_check`` with it."""
+    same cache pressure), and reports their medians. ``ratio`` is without the check over OpenCV,
+    ``ratio_with_check`` with it."""
     import cv2
 
     motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
