@@ -21,6 +21,7 @@ status drops it, so a solver whose update raised is never handed out again.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import threading
 from collections import OrderedDict
@@ -56,7 +57,8 @@ class BoundedCache(Generic[K, V]):
         self._per_thread = per_thread
         self._local = threading.local()
         self._shared: OrderedDict[K, V] = OrderedDict()
-        self._lock = threading.Lock()
+        # a per-thread cache is never touched by two threads: no lock to take on every solve
+        self._lock = contextlib.nullcontext() if per_thread else threading.Lock()
 
     def _entries(self) -> OrderedDict[K, V]:
         if not self._per_thread:
