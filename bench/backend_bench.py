@@ -81,7 +81,7 @@ def expand(ts: TestSet) -> list:
             m = METHODS[method]
             for run in ts.backends:
                 for solver in run.solvers:
-                    if m.problem_class not in solvers.backend(solver).PROBLEM_CLASSES:
+                    if m.problem_class not in solvers.backend(solver).problem_classes:
                         continue
                     for profile in run.profiles:
                         inputs = {"v": SCHEMA_VERSION, "seed": ts.seed, "study": STUDY_PREFIX + ts.name,

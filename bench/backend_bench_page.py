@@ -152,7 +152,7 @@ def _solvers(df: pd.DataFrame) -> pd.DataFrame:
 
 def _settings(df: pd.DataFrame) -> str:
     from handeye_bench.solvers.base import Settings
-    from handeye_bench.solvers.profiles import native_options
+    from handeye_bench.solvers.profiles import names_for, native_options
     from handeye_bench.solvers.verify import SLACK
 
     profiles = _ordered(df["profile"], PROFILE_ORDER)
@@ -162,10 +162,9 @@ def _settings(df: pd.DataFrame) -> str:
                         for p in profiles])
     recs = []
     for s in _ordered(df["solver"], []):
-        key = s[len("cvxpy-"):].upper() if s.startswith("cvxpy-") else s
         row = {"backend": s}
         for p in profiles:
-            opts, _ = native_options(key, Settings(p))
+            opts, _ = native_options(s, names_for(s), Settings(p))
             row[p] = ", ".join(f"`{k}={v}`" for k, v in opts.items()) or "(solver defaults)"
         recs.append(row)
     return ("A run succeeds when the independent check (solvers/verify.py) finds the primal residual, dual "

@@ -70,7 +70,7 @@ def solve_conic(motions: Motions, decl: Formulation, form: str, opts: MethodOpti
     blocks = decl.build(motions, **opts.formulation)
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
     t1 = time.perf_counter()
-    sol = solvers.solve(data, solver, opts.settings, check=False)
+    sol = solvers.solve(data.conic, solver, opts.settings, check=False)
     if not sol.ok:
         return failed(method, solver, sol.status, sol.message or sol.raw_status, build_s=t1 - t0,
                       solve_s=sol.solver_time_s, total_s=time.perf_counter() - t0)
@@ -80,7 +80,7 @@ def solve_conic(motions: Motions, decl: Formulation, form: str, opts: MethodOpti
     if opts.check:
         # The independent check verifies the answer; it is not part of data → X, so it runs after the timer.
         t2 = time.perf_counter()
-        sol = solvers.attach_check(data, sol, opts.settings)
+        sol = solvers.attach_check(data.conic, sol, opts.settings)
         check_s = time.perf_counter() - t2
         if not sol.ok:
             return failed(method, solver, sol.status, sol.message, build_s=t1 - t0, solve_s=sol.solve_s or 0.0,

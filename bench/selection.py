@@ -54,7 +54,7 @@ def run_selected(motions: Motions, decl: Formulation, opts: MethodOptions, metho
         t0 = time.perf_counter()
         data = linf_socp(blocks)
         times["build_s"] += time.perf_counter() - t0
-        sol = solvers.solve(data, solver, opts.settings, check=opts.check)
+        sol = solvers.solve(data.conic, solver, opts.settings, check=opts.check)
         times["solve_s"] += sol.solver_time_s
         times["iterations"] += sol.iterations or 0
         times["status"] = sol.status  # the final round's status is the estimate's

@@ -40,7 +40,7 @@ def solve_callable(solver: str, settings, check: bool = True):
         t0 = time.perf_counter()
         data = linf_socp(blocks)
         t1 = time.perf_counter()
-        sol = solvers.solve(data, solver, settings, check=check)
+        sol = solvers.solve(data.conic, solver, settings, check=check)
         solve_s = sol.solver_time_s
         if not sol.ok:
             return active_set.WorkingSolve(False, None, float("nan"), sol.status, solve_s, t1 - t0,

@@ -21,7 +21,8 @@ import gc
 import os
 import time
 import tracemalloc
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -84,10 +85,7 @@ def time_method(method: str, *, solver: str | None = None, strategy: str | None 
     for _ in range(max(warmup, 0)):
         last = estimate(fresh(base), method, opts)
     wall, solve, build, call = [], [], [], []
-    gc_was = gc.isenabled()
-    gc.collect()
-    gc.disable()  # a collection inside one repeat would be charged to that repeat
-    try:
+    with gc_paused():
         for _ in range(repeats):
             mo = fresh(base)
             t0 = time.perf_counter()
@@ -98,9 +96,6 @@ def time_method(method: str, *, solver: str | None = None, strategy: str | None 
             wall.append(last.total_s)
             solve.append(last.solve_s)
             build.append(last.build_s)
-    finally:
-        if gc_was:
-            gc.enable()
     rec: dict[str, Any] = {
         "method": method,
         "solver": last.solver if last is not None else (solver or m.default_solver),
@@ -148,6 +143,20 @@ def peak_memory_mib(base: Motions, method: str, opts: MethodOptions) -> float:
     return (peak - before) / 2**20
 
 
+@contextmanager
+def gc_paused() -> Iterator[None]:
+    """Collect, then keep the garbage collector off while timing (a collection inside one repeat would be
+    charged to that repeat)."""
+    gc.collect()
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, repeats: int = 200,
                  warmup: int = 3) -> dict[str, dict[str, float]]:
     """Time several (method, options) on the same motions, interleaved round-robin so that a load change
@@ -159,10 +168,7 @@ def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, 
     wall: dict[str, list[float]] = {k: [] for k in specs}
     call: dict[str, list[float]] = {k: [] for k in specs}
     solve: dict[str, list[float]] = {k: [] for k in specs}
-    gc.collect()
-    gc_was = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         for _ in range(repeats):
             for key, (method, opts) in specs.items():
                 mo = fresh(data)
@@ -171,33 +177,41 @@ def side_by_side(specs: Mapping[str, tuple[str, MethodOptions]], data: Motions, 
                 call[key].append(time.perf_counter() - t0)
                 wall[key].append(est.total_s)  # data → X, as in time_method
                 solve[key].append(est.solve_s)
-    finally:
-        if gc_was:
-            gc.enable()
     return {k: {"wall_median_s": float(np.median(wall[k])), "wall_p10_s": _pct(wall[k], 10),
                 "wall_p90_s": _pct(wall[k], 90), "solver_median_s": float(np.median(solve[k])),
                 "call_median_s": float(np.median(call[k]))}
             for k in specs}
 
 
-def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", repeats: int = 300,
+def native_socp_backends() -> list[str]:
+    """The installed native backends of light cost that take SOCPs (the timing targets' candidates)."""
+    from handeye_bench import solvers
+
+    return [b.name for b in solvers.BACKENDS if b.native and b.cost == "light" and "SOCP" in b.problem_classes
+            and solvers.is_available(b.name)]
+
+
+def native_solve_ratio(form: str = "dq", n: int = 10, solver: str | None = None, repeats: int = 300,
                        seed: int = 0) -> dict[str, Any]:
     """P2: wall time of the backend's own solve call (``solvers.backend(name).solve``) and of the
     dispatched :func:`solvers.solve` (with its independent check) against the solver-reported time, on
     prebuilt cone data of one seeded problem; interleaved, medians.
 
     Two denominators: the reported **solve** phase alone (``native_over_reported``), and, where the
-    solver also reports its own setup (``SETUP_REPORTED``: ECOS, SCS, QOCO), the reported **setup +
+    solver also reports its own setup (``Backend.setup_reported``: ECOS, SCS, QOCO), the reported **setup +
     solve** (``native_over_reported_total``): the wall time the solver itself accounts for, so that this
     ratio is what the suite adds. Clarabel reports no setup time; there both ratios are the same.
+    ``solver`` defaults to :func:`solvers.default_solver` of SOCPs.
     """
-    from handeye_bench.formulations import FORMULATIONS, linf_socp
+    from handeye_bench.formulations import formulation, linf_socp
 
     from handeye_bench import solvers
 
-    data = linf_socp(FORMULATIONS[form](synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions))
+    solver = solver or solvers.default_solver("SOCP")
+    motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
+    data = linf_socp(formulation(form).build(motions)).conic
     mod, st = solvers.backend(solver), Settings()
-    with_setup = bool(getattr(mod, "SETUP_REPORTED", False))
+    with_setup = mod.setup_reported
     for _ in range(5):
         mod.solve(data, st)
         solvers.solve(data, solver, st)
@@ -222,11 +236,74 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str = "clarabel", 
             "dispatch_over_reported": float(np.median(dispatch)) / rep_med}
 
 
+def poses_to_x(hand: np.ndarray, eye: np.ndarray, solver: str, settings: Settings, check: bool,
+               method: str = "linf-dq") -> np.ndarray:
+    """The user's call from poses to X: the public ``handeye_bench.calibrate`` (input validation, motions
+    from the eye-in-hand poses, the κ_t refusal of degenerate data, the conic problem, the solve and the
+    recovery); with ``check`` the independent residual check of the answer as well."""
+    from handeye_bench.bench.calibration import calibrate
+
+    return calibrate(hand, eye, method=method, solver=solver, profile=settings.profile, check=check).X
+
+
+def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int = 20) -> dict[str, Any]:
+    """P5: poses → X (:func:`poses_to_x`, N motions from N + 1 poses) against ``cv2.calibrateHandEye``
+    (Daniilidis) on the same poses (OpenCV's call including the lists of rotations and translations it
+    takes). A first interleaved pass (``repeats`` // 4 rounds, no check) picks the fastest native SOCP
+    backend; the measured pass then interleaves only OpenCV, that backend without the independent check
+    and with it, round-robin in one loop with a rotating order (so the three see the same machine and the
+    same cache pressure), and reports their medians. ``ratio`` is without the check over OpenCV,
+    ``ratio_with_check`` with it."""
+    import cv2
+
+    motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
+    eye, hand = motions.absolute_poses()  # A^abs = target2cam, B^abs = gripper2base (eye-in-hand)
+    st = Settings()
+
+    def opencv():
+        return cv2.calibrateHandEye(list(hand[:, :3, :3]), list(hand[:, :3, 3]), list(eye[:, :3, :3]),
+                                    list(eye[:, :3, 3]), method=cv2.CALIB_HAND_EYE_DANIILIDIS)
+
+    def ours(s: str, check: bool):
+        return lambda: poses_to_x(hand, eye, s, st, check)
+
+    pick = _interleaved({s: ours(s, False) for s in native_socp_backends()}, max(repeats // 4, 10), warmup)
+    best = min(pick, key=pick.get)
+    med = _interleaved({"opencv-daniilidis": opencv, best: ours(best, False), best + "+check": ours(best, True)},
+                       repeats, warmup)
+    cv = med["opencv-daniilidis"]
+    return {"motions": n, "poses": n + 1, "repeats": repeats, "fastest": best, "selection_median_s": pick,
+            "median_s": med, "ratio": med[best] / cv, "ratio_with_check": med[best + "+check"] / cv}
+
+
+def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int) -> dict[str, float]:
+    """Median wall time (s) of each call, the calls run round-robin ``repeats`` times in a rotating order
+    (GC off)."""
+    for _ in range(warmup):
+        for f in calls.values():
+            f()
+    times: dict[str, list[float]] = {k: [] for k in calls}
+    items = list(calls.items())
+    with gc_paused():
+        for r in range(repeats):
+            # rotate the order each round: each call follows every other equally often, so none always
+            # runs on the caches another one just filled (or flushed)
+            for key, f in items[r % len(items):] + items[:r % len(items)]:
+                t0 = time.perf_counter()
+                f()
+                times[key].append(time.perf_counter() - t0)
+    return {k: float(np.median(v)) for k, v in times.items()}
+
+
 def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
-    """Issue 7's targets P1–P3 measured side by side in one run (``python -m handeye_bench.bench.timing``)."""
+    """The performance targets measured side by side in one run (``python -m handeye_bench.bench.timing``):
+    issue 7's P1–P3 and issue 15's P5 (poses → X against OpenCV, :func:`pose_level_ratio`)."""
     out: dict[str, Any] = {"blas": blas_record()}
     small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
-    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in ("clarabel", "ecos", "qoco")}
+    from handeye_bench import solvers
+
+    native = native_socp_backends()
+    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in native}
     specs["opencv-daniilidis"] = ("opencv-daniilidis", MethodOptions())
     specs["daniilidis"] = ("daniilidis", MethodOptions())
     specs = {k: v for k, v in specs.items() if get_method(v[0]).available()}
@@ -236,14 +313,21 @@ def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
         best = min((k for k in p1 if k.startswith("linf-dq")), key=lambda k: p1[k]["wall_median_s"])
         out["P1_ratio"] = {"fastest": best,
                            "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
-    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in ("clarabel", "ecos", "scs", "qoco")]
+    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in native]
+    try:
+        import cv2  # noqa: F401
+    except ImportError:
+        out["P5 poses → X"] = "OpenCV is not installed (the [opencv] extra)"
+    else:
+        out["P5 poses → X"] = pose_level_ratio(repeats=repeats)
     mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
-    act = MethodOptions(solver="clarabel", strategy=ActiveSet())
-    p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver="clarabel")),
+    default = solvers.default_solver("SOCP")
+    act = MethodOptions(solver=default, strategy=ActiveSet())
+    p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver=default)),
                        "active-set": ("linf-dq", act)}, mid, repeats=3, warmup=1)
     out["P3_10k"] = {**p3, "speedup": p3["monolithic"]["wall_median_s"] / p3["active-set"]["wall_median_s"]}
     if large:
-        out["P3_1m"] = time_method("linf-dq", solver="clarabel", strategy="active-set", motions=1_000_000,
+        out["P3_1m"] = time_method("linf-dq", solver=default, strategy="active-set", motions=1_000_000,
                                    repeats=5, memory=True)
     return out
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from . import dualquat, kron, screw
 from .blocks import Blocks
-from .cone import ConeData, Cones, l2_qp, linf_socp
+from .cone import HandEyeProblem, l2_qp, linf_socp
+from .conic import Cones, ConicProblem
 from .declaration import Formulation
 from .errors import DegenerateMotionError, HandEyeError, ProblemClassError
 from .motions import Motions, motions_from_poses
@@ -31,6 +32,6 @@ def formulation(name: str) -> Formulation:
 
 
 __all__ = [
-    "REGISTRY", "Formulation", "formulation", "Blocks", "ConeData", "Cones", "Motions", "motions_from_poses",
-    "linf_socp", "l2_qp", "HandEyeError", "DegenerateMotionError", "ProblemClassError",
+    "REGISTRY", "Formulation", "formulation", "Blocks", "ConicProblem", "Cones", "HandEyeProblem", "Motions",
+    "motions_from_poses", "linf_socp", "l2_qp", "HandEyeError", "DegenerateMotionError", "ProblemClassError",
 ]

@@ -19,15 +19,16 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .declaration import Backend, OptionNames
 from .profiles import native_options
 from .qp_layout import qp_parts
 
 NAME = "daqp"
-PROBLEM_CLASSES = frozenset({"QP"})
-SETUP_REPORTED = True
+# DAQP (active set): primal_tol / dual_tol are absolute; it has no relative tolerance.
+OPTIONS = OptionNames(("primal_tol", "dual_tol"), (), "time_limit", ("iter_limit",))
 
 #: DAQP exit flags (daqp/include/constants.h): 1 optimal, 2 soft optimal, -1 infeasible, -2 cycling,
 #: -3 unbounded, -4 iteration limit, -5 non-convex, -6 overdetermined initial active set, -7 time limit.
@@ -40,7 +41,7 @@ def version() -> str | None:
     return dist_version("daqp")
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
+def solve(data: ConicProblem, settings: Settings) -> Solution:
     import daqp
 
     t0 = time.perf_counter()
@@ -48,7 +49,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     A, lower, upper = qp.stacked()
     sense = np.zeros(len(upper), dtype=np.int32)
     sense[:qp.k_eq] = _EQUALITY
-    opts, notes = native_options(NAME, settings)
+    opts, notes = native_options(NAME, OPTIONS, settings)
     x, fval, flag, info = daqp.solve(qp.P.toarray(), qp.c, A.toarray(), upper, lower, sense, **opts)
     wall = time.perf_counter() - t0
     status = _STATUS.get(int(flag), "error")
@@ -66,3 +67,9 @@ def solve(data: ConeData, settings: Settings) -> Solution:
                     int(info.get("iterations", 0)), setup_s, solve_s, wall,
                     y=lam if len(lam) == len(upper) and np.all(np.isfinite(lam)) else None,
                     s=data.b - data.A @ x if finite else None, message="; ".join(notes))
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"QP"}), version=version, solve=solve, options=OPTIONS,
+    setup_reported=True, certifies_infeasibility=False, distribution="daqp",
+    description="DAQP (dual active set, C), QP")

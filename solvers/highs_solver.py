@@ -19,16 +19,20 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
 from .cvxpy_solver import _silence_banner  # the one place that silences HiGHS's banner (no CVXPY import)
+from .declaration import Backend, OptionNames
 from .profiles import native_options
 from .qp_layout import qp_parts
 
 NAME = "highs"
-PROBLEM_CLASSES = frozenset({"QP"})
-SETUP_REPORTED = False  # setup_s is the measured wall of building and passing the model
+# HiGHS: its QP solver regularises the Hessian by 1e-7 by default, which alone left dual residuals of
+# 1e-7 on the L2 problems (measured); ``high`` turns the regularisation off.
+OPTIONS = OptionNames(("primal_feasibility_tolerance", "dual_feasibility_tolerance"), (), "time_limit",
+                      ("simplex_iteration_limit", "ipm_iteration_limit", "qp_iteration_limit"),
+                      extra_high=(("qp_regularization_value", 0.0),), quiet=(("output_flag", False),))
 
 _STATUS = {"kOptimal": "optimal", "kInfeasible": "infeasible", "kUnboundedOrInfeasible": "infeasible",
            "kUnbounded": "infeasible", "kIterationLimit": "max_iter", "kTimeLimit": "time_limit",
@@ -61,7 +65,7 @@ def _model(qp, highspy):
     return model
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
+def solve(data: ConicProblem, settings: Settings) -> Solution:
     import highspy
 
     t0 = time.perf_counter()
@@ -69,7 +73,7 @@ def solve(data: ConeData, settings: Settings) -> Solution:
     if not settings.verbose:
         _silence_banner("HIGHS")  # its banner comes from the first constructor, before any option
     h = highspy.Highs()
-    opts, notes = native_options(NAME, settings)
+    opts, notes = native_options(NAME, OPTIONS, settings)
     opts.setdefault("output_flag", settings.verbose)
     for key, value in opts.items():
         if h.setOptionValue(key, value) != highspy.HighsStatus.kOk:
@@ -89,3 +93,10 @@ def solve(data: ConeData, settings: Settings) -> Solution:
                     int(info.qp_iteration_count), t1 - t0, float(h.getRunTime()), wall,
                     y=y if y is not None and np.all(np.isfinite(y)) else None,
                     s=data.b - data.A @ x if ok else None, message="; ".join(notes))
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"QP"}), version=version, solve=solve, options=OPTIONS,
+    setup_reported=False,  # setup_s is the measured wall of building and passing the model
+    certifies_infeasibility=True, distribution="highspy",
+    description="HiGHS (active set QP solver, C++), QP")

@@ -18,15 +18,15 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .declaration import Backend, OptionNames
 from .profiles import native_options
 from .qp_layout import qp_parts
 
 NAME = "osqp"
-PROBLEM_CLASSES = frozenset({"QP"})
-SETUP_REPORTED = True
+OPTIONS = OptionNames(("eps_abs",), ("eps_rel",), "time_limit", ("max_iter",), extra_high=(("polishing", True),))
 
 _STATUS = {"OSQP_SOLVED": "optimal", "OSQP_SOLVED_INACCURATE": "inaccurate",
            "OSQP_PRIMAL_INFEASIBLE": "infeasible", "OSQP_PRIMAL_INFEASIBLE_INACCURATE": "infeasible",
@@ -39,13 +39,13 @@ def version() -> str | None:
     return dist_version("osqp")
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
+def solve(data: ConicProblem, settings: Settings) -> Solution:
     import osqp
 
     t0 = time.perf_counter()
     qp = qp_parts(data)
     A, lower, upper = qp.stacked()
-    opts, notes = native_options(NAME, settings)
+    opts, notes = native_options(NAME, OPTIONS, settings)
     opts.setdefault("verbose", settings.verbose)
     if not qp.k_ineq and "polishing" not in settings.options:
         # polishing refines the active inequalities; with none it only prints "Polishing not needed"
@@ -65,3 +65,9 @@ def solve(data: ConeData, settings: Settings) -> Solution:
                     int(info.iter), float(info.setup_time), float(info.solve_time), wall,
                     y=y if np.all(np.isfinite(y)) else None, s=data.b - data.A @ x if finite else None,
                     message="; ".join(notes))
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"QP"}), version=version, solve=solve, options=OPTIONS,
+    setup_reported=True, certifies_infeasibility=True, distribution="osqp",
+    description="OSQP (operator splitting, ADMM, C), QP")

@@ -18,15 +18,16 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .declaration import Backend, OptionNames
 from .profiles import native_options
 from .qp_layout import qp_parts
 
 NAME = "piqp"
-PROBLEM_CLASSES = frozenset({"QP"})
-SETUP_REPORTED = True
+# PIQP: eps_abs/eps_rel bound primal and dual residuals (the gap too, set by the backend); no time limit.
+OPTIONS = OptionNames(("eps_abs",), ("eps_rel",), None, ("max_iter",))
 
 _STATUS = {"PIQP_SOLVED": "optimal", "PIQP_MAX_ITER_REACHED": "max_iter",
            "PIQP_PRIMAL_INFEASIBLE": "infeasible", "PIQP_DUAL_INFEASIBLE": "infeasible",
@@ -37,13 +38,13 @@ def version() -> str | None:
     return dist_version("piqp")
 
 
-def solve(data: ConeData, settings: Settings) -> Solution:
+def solve(data: ConicProblem, settings: Settings) -> Solution:
     import piqp
 
     t0 = time.perf_counter()
     qp = qp_parts(data)
     solver = piqp.SparseSolver()
-    opts, notes = native_options(NAME, settings)
+    opts, notes = native_options(NAME, OPTIONS, settings)
     s = solver.settings
     s.verbose = settings.verbose
     s.compute_timings = True
@@ -71,3 +72,9 @@ def solve(data: ConeData, settings: Settings) -> Solution:
                     float(info.setup_time), float(info.solve_time), wall,
                     y=y if np.all(np.isfinite(y)) else None, s=data.b - data.A @ x if finite else None,
                     message="; ".join(notes))
+
+
+BACKEND = Backend(
+    name=NAME, problem_classes=frozenset({"QP"}), version=version, solve=solve, options=OPTIONS,
+    setup_reported=True, certifies_infeasibility=True, distribution="piqp",
+    description="PIQP (proximal interior point, C++), QP")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from handeye_bench.formulations.cone import ConeData
+from handeye_bench.formulations.conic import ConicProblem
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,13 +55,15 @@ class QPParts:
         return 0.5 * float(z @ (self.P @ z)) + float(self.c @ z)
 
 
-def qp_parts(data: ConeData) -> QPParts:
+def qp_parts(data: ConicProblem) -> QPParts:
     """Split canonical QP (or LP) data; raises ValueError on second-order cones (no QP solver takes them)."""
     if data.cones.soc:
         raise ValueError("a QP solver takes no second-order cones")
     n, k0, k1 = data.n, data.cones.zero, data.cones.zero + data.cones.nonneg
+    # Every array is a writable copy: the problem's arrays are read-only, and some bindings (DAQP's,
+    # PIQP's) refuse read-only buffers.
     A = data.A.tocsr()  # row blocks; CSR slicing costs the rows' nnz only
-    b = np.asarray(data.b, dtype=float)
-    P = sp.csc_matrix(data.P) if data.P is not None else sp.csc_matrix((n, n))
-    return QPParts(P, np.asarray(data.c, dtype=float), sp.csc_matrix(A[:k0]), b[:k0].copy(),
+    b = np.array(data.b, dtype=float)
+    P = data.P.copy() if data.P is not None else sp.csc_matrix((n, n))
+    return QPParts(P, np.array(data.c, dtype=float), sp.csc_matrix(A[:k0]), b[:k0].copy(),
                    sp.csc_matrix(A[k0:k1]), b[k0:k1].copy())

@@ -25,12 +25,12 @@ False so callers can tell the two apart.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
-from handeye_bench.formulations.cone import ConeData, Cones
+from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, Tolerance
+from .cache import memo
 
 #: Residuals may exceed the profile tolerance by this factor (solvers scale their own stopping rules).
 SLACK = 10.0
@@ -65,7 +65,7 @@ class Check:
                 "tol_abs": self.tolerance.abs, "tol_rel": self.tolerance.rel}
 
 
-@lru_cache(maxsize=64)
+@memo("soc_runs")
 def _soc_runs(cones: Cones) -> tuple[tuple[int, int, int], ...]:
     """Runs of consecutive equal-sized SOCs as (first row within the SOC part, size k, count), cached per
     cone structure: each run is one contiguous (count, k) block, so no index arrays are needed."""
@@ -111,11 +111,51 @@ def cone_distance(v: np.ndarray, cones: Cones, dual: bool = False) -> np.ndarray
     return out
 
 
+def _soc_residual(blk: np.ndarray) -> float:
+    """``‖v − Π_SOC(v)‖∞`` over a (count, k) block: the entries of :func:`_soc_distance` computed only for
+    the rows outside the cone (inside ones are 0), so the same value, bit for bit, at a fraction of the
+    work when most cones are satisfied. Blocks with an infinite or NaN entry take :func:`_soc_distance`
+    itself (where ∞ − ∞ makes even inside rows NaN)."""
+    t, x = blk[:, 0], blk[:, 1:]
+    nx = np.sqrt(np.einsum("ij,ij->i", x, x))
+    inside = nx <= t
+    if inside.all():
+        return 0.0
+    out = ~inside
+    ts, xs, nxs = t[out], x[out], nx[out]
+    a = 0.5 * (ts + nxs)
+    if np.isinf(t).any() or not np.isfinite(a).all():  # ∞ or NaN about: the reference formula, quietly
+        with np.errstate(invalid="ignore"):
+            return _norm_inf(_soc_distance(blk))
+    polar = nxs <= -ts
+    # outside and not polar ⇒ ‖x̄‖ > |t| ≥ 0: the division is safe there; polar rows divide by 1 and are
+    # discarded (scale 0), as _soc_distance's guarded divide leaves them
+    ratio = a / np.where(polar, 1.0, nxs)
+    scale = np.where(polar, 0.0, ratio)
+    r0 = np.abs(ts - np.where(polar, 0.0, a)).max()
+    r1 = np.abs(xs * (1.0 - scale)[:, None]).max(initial=0.0)
+    return float(np.maximum(r0, r1))  # NaN-propagating, as the max over the whole vector
+
+
+def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
+    """``‖cone_distance(v, cones, dual)‖∞`` (the same float, NaN included) without building the vector."""
+    k0, k1 = cones.zero, cones.zero + cones.nonneg
+    r = 0.0
+    if k0 and not dual:
+        r = np.maximum(r, np.abs(v[:k0]).max())
+    if k1 > k0:
+        r = np.maximum(r, np.abs(np.minimum(v[k0:k1], 0.0)).max())
+    for first, k, count in _soc_runs(cones):
+        lo = k1 + first
+        r = np.maximum(r, _soc_residual(v[lo:lo + k * count].reshape(count, k)))
+    return float(r)
+
+
 def _norm_inf(v: np.ndarray) -> float:
     return float(np.abs(v).max(initial=0.0))  # method form: less call overhead than np.max on small arrays
 
 
-def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: Settings) -> Check:
+def check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | None, settings: Settings) -> Check:
     """Recompute residuals of (z, y) on ``data`` and judge them against ``settings.check_tolerance``."""
     tol = settings.check_tolerance
     nan = float("nan")
@@ -124,7 +164,7 @@ def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: 
     z = np.asarray(z, dtype=float)
     Az = data.A @ z
     s_hat = data.b - Az
-    r_p = _norm_inf(cone_distance(s_hat, data.cones))
+    r_p = cone_residual(s_hat, data.cones)
     sig_p = max(_norm_inf(data.b), _norm_inf(Az))
     Pz = data.P @ z if data.P is not None else np.zeros(data.n)
     p_obj = 0.5 * float(z @ Pz) + float(data.c @ z)
@@ -140,7 +180,7 @@ def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: 
     Aty = data.A.T @ y  # CSC transpose is a CSR view: no copy
     r_d = _norm_inf(Pz + Aty + data.c)
     sig_d = max(_norm_inf(data.c), _norm_inf(Pz), _norm_inf(Aty))
-    r_k = _norm_inf(cone_distance(y, data.cones, dual=True))
+    r_k = cone_residual(y, data.cones, dual=True)
     d_obj = -0.5 * float(z @ Pz) - float(data.b @ y)
     gap = abs(p_obj - d_obj)
     sig_g = max(abs(p_obj), abs(d_obj))
@@ -151,6 +191,6 @@ def check(data: ConeData, z: np.ndarray | None, y: np.ndarray | None, settings: 
     return Check(r_p, sig_p, r_d, r_k, sig_d, gap, sig_g, p_obj + data.offset, tol, not reason, True, reason)
 
 
-def verify(data: ConeData, sol: Solution, settings: Settings) -> Check:
+def verify(data: ConicProblem, sol: Solution, settings: Settings) -> Check:
     """The :class:`Check` of a backend's :class:`Solution`."""
     return check(data, sol.z, sol.y, settings)
