@@ -15,7 +15,16 @@ import warnings
 from handeye_bench.formulations.errors import HandEyeError
 
 #: Subcommand modules in display order; adding a command is one module and one entry here.
-COMMANDS = ("calibrate", "solvers", "run", "export", "report", "reproduce", "time")
+COMMANDS = ("calibrate", "solvers", "run", "export", "report", "reproduce", "time", "datasets")
+#: Commands that read pose files or configs naming ``@datasets/...``: they take ``--data DIR``.
+DATA_COMMANDS = ("calibrate", "run", "reproduce")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (``handeye-bench calibrate: error: ...``) and exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _load_commands() -> list:
@@ -30,13 +39,21 @@ def _load_commands() -> list:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from handeye_bench import __version__
+
+    parser = _Parser(
         prog="handeye-bench",
         description="Hand-eye calibration (AX = XB) by L-infinity SOCPs and baselines; solver benchmarks.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.add_argument("--version", action="version", version=f"handeye-bench {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
     for mod in _load_commands():
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
+        if mod.NAME in DATA_COMMANDS:
+            p.add_argument("--data", action="append", default=[], metavar="DIR",
+                           help="a folder of recordings: '@datasets/<rel>' is looked up here first, then in "
+                                "$HANDEYE_DATASETS, then in the recordings shipped with the package "
+                                "(repeatable)")
         p.set_defaults(_run=mod.run)
     return parser
 
@@ -47,10 +64,13 @@ def main(argv: list[str] | None = None) -> int:
     warnings.filterwarnings("default")
     warnings.showwarning = _one_line_warning
     try:
+        if getattr(args, "data", None):
+            from handeye_bench.bench.datasets import use_data_dirs
+
+            use_data_dirs(args.data)
         return int(args._run(args) or 0)
-    except (HandEyeError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        msg = str(exc) if isinstance(exc, HandEyeError) else f"{exc.strerror}: {exc.filename}"
-        print(f"handeye-bench: error: {msg}", file=sys.stderr)
+    except HandEyeError as exc:
+        print(f"handeye-bench: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("handeye-bench: interrupted", file=sys.stderr)
@@ -60,6 +80,20 @@ def main(argv: list[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:  # a file that cannot be read or written: a user's problem, said in one line
+        what = exc.strerror or str(exc)
+        print(f"handeye-bench: error: {_one_line(what + (f': {exc.filename}' if exc.filename else ''))}",
+              file=sys.stderr)
+        return 2
+    finally:
+        if getattr(args, "data", None):
+            from handeye_bench.bench.datasets import use_data_dirs
+
+            use_data_dirs(())
+
+
+def _one_line(msg: str) -> str:
+    return " ".join(msg.split())
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:

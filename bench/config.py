@@ -27,11 +27,10 @@ Layout (every key is listed; anything else is an error)::
     [[scenario]]            # a recorded pose file (bench.datasets), paper's real-data protocol
     name = "moveit"
     kind = "dataset"
-    path = "@datasets/moveit/pose_samples.json"   # "@datasets/" = $HANDEYE_DATASETS, or else
-                                                  # <checkout>/../shared/datasets (the checkout is the
-                                                  # source tree, or the working directory when the
-                                                  # package is installed non-editable); other relative paths
-                                                  # are relative to the config file
+    path = "@datasets/moveit/pose_samples.json"   # "@datasets/" = the recordings shipped in the package,
+                                                  # or --data DIR / $HANDEYE_DATASETS first when they hold
+                                                  # the file; other relative paths are relative to the
+                                                  # config file
     format = "auto"                   # auto | opencv-yaml | moveit-json | csv
     setup = "eye-to-hand"             # eye-in-hand | eye-to-hand
     n_poses = 15                      # use the first n poses (default: all)
@@ -216,15 +215,13 @@ def source_root(cwd: Path | None = None) -> Path:
     return REPO
 
 
-def datasets_root(cwd: Path | None = None) -> Path:
-    """``$HANDEYE_DATASETS``, else ``<checkout>/../shared/datasets`` (see :func:`source_root`)."""
-    env = os.environ.get("HANDEYE_DATASETS")
-    return Path(env) if env else source_root(cwd).parent / "shared" / "datasets"
-
-
 def resolve_data_path(raw: str, config_path: Path) -> Path:
+    """``@datasets/<rel>``: the shipped recordings, or ``--data DIR`` / ``$HANDEYE_DATASETS`` first
+    (:func:`bench.datasets.resolve_dataset`); other relative paths are relative to the config file."""
     if raw.startswith(DATASETS_PREFIX):
-        return datasets_root() / raw[len(DATASETS_PREFIX):]
+        from handeye_bench.bench.datasets import resolve_dataset
+
+        return resolve_dataset(raw[len(DATASETS_PREFIX):])
     p = Path(raw).expanduser()
     return p if p.is_absolute() else (config_path.resolve().parent / p)
 

@@ -13,14 +13,24 @@ Formats:
 - ``csv``: a header row and the columns ``hand_tx,hand_ty,hand_tz,hand_qw,hand_qx,hand_qy,hand_qz,
   eye_tx,eye_ty,eye_tz,eye_qw,eye_qx,eye_qy,eye_qz`` (metres; unit quaternions, scalar first), in any
   order; other columns are ignored.
+
+Files are read as UTF-8 with or without a byte-order mark (Excel writes one).
+
+Shipped recordings: the package carries two real recordings (``bench/data/camodocal``, ``bench/data/moveit``,
+BSD-3-Clause, see ``bench/data/README.md``). A path ``@datasets/<folder>/<file>`` (pose-file argument or
+config) is looked up in the folders of :func:`data_roots`, first match wins: ``--data DIR`` (the CLI, via
+:func:`use_data_dirs`), then ``$HANDEYE_DATASETS`` (one or more folders, ``os.pathsep``-separated), then the
+shipped data. So a folder there adds recordings, or overrides a shipped one of the same relative path.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import os
 import re
 from dataclasses import dataclass
+from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +43,50 @@ FORMATS = ("opencv-yaml", "moveit-json", "csv")
 UNIT_TOL = 1e-6
 MIN_POSES = 3
 CSV_COLUMNS = tuple(f"{side}_{c}" for side in ("hand", "eye") for c in ("tx", "ty", "tz", "qw", "qx", "qy", "qz"))
+DATASETS_PREFIX = "@datasets/"
+DATA_ENV = "HANDEYE_DATASETS"
+#: The shipped recordings: folder → (pose file, format, setup) as the built-in configs use them.
+SHIPPED = {"moveit": ("pose_samples.json", "moveit-json", "eye-to-hand"),
+           "camodocal": ("TransformPairsInput.yml", "opencv-yaml", "eye-to-hand")}
+
+_data_dirs: tuple[Path, ...] = ()  # set by the CLI's --data DIR
+
+
+def shipped_root() -> Path:
+    """Folder of the recordings shipped inside the package (``handeye_bench/bench/data``)."""
+    return Path(str(files("handeye_bench.bench") / "data"))
+
+
+def use_data_dirs(dirs: list[str | os.PathLike] | tuple = ()) -> None:
+    """Look up ``@datasets/`` paths in ``dirs`` first (the CLI's ``--data DIR``); each must be a folder."""
+    global _data_dirs
+    paths = tuple(Path(d).expanduser() for d in dirs)
+    for p in paths:
+        if not p.is_dir():
+            raise HandEyeError(f"--data {p}: not a folder")
+    _data_dirs = paths
+
+
+def data_roots() -> tuple[Path, ...]:
+    """Where ``@datasets/<rel>`` is looked up, first match wins: ``--data``, ``$HANDEYE_DATASETS``, shipped."""
+    env = tuple(Path(e).expanduser() for e in os.environ.get(DATA_ENV, "").split(os.pathsep) if e)
+    return (*_data_dirs, *env, shipped_root())
+
+
+def resolve_dataset(rel: str) -> Path:
+    """The file ``rel`` (e.g. ``moveit/pose_samples.json``) in the first of :func:`data_roots` that has it;
+    when none has it, the path it would have in the first root (so that a "not found" names it)."""
+    roots = data_roots()
+    for root in roots:
+        if (root / rel).is_file():
+            return root / rel
+    return roots[0] / rel
+
+
+def resolve_pose_path(path: str | os.PathLike) -> Path:
+    """``@datasets/<rel>`` → :func:`resolve_dataset`; any other path as it is."""
+    raw = os.fspath(path)
+    return resolve_dataset(raw[len(DATASETS_PREFIX):]) if raw.startswith(DATASETS_PREFIX) else Path(raw)
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,15 +123,19 @@ def detect_format(path: Path, text: str) -> str:
 
 def load_poses(path: str | Path, fmt: str = "auto") -> PoseSet:
     """Read and validate a pose file. ``fmt`` is ``auto`` (by extension, then content) or one of FORMATS."""
-    p = Path(path)
+    p = resolve_pose_path(path)
     if not p.exists():
         raise HandEyeError(f"{p}: pose file not found")
     if p.is_dir():
         raise HandEyeError(f"{p}: is a directory, not a pose file")
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # -sig: a byte-order mark (Excel's CSV) is not data
     except UnicodeDecodeError as exc:
         raise HandEyeError(f"{p}: not a text file ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise HandEyeError(f"{p}: cannot read ({exc.strerror})") from None
+    if "\0" in text:
+        raise HandEyeError(f"{p}: not a text file (NUL byte at character {text.index(chr(0))})")
     if not text.strip():
         raise HandEyeError(f"{p}: file is empty")
     fmt = detect_format(p, text) if fmt == "auto" else fmt
@@ -105,6 +163,8 @@ def _parse_opencv_yaml(p: Path, text: str) -> tuple[np.ndarray, np.ndarray]:
     body = body.replace("!!opencv-matrix", "")
     try:
         doc = yaml.safe_load(body)
+    except RecursionError:
+        raise HandEyeError(f"{p}: malformed YAML (nested too deeply)") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1 + (text.count(chr(10), 0, len(text) - len(body)))}:" if mark else ""
@@ -125,7 +185,9 @@ def _parse_opencv_yaml(p: Path, text: str) -> tuple[np.ndarray, np.ndarray]:
         raise HandEyeError(f"{p}: mismatched counts: {n1} hand (T1_i) and {n2} eye (T2_i) matrices"
                            f" (T1 only: {only1}, T2 only: {only2})")
     count = doc.get("frameCount")
-    if count is not None and int(count) != n1:
+    if count is not None and (isinstance(count, bool) or not isinstance(count, int)):
+        raise HandEyeError(f"{p}: frameCount must be an integer, got {str(count)[:40]!r}")
+    if count is not None and count != n1:
         raise HandEyeError(f"{p}: frameCount is {count} but {n1} T1_i/T2_i pairs are present")
     idx = sorted(found["1"])
     hand = np.stack([found["1"][i] for i in idx])
@@ -149,7 +211,7 @@ def _opencv_matrix(p: Path, key: str, value: object, line: int | None) -> np.nda
         raise HandEyeError(f"{where}: expected a 4x4 matrix, got {rows}x{cols}")
     try:
         data = np.asarray(value["data"], dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise HandEyeError(f"{where}: matrix data is not numeric") from None
     if data.shape != (16,):
         raise HandEyeError(f"{where}: expected 16 numbers, got {data.size}")
@@ -164,13 +226,15 @@ def _parse_moveit_json(p: Path, text: str) -> tuple[np.ndarray, np.ndarray]:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise HandEyeError(f"{p}: line {exc.lineno}: malformed JSON ({exc.msg})") from None
+    except RecursionError:
+        raise HandEyeError(f"{p}: malformed JSON (nested too deeply)") from None
     if not isinstance(doc, list):
         raise HandEyeError(f"{p}: expected a JSON list of [eef_wrt_world, obj_wrt_sensor] samples")
     hand, eye = [], []
     for k, sample in enumerate(doc):
         try:
             arr = np.asarray(sample, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise HandEyeError(f"{p}: sample {k}: not a pair of 4x4 numeric matrices") from None
         if arr.shape != (2, 4, 4):
             raise HandEyeError(f"{p}: sample {k}: expected [eef_wrt_world, obj_wrt_sensor] as two 4x4 "
@@ -191,6 +255,14 @@ def _parse_moveit_json(p: Path, text: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _parse_csv(p: Path, text: str) -> tuple[np.ndarray, np.ndarray]:
     reader = csv.reader(text.splitlines())
+    try:
+        with np.errstate(all="ignore"):  # huge numbers overflow the norms and are refused as not unit
+            return _parse_csv_rows(p, reader)
+    except csv.Error as exc:  # e.g. a field over the csv module's size limit
+        raise HandEyeError(f"{p}: line {reader.line_num}: malformed CSV ({exc})") from None
+
+
+def _parse_csv_rows(p: Path, reader) -> tuple[np.ndarray, np.ndarray]:
     try:
         header = [h.strip() for h in next(reader)]
     except StopIteration:
@@ -247,6 +319,11 @@ def _is_float(s: str) -> bool:
 
 def _check_transforms(p: Path, T: np.ndarray, what: str, idx: list[int]) -> None:
     """Finite, orthonormal rotation with det +1 (to UNIT_TOL), last row (0, 0, 0, 1); names the sample."""
+    with np.errstate(all="ignore"):  # huge finite entries overflow below and are refused as not orthonormal
+        _check_finite_transforms(p, T, what, idx)
+
+
+def _check_finite_transforms(p: Path, T: np.ndarray, what: str, idx: list[int]) -> None:
     finite = np.all(np.isfinite(T), axis=(1, 2))
     if not finite.all():
         k = int(np.flatnonzero(~finite)[0])

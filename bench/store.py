@@ -15,6 +15,8 @@ from __future__ import annotations
 import json
 import os
 import sqlite3
+from collections.abc import Iterator
+from contextlib import closing, contextmanager
 from pathlib import Path
 
 from handeye_bench.formulations.errors import HandEyeError
@@ -133,17 +135,29 @@ class Store:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             self.db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
-            self.db.execute("PRAGMA journal_mode=WAL")
-            self.db.execute("PRAGMA synchronous=NORMAL")
-            with self.db:
-                self.db.execute("BEGIN")
-                self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
-                self.db.execute(_create_sql("tasks", TASK_COLUMNS))
-                self.db.execute(_create_sql("runs", RUN_COLUMNS))
-                self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
-                                (str(SCHEMA_VERSION),))
+        except sqlite3.Error as exc:
+            raise HandEyeError(f"{self.path}: cannot open the results store ({_reason(exc)})") from None
+        try:
+            self._create()
+            self._check_schema()
         except sqlite3.DatabaseError as exc:
-            raise HandEyeError(f"{self.path}: not a results store ({exc})") from exc
+            self.db.close()
+            raise HandEyeError(f"{self.path}: not a results store ({_reason(exc)})") from None
+        except BaseException:
+            self.db.close()
+            raise
+
+    def _create(self) -> None:
+        self.db.execute("PRAGMA journal_mode=WAL")
+        self.db.execute("PRAGMA synchronous=NORMAL")
+        with self.db:
+            self.db.execute("BEGIN")
+            self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+            self.db.execute(_create_sql("tasks", TASK_COLUMNS))
+            self.db.execute(_create_sql("runs", RUN_COLUMNS))
+            self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+
+    def _check_schema(self) -> None:
         v = self.db.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()[0]
         if int(v) != SCHEMA_VERSION:
             raise HandEyeError(f"{self.path}: store schema version {v}, this version writes {SCHEMA_VERSION}")
@@ -160,7 +174,12 @@ class Store:
         self._names = names
 
     def close(self) -> None:
-        self.db.close()
+        """Fold the write-ahead log into the main file (so that the ``.sqlite`` file alone is complete, e.g.
+        when copied without its ``-wal``), then close."""
+        try:
+            checkpoint(self.db)
+        finally:
+            self.db.close()
 
     def __enter__(self) -> Store:
         return self
@@ -198,17 +217,43 @@ class Store:
                             [*values.values(), run_id])
 
 
-def _read(path: str | os.PathLike, sql: str):
-    import pandas as pd
+def checkpoint(db: sqlite3.Connection) -> None:
+    """Copy every committed page of the write-ahead log into the database file and empty the log."""
+    db.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchall()
 
+
+def _reason(exc: BaseException) -> str:
+    """The first line of SQLite's own reason, without the SQL text pandas puts in front (short, one line)."""
+    inner = exc.__cause__ if isinstance(exc.__cause__, sqlite3.Error) else exc
+    return str(inner).splitlines()[0][-120:] if str(inner) else type(inner).__name__
+
+
+@contextmanager
+def open_readonly(path: str | os.PathLike, table: str = "tasks") -> Iterator[sqlite3.Connection]:
+    """A read-only connection to a results store that has ``table``, closed on exit. A missing file, a
+    file that is not SQLite or a database without that table raise one short HandEyeError."""
     p = Path(path)
     if not p.is_file():
-        raise HandEyeError(f"{p}: results store not found")
-    try:
-        with sqlite3.connect(f"file:{p}?mode=ro", uri=True) as db:
+        raise HandEyeError(f"{p}: results store not found" if not p.is_dir() else
+                           f"{p}: is a directory, not a results store")
+    with closing(sqlite3.connect(f"file:{p}?mode=ro", uri=True)) as db:
+        try:
+            have = db.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name=?", (table,)).fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise HandEyeError(f"{p}: not a results store ({_reason(exc)})") from None
+        if not have:
+            raise HandEyeError(f"{p}: not a results store (no {table} table)")
+        yield db
+
+
+def _read(path: str | os.PathLike, sql: str, table: str = "tasks"):
+    import pandas as pd
+
+    with open_readonly(path, table) as db:
+        try:
             return pd.read_sql_query(sql, db)
-    except (sqlite3.DatabaseError, pd.errors.DatabaseError) as exc:
-        raise HandEyeError(f"{p}: not a results store ({exc})") from exc
+        except (sqlite3.DatabaseError, pd.errors.DatabaseError) as exc:
+            raise HandEyeError(f"{Path(path)}: not a results store of this version ({_reason(exc)})") from None
 
 
 def load_tasks(path: str | os.PathLike):
@@ -219,21 +264,28 @@ def load_tasks(path: str | os.PathLike):
 
 def load_runs(path: str | os.PathLike):
     """Every run row of a store (oldest first), with the parsed environment in column ``env_info``."""
-    df = _read(path, "SELECT * FROM runs ORDER BY started_at, run_id")
+    df = _read(path, "SELECT * FROM runs ORDER BY started_at, run_id", table="runs")
     df["env_info"] = [json.loads(e) if isinstance(e, str) else None for e in df["env"]]
     return df
 
 
 def export(path: str | os.PathLike, csv: str | os.PathLike | None = None,
-           parquet: str | os.PathLike | None = None) -> int:
-    """Write the task table (one row per task, sorted by task id) to CSV and/or Parquet; returns rows."""
+           parquet: str | os.PathLike | None = None, compact: bool = False) -> int:
+    """Write the task table (one row per task, sorted by task id) to CSV and/or Parquet (typed, zstd; see
+    :mod:`bench.parquet`, ``compact`` keeps only the report's columns); returns rows. The output folders
+    must exist."""
+    for f in (csv, parquet):
+        if f is not None:
+            parent = Path(f).parent
+            if not parent.is_dir():
+                raise HandEyeError(f"{f}: folder {parent} does not exist")
+            if Path(f).is_dir():
+                raise HandEyeError(f"{f}: is a directory, not a file name")
     df = load_tasks(path)
+    if parquet is not None:
+        from handeye_bench.bench.parquet import write_parquet
+
+        write_parquet(path, parquet, compact=compact)
     if csv is not None:
         df.to_csv(csv, index=False)
-    if parquet is not None:
-        try:
-            import pyarrow  # noqa: F401
-        except ImportError as exc:
-            raise HandEyeError("--parquet needs pyarrow (pip install 'handeye-bench[parquet]')") from exc
-        df.to_parquet(parquet, index=False)
     return len(df)

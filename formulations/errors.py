@@ -18,3 +18,22 @@ class DegenerateMotionError(HandEyeError):
 
 class ProblemClassError(HandEyeError):
     """A backend was asked for a problem class (SOCP, QP, NLP) it does not take."""
+
+
+def warn_user(message: str, category: type[Warning] = UserWarning) -> None:
+    """``warnings.warn`` attributed to the first caller outside this package (and outside functools, whose
+    ``cached_property`` runs our computations), so that a warning names the user's own line."""
+    import functools
+    import os
+    import sys
+    import warnings
+
+    internal = (os.path.dirname(os.path.dirname(os.path.abspath(__file__))),  # the package's folders
+                os.path.dirname(functools.__file__) + os.sep + "functools.py")
+    internal_dirs = tuple(os.path.join(internal[0], d) + os.sep
+                          for d in ("formulations", "solvers", "baselines", "bench", "handeye_bench"))
+    level, frame = 2, sys._getframe(1)
+    while frame is not None and (frame.f_code.co_filename.startswith(internal_dirs)
+                                 or frame.f_code.co_filename == internal[1]):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, category, stacklevel=level)

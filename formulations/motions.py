@@ -12,14 +12,13 @@ answer is X⁻¹ (OpenCV's cam2gripper, or for eye-to-hand the camera pose in th
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
 
 import numpy as np
 
-from .errors import DegenerateMotionError, HandEyeError
+from .errors import DegenerateMotionError, HandEyeError, warn_user
 from .geometry import dq_from_rt, invert_transform, make_transform, project_so3, rotation_angle
 
 Setup = Literal["eye-in-hand", "eye-to-hand"]
@@ -144,7 +143,7 @@ class Motions:
                 f"rotations too small; the translation along the axis is unobservable) over {self.n} motions",
                 kappa=k, n_motions=self.n)
         if k < WARN_KAPPA:
-            warnings.warn(f"nearly degenerate motions: kappa_t = {k:.3g} < {WARN_KAPPA:g}", stacklevel=2)
+            warn_user(f"nearly degenerate motions: kappa_t = {k:.3g} < {WARN_KAPPA:g}")
 
 
 def kappa_t(R: np.ndarray) -> float:
@@ -189,9 +188,9 @@ def pairing_signs(a: np.ndarray, ad: np.ndarray, b: np.ndarray, bd: np.ndarray) 
         score = a[near, 0] * b[near, 0] + ad[near, 0] * bd[near, 0]
     s[near] = np.where(score < 0, -1.0, 1.0)
     idx = np.flatnonzero(near)
-    warnings.warn(
+    warn_user(
         f"{len(idx)} motion(s) rotate by more than pi - {NEAR_PI_MARGIN} rad (indices {idx.tolist()[:10]}): "
-        "quaternion sign pairing used the robust near-pi rule", stacklevel=3)
+        "quaternion sign pairing used the robust near-pi rule")
     return s
 
 

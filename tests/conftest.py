@@ -1,20 +1,22 @@
-"""Shared test fixtures: the real datasets in ../shared/datasets (skipped with a reason when absent)."""
+"""Shared test fixtures: the real recordings shipped inside the package (bench/data), never ../shared."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
+from handeye_bench.bench.datasets import shipped_root
 
 REPO = Path(__file__).resolve().parents[1]
-DATASETS = REPO.parent / "shared" / "datasets"
+DATASETS = shipped_root()
+#: Where the shipped copies come from (present on the project's machines only; see tests/test_datasets.py).
+SHARED_DATASETS = REPO.parent / "shared" / "datasets"
 
 
 def dataset(*parts: str) -> Path:
-    """Path of a shared dataset file; skips the test when ../shared/datasets is not present."""
+    """Path of a shipped recording (part of the package: its absence is a packaging error, not a skip)."""
     p = DATASETS.joinpath(*parts)
-    if not p.exists():
-        pytest.skip(f"real dataset not available: {p} is absent (../shared/datasets is not checked out here)")
+    assert p.is_file(), f"shipped recording missing from the package: {p}"
     return p
 
 

@@ -12,7 +12,7 @@ from handeye_bench.bench.datasets import FORMATS, load_poses
 from handeye_bench.bench.methods import METHODS, MethodOptions, estimate
 from handeye_bench.bench.synthetic import synthetic_poses
 from handeye_bench.formulations import ENCODERS, FORMULATIONS
-from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.errors import DegenerateMotionError, HandEyeError
 from handeye_bench.formulations.geometry import geodesic_deg, invert_transform, make_transform
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
 from handeye_bench.formulations.result import Estimate
@@ -94,8 +94,10 @@ def _residuals(est: Estimate, motions) -> list[float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.demo == (args.poses is not None):
-        raise HandEyeError("give a POSES file or --demo (not both)")
+    if args.demo and args.poses is not None:
+        raise HandEyeError("give a POSES file or --demo, not both")
+    if not args.demo and args.poses is None:
+        raise HandEyeError("no poses: give a POSES file (or @datasets/moveit/pose_samples.json) or --demo")
     opts = _options(args)
     truth = None
     if args.demo:
@@ -107,8 +109,12 @@ def run(args: argparse.Namespace) -> int:
     motions = motions_from_poses(hand, eye, args.setup, args.pairs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        est = estimate(motions, args.method, opts, min_kappa=args.min_kappa)
-    notes = [str(w.message) for w in caught]
+        try:
+            est = estimate(motions, args.method, opts, min_kappa=args.min_kappa)
+        except DegenerateMotionError as exc:  # name the data the motions came from
+            raise DegenerateMotionError(f"{source}: {exc}", kappa=exc.kappa, n_motions=exc.n_motions) from None
+        residuals = _residuals(est, motions) if est.ok else []
+    notes = list(dict.fromkeys(str(w.message) for w in caught))  # each warning once
     for n in notes:
         print(f"handeye-bench: warning: {n}", file=sys.stderr)
     if not est.ok:
@@ -124,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         "status": est.status,
         "n_motions": motions.n,
         "objective": None if not np.isfinite(est.objective) else float(est.objective),
-        "residuals": _residuals(est, motions),
+        "residuals": residuals,
         "kappa": motions.kappa,
         "setup": args.setup,
         "pairs": args.pairs,
@@ -165,11 +171,12 @@ def _print_human(out: dict) -> None:
     X = np.asarray(out["X"])
     t = out["timings"]
     lines = [
-        f"method {out['method']} on {out['solver']} ({out['profile']}): {out['status']}, "
+        f"method {out['method']} on {out['solver']}, profile {out['profile']}: {out['status']}, "
         f"{out['n_motions']} motions from {out['source']} ({out['setup']}, {out['pairs']} pairs)",
         f"X = {out['X_meaning']} [m]:",
         *("  " + " ".join(f"{v: .6f}" for v in row) for row in X),
-        f"objective {out['objective']}, max residual {max(out['residuals']):.3g}, kappa_t {out['kappa']:.3f}",
+        ("" if out["objective"] is None else f"objective {out['objective']:.6g}, ")
+        + f"max residual {max(out['residuals']):.3g}, kappa_t {out['kappa']:.3f}",
         f"time: build {t['build_s'] * 1e3:.2f} ms, solve {t['solve_s'] * 1e3:.2f} ms, "
         f"total {t['total_s'] * 1e3:.2f} ms",
     ]

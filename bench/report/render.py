@@ -11,29 +11,31 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from handeye_bench.bench.store import load_runs, load_tasks
+from handeye_bench.bench.parquet import ReportTables, report_tables
 
 from . import claims, figures, summary
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
-from .scaling_store import load_scaling
+from .skipped import skipped_rows
 
 FIG2_ORDER = ["linf-kron", "linf-dq", "linf-screw", "hd", "zs"]
 
 
-def render(store: str | Path, out: str | Path) -> Path:
-    """Write ``out/report.md`` and its figures for ``store``; returns the Markdown path."""
+def render(store: str | Path, out: str | Path, step=None) -> Path:
+    """Write ``out/report.md`` and its figures for ``store`` (a results store, or a Parquet export of one);
+    returns the Markdown path. ``step(name)``, if given, is called before each section (progress)."""
     store, out = Path(store), Path(out)
+    step = step or (lambda name: None)
+    step("reading the store")
+    data = report_tables(store)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = load_tasks(store)
-    runs = load_runs(store)
+    tasks, runs, scaling = data.tasks, data.runs, data.scaling
     md: list[str] = []
     curves = summary.fig2_curves(tasks)
     times = summary.timing_table(tasks)
     backends = summary.backend_table(tasks)
     real = summary.real_table(tasks)
     starts = summary.starts_table(tasks)
-    scaling = load_scaling(store)
 
     real_plain = real[real["select"] == ""] if not real.empty else real
     sel = real[real["method"] == "linf-dq"] if not real.empty else real
@@ -52,13 +54,19 @@ def render(store: str | Path, out: str | Path) -> Path:
            table(["claim", "statement", "verdict", "evidence"],
                  [(v.claim, v.statement, f"**{v.verdict}**", v.evidence) for v in ledger]), ""]
 
+    step("Fig. 2")
     md += _fig2_section(curves, out)
+    step("Table I")
     md += _timing_section(times, summary.timing_table(tasks, all_solvers=True))
+    step("backend comparison")
     md += _backend_section(backends, summary.performance_ratios(tasks), out)
+    step("real data")
     md += _real_section(real, out)
     md += _starts_section(starts)
+    step("scaling")
     md += _scaling_section(scaling, out)
-    md += _env_section(runs, tasks)
+    md += _skipped_section(runs, scaling)
+    md += _env_section(data)
     path = out / "report.md"
     path.write_text("\n".join(md) + "\n", encoding="utf-8")
     return path
@@ -162,14 +170,24 @@ def _starts_section(starts: pd.DataFrame) -> list[str]:
     md = ["## 5. Starting values", ""]
     if starts.empty:
         return md + ["No `starts` study in this store.", ""]
-    g = starts.groupby(["method", "start"])
+    groups = dict(list(starts.groupby(["method", "start"])))
+    for (m, s) in list(groups):  # a study of the default start by name (zs from identity) is not a new row
+        twin = (m, f"{s} (default)")
+        if twin in groups and _same_trials(groups[twin], groups[(m, s)]):
+            del groups[(m, s)]
     rows = [(m, s or "(none needed)", int(len(x)), int((x["ok"] != 1).sum()), float(x["e_R_deg"].median()),
-             float(x["e_R_deg"].max()), int((x["e_R_deg"] > 90).sum())) for (m, s), x in g]
+             float(x["e_R_deg"].max()), int((x["e_R_deg"] > 90).sum())) for (m, s), x in groups.items()]
     md += ["Rotation error of every trial of the `start-*` studies, by method and starting point "
            f"(C6 counts a poor-start fit as failed {claims.WRONG_BASIN_DEG:g}° beyond HD from Daniilidis).", "",
            table(["method", "start", "trials", "no answer", "median e_R (deg)", "max e_R (deg)",
                   "trials > 90 deg"], rows, digits=3), ""]
     return md
+
+
+def _same_trials(a: pd.DataFrame, b: pd.DataFrame) -> bool:
+    cols = ["sigma", "trial", "ok", "e_R_deg"]
+    return a[cols].sort_values(cols[:2]).reset_index(drop=True).equals(b[cols].sort_values(cols[:2])
+                                                                         .reset_index(drop=True))
 
 
 def _scaling_section(df: pd.DataFrame | None, out: Path) -> list[str]:
@@ -184,8 +202,18 @@ def _scaling_section(df: pd.DataFrame | None, out: Path) -> list[str]:
     return md
 
 
-def _env_section(runs: pd.DataFrame, tasks: pd.DataFrame) -> list[str]:
-    md = ["## 7. Environment and provenance", ""]
+def _skipped_section(runs: pd.DataFrame, scaling: pd.DataFrame | None) -> list[str]:
+    md = ["## 7. Skipped", ""]
+    rows = skipped_rows(runs, scaling)
+    if not rows:
+        return md + ["Nothing: every scenario, method and backend of the config ran.", ""]
+    return md + ["What the run left out (recorded in the store's `runs.notes` and the scaling table), why, and "
+                 "what would add it:", "", table(["skipped", "why", "to add it"], rows), ""]
+
+
+def _env_section(data: ReportTables) -> list[str]:
+    runs, tasks = data.runs, data.tasks
+    md = ["## 8. Environment and provenance", ""]
     if runs.empty:
         return md + ["No run rows."]
     last = runs.iloc[-1]
@@ -197,6 +225,6 @@ def _env_section(runs: pd.DataFrame, tasks: pd.DataFrame) -> list[str]:
            f"Runs: {len(runs)}; config `{last['config_name']}` (hash `{last['config_hash']}`), seed "
            f"{fmt(last['seed'])}; tasks {len(tasks)}.", "",
            f"Results checksum (sha256 of the accuracy columns of every task, by task id): "
-           f"`{summary.results_checksum(tasks)}`", "",
+           f"`{data.checksum or summary.results_checksum(tasks)}`", "",
            "Config:", "", "```toml", str(last["config_text"]).strip(), "```"]
     return md

@@ -1,0 +1,132 @@
+"""The task table as one typed, zstd-compressed Parquet file that the report can be rendered from alone.
+
+:func:`write_parquet` writes one row per task (sorted by task id). Integer columns are stored as integers
+(nullable where a task has no value), reals as doubles, text as strings. The file's key-value metadata also
+carries what the report needs beyond the task table: the ``runs`` table and the ``scaling`` table (each an
+embedded Parquet table, so every dtype round-trips) and the results checksum of the full store.
+
+``compact=True`` keeps only :data:`COMPACT_COLUMNS`: the columns that identify a task and those the report
+reads. It drops the raw per-repeat timing arrays (``times``), the hashed-input JSON (``inputs``, derivable
+from the other columns and the config text in ``runs``), the seeds (derivable from the task id and the
+config), X, per-motion details, timestamps and worker names. The committed reference ``reports/paper.parquet``
+is compact (about 1.4 MB for the paper matrix against 8 MB for every column as snappy Parquet).
+
+:func:`read_parquet` gives back the tables in the dtypes :func:`bench.store.load_tasks` gives (dropped
+columns come back as missing values), so ``handeye-bench report FILE.parquet`` renders the same text as the
+store it came from (up to the file name in the first line).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+from handeye_bench.bench.store import TASK_COLUMNS, load_runs, load_tasks
+from handeye_bench.formulations.errors import HandEyeError
+
+#: Identity columns plus every column the report reads (bench/report/summary.py, render.py, claims.py).
+COMPACT_COLUMNS = (
+    "task_id", "study", "scenario", "kind", "method", "family", "solver", "profile", "sigma", "sigma_t",
+    "n_motions", "trial", "dataset", "setup", "n_fit", "n_pred", "select", "start", "strategy", "status", "ok",
+    "message", "e_R_fro", "e_R_deg", "e_t_rel", "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean",
+    "pred_trans_mm_max", "residual_max", "n_kept", "check_ok", "check", "build_s", "solve_s", "total_s",
+    "time_limit",
+)
+INTEGER_COLUMNS = tuple(c for c, (t, _) in TASK_COLUMNS.items() if t.startswith("INTEGER"))
+META_KEY = b"handeye_bench"
+ZSTD_LEVEL = 19  # written once per run; reading is as fast as at any level
+
+
+@dataclass(frozen=True, eq=False)
+class ReportTables:
+    """What a report is rendered from: tasks, runs, the scaling study (or None) and the results checksum
+    (None: compute it from ``tasks``)."""
+
+    tasks: pd.DataFrame
+    runs: pd.DataFrame
+    scaling: pd.DataFrame | None
+    checksum: str | None = None
+
+
+def _pyarrow():
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise HandEyeError("Parquet needs pyarrow (pip install 'handeye-bench[parquet]')") from None
+    return pa, pq
+
+
+def _embed(df: pd.DataFrame | None) -> str | None:
+    if df is None:
+        return None
+    pa, pq = _pyarrow()
+    buf = io.BytesIO()
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), buf, compression="zstd")
+    return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _unembed(text: str | None) -> pd.DataFrame | None:
+    if text is None:
+        return None
+    _, pq = _pyarrow()
+    return pq.read_table(io.BytesIO(base64.b64decode(text))).to_pandas()
+
+
+def write_parquet(store: str | os.PathLike, path: str | os.PathLike, compact: bool = False) -> int:
+    """Write the task table of ``store`` (one row per task, sorted by task id) to ``path``; returns rows."""
+    from handeye_bench.bench.report.scaling_store import load_scaling
+    from handeye_bench.bench.report.summary import results_checksum
+
+    pa, pq = _pyarrow()
+    tasks = load_tasks(store)
+    meta = {"format": 1, "compact": compact, "columns": list(TASK_COLUMNS),
+            "results_checksum": results_checksum(tasks),
+            "runs": _embed(load_runs(store).drop(columns=["env_info"])), "scaling": _embed(load_scaling(store))}
+    df = tasks[list(COMPACT_COLUMNS)] if compact else tasks
+    df = df.astype({c: "Int64" for c in INTEGER_COLUMNS if c in df and df[c].dtype.kind == "f"})
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}), META_KEY: json.dumps(meta)})
+    pq.write_table(table, path, compression="zstd", compression_level=ZSTD_LEVEL)
+    return len(df)
+
+
+def read_parquet(path: str | os.PathLike) -> ReportTables:
+    """The tables of a Parquet file written by :func:`write_parquet`, in :func:`load_tasks`'s dtypes."""
+    pa, pq = _pyarrow()
+    p = Path(path)
+    if not p.is_file():
+        raise HandEyeError(f"{p}: Parquet export not found")
+    try:
+        table = pq.read_table(p)
+    except (pa.ArrowException, OSError) as exc:
+        raise HandEyeError(f"{p}: not a Parquet file ({str(exc).splitlines()[0][:120]})") from None
+    raw = (table.schema.metadata or {}).get(META_KEY)
+    if raw is None:
+        raise HandEyeError(f"{p}: not a handeye-bench export (no {META_KEY.decode()} metadata)")
+    meta = json.loads(raw)
+    df = table.to_pandas()
+    for c in INTEGER_COLUMNS:  # SQLite gives integers with a NULL as floats: do the same
+        if c in df and str(df[c].dtype) == "Int64":
+            df[c] = df[c].astype("float64") if df[c].isna().any() else df[c].astype("int64")
+    for c in TASK_COLUMNS:
+        if c not in df:
+            df[c] = None
+    tasks = df[list(TASK_COLUMNS)]
+    runs = _unembed(meta.get("runs"))
+    runs["env_info"] = [json.loads(e) if isinstance(e, str) else None for e in runs["env"]]
+    return ReportTables(tasks, runs, _unembed(meta.get("scaling")), meta.get("results_checksum"))
+
+
+def report_tables(source: str | os.PathLike) -> ReportTables:
+    """The report's tables from a results store (``.sqlite``) or from a Parquet export (``.parquet``)."""
+    from handeye_bench.bench.report.scaling_store import load_scaling
+
+    if Path(source).suffix.lower() == ".parquet":
+        return read_parquet(source)
+    return ReportTables(load_tasks(source), load_runs(source), load_scaling(source))

@@ -1,0 +1,61 @@
+"""The report's "Skipped" section: what a run left out, why, and how to add it.
+
+Computed from what the store records: the notes every run writes (``runs.notes``: the scenarios, methods
+and solvers that config validation skipped, see :mod:`bench.config`) and the backends of the scaling study
+that are absent from its table. The install hint comes from the package's extras.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pandas as pd
+
+#: Optional dependency → the extra of ``pyproject.toml`` that installs it.
+EXTRA_HINT = {"opencv": "pip install 'handeye-bench[opencv]'", "sedumi": "pip install 'handeye-bench[sedumi]'"}
+_ITEM = re.compile(r"(scenario|method|solver) '([^']+)'")
+
+
+def install_hint(kind: str, name: str) -> str:
+    """How to add a skipped method or solver (or a dataset scenario)."""
+    if kind == "method" and name.startswith("opencv-"):
+        return EXTRA_HINT["opencv"]
+    if kind == "solver" and name in EXTRA_HINT:
+        return EXTRA_HINT[name]
+    if kind == "solver" and name.startswith("cvxpy-"):
+        return f"install the {name.removeprefix('cvxpy-').upper()} solver for CVXPY (see CVXPY's install guide)"
+    if kind == "scenario":
+        return "put the pose file where the config names it (--data DIR or $HANDEYE_DATASETS)"
+    return f"install the Python package of {name!r}"
+
+
+def skipped_rows(runs: pd.DataFrame, scaling: pd.DataFrame | None) -> list[tuple[str, str, str]]:
+    """(what, why, hint) per skipped scenario, method or solver, in first-seen order over the runs; the
+    studies that skipped the same item are listed together."""
+    items: dict[tuple[str, str], tuple[list[str], list[str]]] = {}  # (kind, name) -> (whys, wheres)
+    for notes in runs["notes"] if "notes" in runs else ():
+        for note in json.loads(notes) if isinstance(notes, str) else []:
+            m = _ITEM.search(note)
+            kind, name = m.groups() if m else ("", note)
+            where, _, why = note.partition(": ")
+            whys, wheres = items.setdefault((kind, name), ([], []))
+            for lst, v in ((whys, why or note), (wheres, where if m and not where.startswith(kind) else "")):
+                if v and v not in lst:
+                    lst.append(v)
+    if scaling is not None and not scaling.empty:
+        from handeye_bench.bench.scaling import DEFAULT_SOLVERS
+
+        for solver in DEFAULT_SOLVERS:
+            if solver not in set(scaling["solver"]):
+                whys, wheres = items.setdefault(("solver", solver), ([], []))
+                if "not installed" not in whys:
+                    whys.append("not installed")
+                wheres.append("scaling study")
+    rows = []
+    for (kind, name), (whys, wheres) in items.items():
+        what = f"{kind} `{name}`" if kind else name
+        if wheres:
+            what += f" ({', '.join(wheres)})"
+        rows.append((what, "; ".join(whys), install_hint(kind, name) if kind else ""))
+    return rows
