@@ -141,22 +141,25 @@ def test_dry_run_counts(tmp_path, capsys):
     assert not (tmp_path / "x.sqlite").exists()
 
 
-def test_datasets_root_of_an_installed_package_is_found_from_the_checkout(tmp_path, monkeypatch):
-    """A plain ``pip install .`` puts the package in site-packages; ``@datasets/`` must then resolve beside
-    the checkout the user runs from, not beside site-packages."""
-    import handeye_bench.bench.config as config
+def test_datasets_prefix_uses_the_shipped_recordings_unless_overridden(tmp_path, monkeypatch):
+    """``@datasets/`` finds the recordings inside the package with no path set (any install, any working
+    directory); ``$HANDEYE_DATASETS`` (and the CLI's ``--data``) add files or override shipped ones."""
+    from handeye_bench.bench.config import resolve_data_path
+    from handeye_bench.bench.datasets import shipped_root
 
     monkeypatch.delenv("HANDEYE_DATASETS", raising=False)
-    site = tmp_path / "venv" / "site-packages"
-    (site / "bench").mkdir(parents=True)
-    checkout = tmp_path / "work" / "main"
-    (checkout / "bench").mkdir(parents=True)
-    (checkout / "pyproject.toml").write_text("[project]\nname = 'handeye-bench'\n")
-    (checkout / "bench" / "config.py").write_text("")
-    monkeypatch.setattr(config, "REPO", site)
-    assert config.datasets_root(cwd=checkout) == tmp_path / "work" / "shared" / "datasets"
-    assert config.datasets_root(cwd=tmp_path) == tmp_path / "venv" / "shared" / "datasets"  # not a checkout
-    monkeypatch.setattr(config, "REPO", checkout)  # source / editable install: the package's own checkout
-    assert config.datasets_root(cwd=tmp_path) == tmp_path / "work" / "shared" / "datasets"
-    monkeypatch.setenv("HANDEYE_DATASETS", str(tmp_path / "elsewhere"))
-    assert config.datasets_root(cwd=checkout) == tmp_path / "elsewhere"
+    monkeypatch.chdir(tmp_path)
+    rel = "moveit/pose_samples.json"
+    assert resolve_data_path("@datasets/" + rel, tmp_path / "c.toml") == shipped_root() / rel
+    builtin = load_config("quick")
+    assert {"moveit", "camodocal"} <= set(builtin.scenarios) and not builtin.scenarios["moveit"].path.startswith(
+        str(tmp_path)) and not any("absent" in s for s in builtin.skipped)
+    mine = tmp_path / "mine"
+    (mine / "moveit").mkdir(parents=True)
+    (mine / "moveit" / "pose_samples.json").write_bytes((shipped_root() / rel).read_bytes())
+    (mine / "extra.json").write_text("[]")
+    monkeypatch.setenv("HANDEYE_DATASETS", str(mine))
+    assert resolve_data_path("@datasets/" + rel, tmp_path / "c.toml") == mine / rel  # override
+    assert resolve_data_path("@datasets/extra.json", tmp_path / "c.toml") == mine / "extra.json"  # add
+    assert resolve_data_path("@datasets/camodocal/TransformPairsInput.yml", tmp_path / "c.toml") == \
+        shipped_root() / "camodocal" / "TransformPairsInput.yml"  # the rest stays shipped

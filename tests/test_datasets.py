@@ -146,3 +146,66 @@ def test_json_errors(tmp_path, poses):
     f.write_text(json.dumps([[H.tolist(), E.tolist()] for H, E in zip(poses.hand, eye, strict=True)]))
     with pytest.raises(HandEyeError, match="sample 1: eye .* NaN or Inf"):
         load_poses(f)
+
+
+# --- the recordings shipped inside the package ---------------------------------------------------------
+
+
+def test_shipped_recordings_are_byte_identical_to_their_source():
+    """bench/data holds copies of ../shared/datasets (the source; present on the project's machines only):
+    the copies must stay byte-identical, each folder with its LICENSE."""
+    from .conftest import DATASETS, SHARED_DATASETS
+
+    shipped = sorted(p.relative_to(DATASETS) for p in DATASETS.rglob("*") if p.is_file() and p.name != "README.md")
+    assert {str(p) for p in shipped} >= {"moveit/pose_samples.json", "moveit/LICENSE", "camodocal/LICENSE",
+                                         "camodocal/TransformPairsInput.yml", "camodocal/CalibratedTransform.yml"}
+    readme = (DATASETS / "README.md").read_text()
+    assert "e387f66f41fa59c4b4beb52e09c58b007d0cdbb2" in readme and "a883ec293fea5444c76794a18a65fd8a269a010f" in readme
+    for rel in shipped:
+        assert "BSD" in (DATASETS / rel.parts[0] / "LICENSE").read_text() or "Redistribution" in (
+            DATASETS / rel.parts[0] / "LICENSE").read_text()
+    if not SHARED_DATASETS.is_dir():
+        return  # a user's clone: nothing to compare with (the shipped copies are what the tests use)
+    for rel in shipped:
+        assert (DATASETS / rel).read_bytes() == (SHARED_DATASETS / rel).read_bytes(), rel
+    source = sorted(p.relative_to(SHARED_DATASETS) for p in SHARED_DATASETS.rglob("*")
+                    if p.is_file() and p.name != "README.md")
+    assert source == shipped
+
+
+def test_datasets_prefix_and_data_option(tmp_path, capsys, monkeypatch):
+    from handeye_bench.bench import cli
+    from handeye_bench.bench.datasets import shipped_root
+
+    monkeypatch.delenv("HANDEYE_DATASETS", raising=False)
+    monkeypatch.chdir(tmp_path)  # any working directory
+    ps = load_poses("@datasets/moveit/pose_samples.json")
+    assert ps.n == 50 and ps.path == str(shipped_root() / "moveit" / "pose_samples.json")
+    assert cli.main(["datasets", "moveit"]) == 0
+    assert capsys.readouterr().out.strip() == ps.path
+    # --data DIR overrides a shipped file of the same relative path (here: 6 synthetic poses)
+    p = synthetic_poses(6, 0.0, 0.0, seed=4, setup="eye-to-hand")
+    (tmp_path / "d" / "moveit").mkdir(parents=True)
+    (tmp_path / "d" / "moveit" / "pose_samples.json").write_text(
+        json.dumps([[H.tolist(), E.tolist()] for H, E in zip(p.hand, p.eye, strict=True)]))
+    argv = ["calibrate", "@datasets/moveit/pose_samples.json", "--setup", "eye-to-hand", "--json"]
+    assert cli.main([*argv, "--data", str(tmp_path / "d")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["n_motions"] == 5 and out["source"] == str(tmp_path / "d" / "moveit" / "pose_samples.json")
+    assert cli.main(argv) == 0  # the option does not outlive its command: the shipped file again
+    assert json.loads(capsys.readouterr().out)["n_motions"] == 49
+    assert cli.main([*argv, "--data", str(tmp_path / "nowhere")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--data" in err and "not a folder" in err
+    assert cli.main(["calibrate", "@datasets/none/x.json"]) == 2
+    assert "pose file not found" in capsys.readouterr().err
+
+
+def test_csv_with_a_byte_order_mark_loads(tmp_path, poses):
+    """Excel's "CSV UTF-8" starts with a BOM; the first header column must still be found."""
+    f = write_csv(tmp_path / "p.csv", poses.hand, poses.eye)
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes(b"\xef\xbb\xbf" + f.read_bytes())
+    ps = load_poses(bom)
+    np.testing.assert_array_equal(ps.hand, load_poses(f).hand)
+    assert ps.n == 6

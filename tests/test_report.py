@@ -91,3 +91,99 @@ def test_report_cli_errors_and_success(store, tmp_path):
     r = subprocess.run([*CLI, "report", str(store), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 0 and (tmp_path / "o" / "report.md").exists()
+
+
+def _unavailable_solver() -> str | None:
+    from handeye_bench import solvers
+
+    return next((s for s in solvers.BACKENDS if not solvers.is_available(s)), None)
+
+
+@pytest.fixture(scope="module")
+def full_store(tmp_path_factory):
+    """A store with a scaling table, ZS from its default start and from the same start by name, and (when
+    some registered backend is not installed here) a skipped solver."""
+    from handeye_bench.bench.report.scaling_store import save_scaling
+    from handeye_bench.bench.scaling import scaling_study
+
+    d = tmp_path_factory.mktemp("full")
+    missing = _unavailable_solver()
+    extra = f', "{missing}"' if missing else ""
+    (d / "c.toml").write_text(f"""
+[run]
+seed = 5
+warmup = false
+[[scenario]]
+name = "starts"
+sigma = [0.0, 0.05]
+trials = 2
+[[study]]
+name = "start-default"
+methods = ["linf-dq", "zs"]
+[[study]]
+name = "start-identity"
+methods = ["zs"]
+options = {{ start = "identity" }}
+[[study]]
+name = "table1"
+methods = ["linf-dq"]
+solvers = ["clarabel"{extra}]
+skip_unavailable = true
+""")
+    path = d / "full.sqlite"
+    run_matrix(load_config(d / "c.toml"), path, workers=1, progress=False)
+    save_scaling(path, scaling_study(motions=(10, 20), solvers=("clarabel",), repeats=1, memory=False))
+    return path, missing
+
+
+def test_store_file_alone_and_parquet_export_render_the_same_report(full_store, tmp_path):
+    """No lost results: the ``.sqlite`` copied without ``-wal``/``-shm`` renders the same text (scaling
+    section included), and so does the compact Parquet export alone (up to the file name it names)."""
+    import shutil
+
+    from handeye_bench.bench import cli
+
+    store, _ = full_store
+    ref = render(store, tmp_path / "ref").read_text()
+    assert "## 6. Scaling" in ref and "No scaling rows" not in ref
+    (tmp_path / "copy").mkdir()
+    shutil.copyfile(store, tmp_path / "copy" / store.name)
+    assert render(tmp_path / "copy" / store.name, tmp_path / "r1").read_text() == ref
+    pq = tmp_path / "x.parquet"
+    assert cli.main(["export", str(store), "--parquet", str(pq), "--compact"]) == 0
+    assert cli.main(["report", str(pq), "--out", str(tmp_path / "r2")]) == 0
+    again = (tmp_path / "r2" / "report.md").read_text()
+    assert again == ref.replace(f"Rendered from `{store.name}`", "Rendered from `x.parquet`")
+    for f in ("scaling.png", "fig2_accuracy.png"):
+        if (tmp_path / "ref" / f).exists():
+            assert (tmp_path / "r2" / f).read_bytes() == (tmp_path / "ref" / f).read_bytes()
+
+
+def test_start_values_table_lists_each_start_once(full_store, tmp_path):
+    text = render(full_store[0], tmp_path).read_text()
+    section = text[text.index("## 5. Starting values"):text.index("## 6.")]
+    zs_rows = [ln for ln in section.splitlines() if ln.startswith("| zs |")]
+    assert len(zs_rows) == 1 and "identity (default)" in zs_rows[0], section
+
+
+def test_skipped_section_lists_what_the_run_skipped_with_a_hint(full_store, tmp_path):
+    store, missing = full_store
+    text = render(store, tmp_path).read_text()
+    section = text[text.index("## 7. Skipped"):text.index("## 8.")]
+    if missing is None:  # every registered backend is installed here: the section says so
+        assert "Nothing" in section
+        return
+    row = next(ln for ln in section.splitlines() if f"`{missing}`" in ln)
+    assert "not installed" in row and "table1" in row and "install" in row.split("|")[3]
+    if missing == "sedumi":
+        assert "handeye-bench[sedumi]" in row
+
+
+def test_report_out_existing_file_is_one_line(store, tmp_path, capsys):
+    from handeye_bench.bench import cli
+
+    f = tmp_path / "afile"
+    f.write_text("x")
+    assert cli.main(["report", str(store), "--out", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a file, not a folder" in err and str(f) in err

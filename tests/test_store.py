@@ -69,9 +69,12 @@ def test_run_record_has_environment(store):
 def test_export_csv_parquet(store, tmp_path, capsys):
     csv, pq = tmp_path / "t.csv", tmp_path / "t.parquet"
     assert cli.main(["export", str(store), "--csv", str(csv), "--parquet", str(pq)]) == 0
-    a, b, ref = pd.read_csv(csv), pd.read_parquet(pq), load_tasks(store)
+    from handeye_bench.bench.parquet import read_parquet
+
+    a, b, ref = pd.read_csv(csv), read_parquet(pq).tasks, load_tasks(store)
     assert list(a.task_id) == sorted(ref.task_id) == list(b.task_id)
     pd.testing.assert_frame_equal(b, ref)
+    assert str(pd.read_parquet(pq)["iterations"].dtype) == "Int64"  # typed for any Parquet reader
     assert cli.main(["export", str(store)]) == 2
     assert cli.main(["export", str(tmp_path / "none.sqlite"), "--csv", str(csv)]) == 2
     assert "results store not found" in capsys.readouterr().err
@@ -102,3 +105,79 @@ def test_schema_document_lists_every_column():
     documented = set(re.findall(r"^\| `([A-Za-z0-9_]+)` \|", text, flags=re.M))
     assert set(TASK_COLUMNS) <= documented and set(RUN_COLUMNS) <= documented
     assert set(ACCURACY_COLUMNS) <= set(TASK_COLUMNS)
+
+
+def test_store_file_alone_is_complete_after_close(store, tmp_path):
+    """The runner closes the store with a checkpoint: the ``.sqlite`` file without its ``-wal`` holds every
+    row (the ``-wal`` is empty), so copying the one file loses nothing."""
+    import shutil
+
+    wal = store.with_name(store.name + "-wal")
+    assert not wal.exists() or wal.stat().st_size == 0
+    copy = tmp_path / store.name
+    shutil.copyfile(store, copy)
+    pd.testing.assert_frame_equal(load_tasks(copy), load_tasks(store))
+    assert len(load_runs(copy)) == len(load_runs(store))
+
+
+def test_export_to_a_missing_folder_is_one_line(store, tmp_path, capsys):
+    for opt in ("--csv", "--parquet"):
+        assert cli.main(["export", str(store), opt, str(tmp_path / "no_such_dir" / "x.out")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "no_such_dir" in err and "does not exist" in err
+    assert cli.main(["export", str(store), "--csv", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err
+
+
+def test_non_database_store_is_one_short_line(tmp_path, capsys):
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"not sqlite at all" * 100)
+    empty_db = tmp_path / "empty.sqlite"
+    sqlite3.connect(empty_db).close()
+    for argv in (["export", str(junk), "--csv", str(tmp_path / "x.csv")], ["report", str(junk), "--out",
+                 str(tmp_path / "r")], ["export", str(empty_db), "--csv", str(tmp_path / "y.csv")]):
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "not a results store" in err and len(err) < 200, err
+        assert "SELECT" not in err
+
+
+def test_parquet_is_typed_zstd_and_compact_drops_bulk(store, tmp_path):
+    import pyarrow.parquet as pq
+    from handeye_bench.bench.parquet import COMPACT_COLUMNS, read_parquet
+
+    full, compact = tmp_path / "full.parquet", tmp_path / "compact.parquet"
+    assert cli.main(["export", str(store), "--parquet", str(full)]) == 0
+    assert cli.main(["export", str(store), "--parquet", str(compact), "--compact"]) == 0
+    meta = pq.ParquetFile(full).metadata
+    assert meta.row_group(0).column(0).compression == "ZSTD"
+    schema = pq.read_schema(full)
+    assert str(schema.field("trial").type) == "int64" and str(schema.field("n_kept").type) == "int64"
+    assert str(schema.field("e_R_fro").type) == "double" and "string" in str(schema.field("method").type)
+    assert pq.read_schema(compact).names == list(COMPACT_COLUMNS)
+    assert "times" not in pq.read_schema(compact).names and "inputs" not in pq.read_schema(compact).names
+    back = read_parquet(full)
+    pd.testing.assert_frame_equal(back.tasks, load_tasks(store))  # the dtypes of the store come back
+    assert back.checksum is not None and len(back.runs) == len(load_runs(store))
+    assert read_parquet(compact).tasks["X"].isna().all()
+
+
+def test_writes_reach_the_file_while_another_connection_is_open(store, tmp_path):
+    """With a reader holding the store open (a report being rendered, a database browser), closing a writer
+    does not fold the log into the file by itself; the writers checkpoint, so the file alone is complete."""
+    import shutil
+
+    from handeye_bench.bench.report.scaling_store import load_scaling, save_scaling
+
+    work = tmp_path / "s.sqlite"
+    shutil.copyfile(store, work)
+    reader = sqlite3.connect(work)
+    try:
+        reader.execute("SELECT count(*) FROM tasks").fetchone()
+        save_scaling(work, pd.DataFrame({"solver": ["clarabel"], "motions": [10], "wall_median_s": [0.001]}))
+        (tmp_path / "copy").mkdir()
+        shutil.copyfile(work, tmp_path / "copy" / "s.sqlite")
+        got = load_scaling(tmp_path / "copy" / "s.sqlite")
+        assert got is not None and list(got["motions"]) == [10]
+    finally:
+        reader.close()

@@ -1,4 +1,6 @@
-"""``handeye-bench report STORE --out DIR``: render the Markdown + PNG report of a results store."""
+"""``handeye-bench report STORE --out DIR``: render the Markdown + PNG report of a results store, or of a
+Parquet export of one (``handeye-bench export STORE --parquet FILE``, or the ``.parquet`` that
+``reproduce`` writes beside its report)."""
 
 from __future__ import annotations
 
@@ -8,19 +10,22 @@ from pathlib import Path
 from handeye_bench.formulations.errors import HandEyeError
 
 NAME = "report"
-HELP = "render the Markdown + PNG report of a results store"
+HELP = "render the Markdown + PNG report of a results store (.sqlite) or of its Parquet export (.parquet)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("store", help="SQLite results store written by 'handeye-bench run'")
+    p.add_argument("store", help="SQLite results store written by 'handeye-bench run', or its Parquet export")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (report.md and PNG figures)")
 
 
 def run(args: argparse.Namespace) -> int:
     from handeye_bench.bench.report import render
 
-    if not Path(args.store).is_file():
-        raise HandEyeError(f"{args.store}: results store not found")
-    path = render(args.store, args.out)
+    store, out = Path(args.store), Path(args.out)
+    if not store.is_file():
+        raise HandEyeError(f"{store}: results store not found")
+    if out.exists() and not out.is_dir():
+        raise HandEyeError(f"--out {out}: is a file, not a folder")
+    path = render(store, out)
     print(f"report: {path}")
     return 0

@@ -1,9 +1,14 @@
-"""``handeye-bench reproduce [--quick] [--out DIR]``: the main job.
+"""``handeye-bench reproduce [--quick] [--out DIR] [--force]``: the main job.
 
 Runs the built-in paper matrix (``bench/configs/paper.toml``, or ``quick.toml`` with ``--quick``) into
 ``DIR/<config>.sqlite`` on 2 worker processes, adds the scaling study of ``linf-dq`` to the same store,
-renders ``DIR/report.md`` with its figures, and exports the task table to ``DIR/<config>.parquet`` (when
-pyarrow is installed). Re-running resumes: stored tasks are not run again.
+renders ``DIR/report.md`` with its figures, and exports the report's columns of the task table to
+``DIR/<config>.parquet`` (when pyarrow is installed; ``handeye-bench report DIR/<config>.parquet`` renders
+the same report from it alone). Re-running resumes: stored tasks are not run again.
+
+``DIR`` defaults to ``handeye-report``. A folder this command wrote holds the marker file
+:data:`MARKER`; any other non-empty folder is refused unless ``--force`` is given (so a typo does not write
+into, say, a home directory), and a file of that name is refused outright.
 """
 
 from __future__ import annotations
@@ -14,69 +19,102 @@ import sys
 import time
 from pathlib import Path
 
+from handeye_bench.formulations.errors import HandEyeError
+
 NAME = "reproduce"
 HELP = "run the built-in paper matrix and write the report (the main job)"
 
 #: Scaling grids (motions) of the report's section 6.
 SCALING_QUICK = (10, 100, 1000)
 SCALING_FULL = (10, 100, 1000, 10_000, 100_000, 1_000_000)
+DEFAULT_OUT = "handeye-report"
+#: Written into every output folder of ``reproduce``: the folder may be written again without --force.
+MARKER = ".handeye-report"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="the small matrix (quick.toml): seconds, for CI")
-    p.add_argument("--out", default="reports", metavar="DIR", help="output folder (default %(default)s)")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help="output folder (default %(default)s)")
+    p.add_argument("--force", action="store_true",
+                   help="write into DIR even when it is a non-empty folder that reproduce did not write")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling study")
     bar = p.add_mutually_exclusive_group()
-    bar.add_argument("--progress", dest="progress", action="store_true", default=None)
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None,
+                     help="always show progress (default: only on a terminal, not under CI)")
     bar.add_argument("--no-progress", dest="progress", action="store_false")
+
+
+def prepare_out(out: Path, force: bool) -> None:
+    """Create ``out`` for writing, or refuse: a file, or a non-empty folder without :data:`MARKER`."""
+    if out.exists() and not out.is_dir():
+        raise HandEyeError(f"--out {out}: is a file, not a folder")
+    if out.is_dir() and not (out / MARKER).exists() and any(out.iterdir()) and not force:
+        raise HandEyeError(f"--out {out}: folder is not empty and was not written by 'handeye-bench reproduce' "
+                           "(no marker file); choose another folder or pass --force")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / MARKER).write_text("written by handeye-bench reproduce; this folder may be overwritten by it\n",
+                              encoding="utf-8")
 
 
 def run(args: argparse.Namespace) -> int:
     from handeye_bench.bench.config import load_config
+    from handeye_bench.bench.progress import Phase
     from handeye_bench.bench.report import render
     from handeye_bench.bench.runner import run as run_matrix
 
     t0 = time.perf_counter()
+    if args.workers < 1:
+        raise HandEyeError(f"--workers must be >= 1, got {args.workers}")
+    out = Path(args.out)
+    prepare_out(out, args.force)
     cfg = load_config("quick" if args.quick else "paper")
     for note in cfg.skipped:
         print(f"handeye-bench: note: skipped {note}", file=sys.stderr)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     store = out / f"{cfg.name}.sqlite"
     s = run_matrix(cfg, store, workers=args.workers, progress=args.progress,
                    command=shlex.join(["handeye-bench", *sys.argv[1:]]))
     print(f"{cfg.name}: {s.n_tasks} tasks, {s.n_skipped} already stored, {s.n_done} run ({s.n_failed} failed) "
           f"in {s.wall_s:.1f} s -> {store}")
     if not args.no_scaling:
-        _scaling(store, SCALING_QUICK if args.quick else SCALING_FULL)
-    path = render(store, out)
+        _scaling(store, SCALING_QUICK if args.quick else SCALING_FULL, args.progress)
+    with Phase("report", 6, args.progress) as phase:
+        path = render(store, out, step=phase.step)
     _export(store, out / f"{cfg.name}.parquet")
     print(f"report: {path} ({time.perf_counter() - t0:.1f} s in all)")
     return 0
 
 
 def _export(store: Path, parquet: Path) -> None:
-    """A Parquet export of the task table beside the report (the committed reference keeps this, not the
-    SQLite file); skipped without pyarrow."""
+    """The report's columns of the task table as Parquet beside the report (the committed reference keeps
+    this, not the SQLite file); skipped without pyarrow."""
     try:
         import pyarrow  # noqa: F401
     except ImportError:
+        print("handeye-bench: note: no Parquet export (pip install 'handeye-bench[parquet]')", file=sys.stderr)
         return
     from handeye_bench.bench.store import export
 
-    export(store, parquet=parquet)
+    export(store, parquet=parquet, compact=True)
 
 
-def _scaling(store: Path, grid: tuple[int, ...]) -> None:
-    try:
-        from handeye_bench.bench.scaling import scaling_study
-    except ImportError:  # the scaling module is optional for the report
-        print("handeye-bench: note: scaling study unavailable", file=sys.stderr)
-        return
+def _scaling(store: Path, grid: tuple[int, ...], progress: bool | None) -> None:
+    import pandas as pd
+    from handeye_bench.bench.progress import Phase
     from handeye_bench.bench.report.scaling_store import load_scaling, save_scaling
+    from handeye_bench.bench.scaling import DEFAULT_SOLVERS, scaling_study
+
+    from handeye_bench import solvers
 
     have = load_scaling(store)
     if have is not None and sorted(set(have["motions"])) == sorted(grid):
         return  # resume: the study is stored already
-    save_scaling(store, scaling_study(motions=grid))
+    backends = [s for s in DEFAULT_SOLVERS if s in solvers.available_solvers]
+    parts = []
+    # One call per (N, backend), in the study's own order (N outer), so the rows are those of one call.
+    with Phase("scaling", len(grid) * len(backends), progress) as phase:
+        for n in sorted(grid):
+            for solver in backends:
+                phase.step(f"N = {n}, {solver}")
+                parts.append(scaling_study(motions=(n,), solvers=(solver,)))
+    save_scaling(store, pd.concat(parts, ignore_index=True))

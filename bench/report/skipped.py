@@ -39,6 +39,8 @@ def skipped_rows(runs: pd.DataFrame, scaling: pd.DataFrame | None) -> list[tuple
             m = _ITEM.search(note)
             kind, name = m.groups() if m else ("", note)
             where, _, why = note.partition(": ")
+            if m:  # "solver 'sedumi' not installed" -> "not installed": the item is in the first column
+                why = why.replace(m.group(0), "").strip(" :") or why
             whys, wheres = items.setdefault((kind, name), ([], []))
             for lst, v in ((whys, why or note), (wheres, where if m and not where.startswith(kind) else "")):
                 if v and v not in lst:

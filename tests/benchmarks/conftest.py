@@ -6,7 +6,9 @@ benchmark body runs once, so the suite cannot rot; nothing here asserts on speed
 ``--bench-large`` adds the 10⁶-motion active-set case (about 10 s of data generation).
 
 The machine info of the JSON report is extended with the solver versions, threadpoolctl's BLAS view and the
-OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE variables (``pytest_benchmark_update_machine_info``).
+OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE variables (``pytest_benchmark_update_machine_info``). The JSON keeps
+each benchmark's statistics but not its raw per-round timings (``stats.data``, most of the file's size):
+``pytest_benchmark_update_json`` drops them, so the committed ``reports/benchmarks.json`` stays small.
 """
 
 from __future__ import annotations
@@ -31,6 +33,17 @@ def pytest_benchmark_update_machine_info(config, machine_info: dict) -> None:
     machine_info["blas_kernel"] = blas_record()
     machine_info["thread_env"] = {k: os.environ.get(k) for k in env_info.THREAD_VARS}
     machine_info["cpu_model"] = env_info.cpu_model()
+
+
+def pytest_benchmark_update_json(config, benchmarks, output_json: dict) -> None:
+    strip_raw_timings(output_json)
+
+
+def strip_raw_timings(output_json: dict) -> dict:
+    """Drop the raw timing array ``stats.data`` of every benchmark (the statistics stay)."""
+    for b in output_json.get("benchmarks", []):
+        b.get("stats", {}).pop("data", None)
+    return output_json
 
 
 @pytest.fixture(scope="session")
