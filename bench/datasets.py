@@ -168,7 +168,8 @@ def _parse_opencv_yaml(p: Path, text: str) -> tuple[np.ndarray, np.ndarray]:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1 + (text.count(chr(10), 0, len(text) - len(body)))}:" if mark else ""
-        raise HandEyeError(f"{p}:{line} malformed YAML ({getattr(exc, 'problem', exc)})") from None
+        why = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise HandEyeError(f"{p}:{line} malformed YAML ({why})") from None
     if not isinstance(doc, dict):
         raise HandEyeError(f"{p}: expected a FileStorage mapping with T1_i / T2_i matrices")
     found: dict[str, dict[int, np.ndarray]] = {"1": {}, "2": {}}

@@ -8,6 +8,7 @@ import sys
 import warnings
 
 import numpy as np
+from handeye_bench.bench.commands.argtypes import seed
 from handeye_bench.bench.datasets import FORMATS, load_poses
 from handeye_bench.bench.methods import METHODS, MethodOptions, estimate
 from handeye_bench.bench.synthetic import synthetic_poses
@@ -47,7 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strategy", choices=("monolithic", "active-set"), default="monolithic")
     p.add_argument("--start", choices=("daniilidis", "identity", "random"), default=None,
                    help="starting point of the nonlinear methods (hd, zs)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the demo data and of --start random")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the demo data and of --start random")
     p.add_argument("--min-kappa", type=float, default=DEFAULT_MIN_KAPPA,
                    help="refuse data whose kappa_t (axis spread, 0 = all rotation axes parallel) is below "
                         "this (default %(default)s)")

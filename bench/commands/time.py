@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from handeye_bench.bench.commands.argtypes import seed
 from handeye_bench.formulations.errors import HandEyeError
 from handeye_bench.solvers.base import PROFILES, Settings
 
@@ -28,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--motions", type=int, default=10, metavar="N", help="number of motions (default 10)")
     p.add_argument("--repeats", type=int, default=20, metavar="K", help="timed repeats (default 20)")
     p.add_argument("--warmup", type=int, default=1, metavar="W", help="untimed runs first (default 1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--sigma", type=float, default=None, metavar="S",
                    help="set both noise levels (rad and m)")
     p.add_argument("--sigma-r", type=float, default=DEFAULT_SIGMA_R, metavar="RAD",
