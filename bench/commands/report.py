@@ -19,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from handeye_bench.bench.progress import Phase
     from handeye_bench.bench.report import render
 
     store, out = Path(args.store), Path(args.out)
@@ -26,6 +27,7 @@ def run(args: argparse.Namespace) -> int:
         raise HandEyeError(f"{store}: results store not found")
     if out.exists() and not out.is_dir():
         raise HandEyeError(f"--out {out}: is a file, not a folder")
-    path = render(store, out)
+    with Phase("report", 6) as phase:  # a bar on a terminal (the paper store takes several seconds)
+        path = render(store, out, step=phase.step)
     print(f"report: {path}")
     return 0
