@@ -56,8 +56,27 @@ def _context():
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload([f"handeye_bench.bench.{m}" for m in ("tasks", "methods", "metrics", "store")])
+        _start_forkserver()
         return ctx
     return mp.get_context("spawn")
+
+
+def _start_forkserver() -> None:
+    """Start the forkserver with PYTHONSAFEPATH set. Python 3.11's forkserver imports its preload modules
+    with the working directory first on sys.path (it runs ``python -c`` and ignores the parent's path), so
+    in a checkout after a plain ``pip install .`` the source folder ``./handeye_bench`` (without its
+    mapped subpackages) would shadow the installed package and every worker would fail to import."""
+    from multiprocessing import forkserver
+
+    old = os.environ.get("PYTHONSAFEPATH")
+    os.environ["PYTHONSAFEPATH"] = "1"
+    try:
+        forkserver.ensure_running()
+    finally:
+        if old is None:
+            del os.environ["PYTHONSAFEPATH"]
+        else:
+            os.environ["PYTHONSAFEPATH"] = old
 
 
 def _die_with_parent() -> None:

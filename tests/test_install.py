@@ -69,10 +69,12 @@ def installed(tmp_path_factory):
 
 def test_fresh_clone_reproduce_quick_has_the_real_data(installed, tmp_path):
     bindir, clone, _, env = installed
-    work = tmp_path / "elsewhere"  # not the clone: the installed package must find its data itself
+    # in the clone, as the README's command does (its ./handeye_bench source folder must not shadow the
+    # installed package, in this process or in the workers)
+    r = _run([str(bindir / "handeye-bench"), "reproduce", "--quick", "--no-progress"], clone, env)
+    out = clone / "handeye-report"
+    work = tmp_path / "elsewhere"  # and from any other folder below
     work.mkdir()
-    r = _run([str(bindir / "handeye-bench"), "reproduce", "--quick", "--no-progress"], work, env)
-    out = work / "handeye-report"
     report = (out / "report.md").read_text()
     assert "no data" not in report, r.stderr
     assert "skipped scenario" not in r.stderr and "dataset file absent" not in report
