@@ -6,8 +6,12 @@ the task id (``INSERT ... ON CONFLICT DO UPDATE``), so no task is ever stored tw
 (``--rerun-failed``) replaces its row and counts ``attempt``. The schema is documented in
 ``docs/store-schema.md`` and defined here by :data:`TASK_COLUMNS` and :data:`RUN_COLUMNS`.
 
+Closing a :class:`Store` checkpoints the write-ahead log into the main file, so the ``.sqlite`` file alone
+(copied without ``-wal``/``-shm``) holds every row. Every connection here is closed when its block ends
+(``contextlib.closing``; a ``with sqlite3.connect(...)`` block alone only commits).
+
 Readers: :func:`load_tasks` and :func:`load_runs` return pandas DataFrames; :func:`export` writes one row
-per task, sorted by task id, to CSV or Parquet.
+per task, sorted by task id, to CSV or Parquet (:mod:`bench.parquet`).
 """
 
 from __future__ import annotations
