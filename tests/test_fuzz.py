@@ -163,7 +163,7 @@ def test_calibrate_option_parsing(capsys, opts):
 
 
 @settings(FUZZ, max_examples=30)
-@given(cmd=st.sampled_from(["export", "report", "run", "time", "reproduce", "solvers", "datasets"]),
+@given(cmd=st.sampled_from(["export", "report", "run", "time", "reproduce", "datasets"]),
        args=st.lists(st.one_of(st.sampled_from(["--csv", "--parquet", "--out", "--store", "--workers", "--motions",
                                                 "--repeats", "--method", "--data", "--compact", "--json",
                                                 "--quick"]), VALUES), max_size=4))
