@@ -119,6 +119,8 @@ def read_parquet(path: str | os.PathLike) -> ReportTables:
             df[c] = None
     tasks = df[list(TASK_COLUMNS)]
     runs = _unembed(meta.get("runs"))
+    if runs is None:
+        raise HandEyeError(f"{p}: the export lacks its runs table (not written by handeye-bench export)")
     runs["env_info"] = [json.loads(e) if isinstance(e, str) else None for e in runs["env"]]
     return ReportTables(tasks, runs, _unembed(meta.get("scaling")), meta.get("results_checksum"))
 

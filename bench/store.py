@@ -285,11 +285,13 @@ def export(path: str | os.PathLike, csv: str | os.PathLike | None = None,
                 raise HandEyeError(f"{f}: folder {parent} does not exist")
             if Path(f).is_dir():
                 raise HandEyeError(f"{f}: is a directory, not a file name")
-    df = load_tasks(path)
+    n = 0
     if parquet is not None:
         from handeye_bench.bench.parquet import write_parquet
 
-        write_parquet(path, parquet, compact=compact)
+        n = write_parquet(path, parquet, compact=compact)
     if csv is not None:
+        df = load_tasks(path)
         df.to_csv(csv, index=False)
-    return len(df)
+        n = len(df)
+    return n
