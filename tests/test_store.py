@@ -181,3 +181,14 @@ def test_writes_reach_the_file_while_another_connection_is_open(store, tmp_path)
         assert got is not None and list(got["motions"]) == [10]
     finally:
         reader.close()
+
+
+def test_report_of_a_foreign_or_broken_parquet_is_one_line(tmp_path, capsys):
+    junk = tmp_path / "junk.parquet"
+    junk.write_bytes(b"PAR1 not really" * 50)
+    foreign = tmp_path / "foreign.parquet"
+    pd.DataFrame({"a": [1, 2]}).to_parquet(foreign)
+    for f, why in ((junk, "not a Parquet file"), (foreign, "not a handeye-bench export")):
+        assert cli.main(["report", str(f), "--out", str(tmp_path / "r")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and why in err, err
