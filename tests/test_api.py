@@ -123,7 +123,8 @@ def test_degenerate_poses_are_refused_with_the_cli_message(capsys, tmp_path):
     f = write_csv(tmp_path / "still.csv", hand, eye)
     rc = main(["calibrate", str(f)])
     err = capsys.readouterr().err.strip()
-    # the same message; only kappa_t's rounding-level value differs after the CSV's quaternion round trip
+    # the same message, which the CLI prefixes with the file the poses came from; only kappa_t's
+    # rounding-level value differs after the CSV's quaternion round trip
     number = re.compile(r"kappa_t = \S+")
-    assert rc == 2 and number.sub("", err) == number.sub("", f"handeye-bench: error: {exc.value}")
+    assert rc == 2 and number.sub("", err) == number.sub("", f"handeye-bench: error: {f}: {exc.value}")
     assert "kappa_t = " in err and "over 5 motions" in err

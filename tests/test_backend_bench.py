@@ -137,8 +137,11 @@ def test_a_tiny_test_set_end_to_end(tmp_path, capsys) -> None:
     clar = df[(df["solver"] == "clarabel") & (df["profile"] == "high")]
     assert clar["success"].all() and clar["f_ref"].notna().all()
     assert (clar["cost_error"] <= 1e-6).all() and (clar["primal_res"] <= 1e-8).all()
-    # `reproduce --test-set` resumes the same store (nothing runs again) and writes the page
-    assert main(["reproduce", "--test-set", str(path), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    # `reproduce --test-set` resumes the same store (nothing runs again) and writes the page; the folder was
+    # written by run_test_set, not by reproduce, so reproduce takes it only with --force
+    args = ["reproduce", "--test-set", str(path), "--out", str(out), "--workers", "1", "--no-progress"]
+    assert main(args) == 2 and "--force" in capsys.readouterr().err
+    assert main([*args, "--force"]) == 0
     assert f"{s.n_tasks} already stored, 0 run" in capsys.readouterr().out
     pages = write_pages(store, out)
     assert pages[0] == out / "testset-tiny.md"

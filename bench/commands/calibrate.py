@@ -10,10 +10,11 @@ import warnings
 import numpy as np
 from handeye_bench.bench.calibration import Calibration, request
 from handeye_bench.bench.calibration import run as calibrate_poses
+from handeye_bench.bench.commands.argtypes import seed
 from handeye_bench.bench.datasets import FORMATS, load_poses
 from handeye_bench.bench.methods import METHODS
 from handeye_bench.bench.synthetic import synthetic_poses
-from handeye_bench.formulations.errors import HandEyeError
+from handeye_bench.formulations.errors import DegenerateMotionError, HandEyeError
 from handeye_bench.formulations.geometry import geodesic_deg
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA
 from handeye_bench.solvers.base import PROFILES
@@ -49,7 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--start", default=None, metavar="START",
                    help="starting point of the local methods: daniilidis | identity | random (hd, zs), "
                         "l2 | identity (nlp-*)")
-    p.add_argument("--seed", type=int, default=None,
+    p.add_argument("--seed", type=seed, default=None,
                    help="seed of the demo data (default 0) and of --start random")
     p.add_argument("--min-kappa", type=float, default=DEFAULT_MIN_KAPPA,
                    help="refuse data whose kappa_t (axis spread, 0 = all rotation axes parallel) is below "
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     if args.demo and args.poses is not None:
         raise HandEyeError("give a POSES file or --demo, not both")
     if not args.demo and args.poses is None:
-        raise HandEyeError("give a POSES file (or --demo for built-in synthetic poses)")
+        raise HandEyeError("no poses: give a POSES file (or @datasets/moveit/pose_samples.json) or --demo")
     req = _request(args)
     truth = None
     if args.demo:
@@ -90,8 +91,11 @@ def run(args: argparse.Namespace) -> int:
         hand, eye, source = ps.hand, ps.eye, ps.path
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        cal = calibrate_poses(req, hand, eye)
-    notes = [str(w.message) for w in caught]
+        try:
+            cal = calibrate_poses(req, hand, eye)
+        except DegenerateMotionError as exc:  # name the data the motions came from
+            raise DegenerateMotionError(f"{source}: {exc}", kappa=exc.kappa, n_motions=exc.n_motions) from None
+    notes = list(dict.fromkeys(str(w.message) for w in caught))  # each warning once
     for n in notes:
         print(f"handeye-bench: warning: {n}", file=sys.stderr)
     if not cal.ok:
@@ -161,11 +165,12 @@ def _print_human(out: dict) -> None:
     X = np.asarray(out["X"])
     t = out["timings"]
     lines = [
-        f"method {out['method']} on {out['solver']} ({out['profile']}): {out['status']}, "
+        f"method {out['method']} on {out['solver']}, profile {out['profile']}: {out['status']}, "
         f"{out['n_motions']} motions from {out['source']} ({out['setup']}, {out['pairs']} pairs)",
         f"X = {out['X_meaning']} [m]:",
         *("  " + " ".join(f"{v: .6f}" for v in row) for row in X),
-        f"objective {out['objective']}, max residual {max(out['residuals']):.3g}, kappa_t {out['kappa']:.3f}",
+        ("" if out["objective"] is None else f"objective {out['objective']:.6g}, ")
+        + f"max residual {max(out['residuals']):.3g}, kappa_t {out['kappa']:.3f}",
         f"time: build {t['build_s'] * 1e3:.2f} ms, solve {t['solve_s'] * 1e3:.2f} ms, "
         f"total {t['total_s'] * 1e3:.2f} ms",
     ]

@@ -31,11 +31,10 @@ Layout (every key is listed; anything else is an error)::
     [[scenario]]            # a recorded pose file (bench.datasets), paper's real-data protocol
     name = "moveit"
     kind = "dataset"
-    path = "@datasets/moveit/pose_samples.json"   # "@datasets/" = $HANDEYE_DATASETS, or else
-                                                  # <checkout>/../shared/datasets (the checkout is the
-                                                  # source tree, or the working directory when the
-                                                  # package is installed non-editable); other relative paths
-                                                  # are relative to the config file
+    path = "@datasets/moveit/pose_samples.json"   # "@datasets/" = the recordings shipped in the package,
+                                                  # or --data DIR / $HANDEYE_DATASETS first when they hold
+                                                  # the file; other relative paths are relative to the
+                                                  # config file
     format = "auto"                   # auto | opencv-yaml | moveit-json | csv
     setup = "eye-to-hand"             # eye-in-hand | eye-to-hand
     n_poses = 15                      # use the first n poses (default: all)
@@ -73,7 +72,7 @@ from pathlib import Path
 from handeye_bench.formulations.errors import HandEyeError
 
 from .model import Config, Scenario, Study, config_hash
-from .paths import CONFIG_DIR, DATASETS_PREFIX, REPO, datasets_root, resolve_config_path, resolve_data_path, source_root
+from .paths import CONFIG_DIR, DATASETS_PREFIX, REPO, resolve_config_path, resolve_data_path, source_root
 from .readers import Ctx, boolean, check_keys, integer, named_tables, number, string, table
 from .scenarios import FORMATS, SETUPS, dataset, synthetic
 from .studies import DEBUG_METHODS, study
@@ -83,7 +82,7 @@ DEBUG_KEYS = {"enabled"}
 TOP_KEYS = {"run", "scenario", "study", "debug"}
 
 __all__ = ["Config", "Scenario", "Study", "config_hash", "load_config", "parse_config", "resolve_config_path",
-           "datasets_root", "resolve_data_path", "source_root", "CONFIG_DIR", "DATASETS_PREFIX", "REPO",
+           "resolve_data_path", "source_root", "CONFIG_DIR", "DATASETS_PREFIX", "REPO",
            "DEBUG_METHODS", "FORMATS", "SETUPS"]
 
 
