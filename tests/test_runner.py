@@ -6,7 +6,10 @@ see bench/config.py), which really sleep forever or SIGSEGV their worker process
 
 from __future__ import annotations
 
+import logging
+import multiprocessing
 import os
+import re
 import signal
 import sqlite3
 import subprocess
@@ -120,14 +123,18 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path, reference):
     assert len(runs) == 2 and runs.finished_at.iloc[-1] and runs.n_skipped.iloc[-1] == len(before)
 
 
-def test_hang_and_crash_cost_one_record_each(tmp_path):
-    cfg = write(tmp_path, HOOKS)
-    store = tmp_path / "hooks.sqlite"
+@pytest.fixture(scope="module")
+def hooks_pool(tmp_path_factory):
+    """HOOKS on the process pool (2 workers): (summary, store, wall seconds)."""
+    d = tmp_path_factory.mktemp("hooks")
+    store = d / "hooks.sqlite"
     t0 = time.monotonic()
-    s = run(load_config(cfg), store, workers=2, progress=False)
-    wall = time.monotonic() - t0
-    df = load_tasks(store).set_index(["method", "trial"])
-    assert s.n_tasks == 10 and s.n_done == 10 and len(df) == 10
+    s = run(load_config(write(d, HOOKS)), store, workers=2, progress=False)
+    return s, store, time.monotonic() - t0
+
+
+def check_hooks(df) -> None:
+    """The records of HOOKS: each hang killed at its limit, each crash and raise one error, the run went on."""
     for trial in (0, 1):
         hang = df.loc[("debug-hang", trial)]
         assert hang.status == "time_limit" and "killed after" in hang.message
@@ -139,7 +146,40 @@ def test_hang_and_crash_cost_one_record_each(tmp_path):
         assert raised.status == "error" and "RuntimeError: debug-raise" in raised.message
         for m in ("linf-dq", "tsai"):
             assert df.loc[(m, trial)].status == "optimal"  # the run went on
+
+
+def test_hang_and_crash_cost_one_record_each(hooks_pool):
+    s, store, wall = hooks_pool
+    df = load_tasks(store).set_index(["method", "trial"])
+    assert s.n_tasks == 10 and s.n_done == 10 and len(df) == 10
+    check_hooks(df)
     assert wall < 30
+
+
+def test_dask_external_cluster_kills_a_hang(tmp_path, hooks_pool):
+    """On a cluster of separate, daemonic worker processes (Dask's defaults, as an external cluster runs; such
+    a worker may not start multiprocessing children), reached through its scheduler address: a hung task is
+    killed at its time limit and gives the same record as on the process pool."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                  silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as client:
+        daemonic = client.run(lambda: multiprocessing.current_process().daemon)
+        assert len(daemonic) == 2 and all(daemonic.values())
+        dask_pids = set(client.run(os.getpid).values())
+        s = run(load_config(write(tmp_path, HOOKS)), tmp_path / "d.sqlite", workers=1, executor="dask",
+                scheduler=cluster.scheduler_address, progress=False)
+    assert s.n_tasks == 10 and s.n_done == 10
+    d = load_tasks(tmp_path / "d.sqlite").set_index(["method", "trial"]).sort_index()
+    check_hooks(d)
+    # each task ran in a child of a Dask worker, not in the Dask worker itself
+    assert not {int(w.rsplit(":", 1)[1]) for w in d.worker} & dask_pids
+    p = load_tasks(hooks_pool[1]).set_index(["method", "trial"]).sort_index()
+    # the same record as the process pool's: the same fields set, the same status and message (numbers aside)
+    assert d.notna().equals(p.notna())
+    assert (d.status == p.status).all()
+    numbers = re.compile(r"\d+(\.\d+)?")
+    assert [numbers.sub("#", m) for m in d.message.dropna()] == [numbers.sub("#", m) for m in p.message.dropna()]
+    assert load_runs(tmp_path / "d.sqlite").scheduler.iloc[-1] == cluster.scheduler_address
 
 
 def test_rerun_failed(tmp_path):
