@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from .blocks import Blocks, LinearRows, quaternion_scale
-from .geometry import hamilton, matrix_from_unit_quat, qconj
+from .geometry import matrix_from_unit_quat
 from .motions import Motions
 
 NAME = "dq"
@@ -85,11 +85,11 @@ def build(motions: Motions, normalisation: Normalisation = "equality", gauge: bo
     """Blocks of formulation Q on the sign-paired dual quaternions of ``motions``."""
     a, ad, b, bd = motions.dual_quaternions
     C = screw_blocks(a[:, 1:], ad[:, 1:], b[:, 1:], bd[:, 1:])
-    return finish(NAME, C, motions.n, np.arange(motions.n), normalisation, gauge, prior)
+    return finish(NAME, C, np.arange(motions.n), normalisation, gauge, prior)
 
 
-def finish(name: str, C: np.ndarray, n_input: int, kept: np.ndarray, normalisation: Normalisation,
-           gauge: bool, prior: np.ndarray | None) -> Blocks:
+def finish(name: str, C: np.ndarray, kept: np.ndarray, normalisation: Normalisation, gauge: bool,
+           prior: np.ndarray | None) -> Blocks:
     """Common tail of Q and S: prior, normalisation rows, recovery."""
     q_hat = rotation_prior(C) if prior is None else np.asarray(prior, dtype=float) / np.linalg.norm(prior)
     eq, ineq = normalisation_rows(q_hat, normalisation, gauge)
@@ -116,8 +116,3 @@ def recover(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     wd, vd = qd[0], qd[1:]
     cross = np.array([vd[1] * v[2] - vd[2] * v[1], vd[2] * v[0] - vd[0] * v[2], vd[0] * v[1] - vd[1] * v[0]])
     return matrix_from_unit_quat(q), 2.0 * (w * vd - wd * v - cross)
-
-
-def translation_of(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """t = vec(2 q' q*) for a unit q (helper for callers that work on dual quaternions directly)."""
-    return 2.0 * hamilton(qd, qconj(q))[..., 1:]

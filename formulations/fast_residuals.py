@@ -105,7 +105,7 @@ def prior_from_quaternions(u4: np.ndarray, v4: np.ndarray) -> np.ndarray:
 
 
 def _screw_like_model(name: str, groups: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-                      kept: np.ndarray, n_input: int, normalisation: dualquat.Normalisation, gauge: bool,
+                      kept: np.ndarray, normalisation: dualquat.Normalisation, gauge: bool,
                       prior: np.ndarray | None) -> ResidualModel:
     """Q or S from the four (N, 4) arrays (u, v, u', v') whose columns 1:4 are the features (column 0 is
     ignored): kept as given, without copying them into one feature matrix."""
@@ -128,7 +128,7 @@ def _screw_like_model(name: str, groups: tuple[np.ndarray, np.ndarray, np.ndarra
 
     def blocks(idx: np.ndarray) -> Blocks:
         C = dualquat.screw_blocks(u4[idx, 1:], ud4[idx, 1:], v4[idx, 1:], vd4[idx, 1:])
-        return dualquat.finish(name, C, n_input, kept[idx], normalisation, gauge, q_hat)
+        return dualquat.finish(name, C, kept[idx], normalisation, gauge, q_hat)
 
     return ResidualModel(name, n, 8, kept, raw_residuals, blocks, dualquat.recover, quaternion_scale,
                          q_hat, {"normalisation": normalisation, "gauge": gauge})
@@ -138,7 +138,7 @@ def dq_model(motions: Motions, normalisation: dualquat.Normalisation = "equality
              prior: np.ndarray | None = None) -> ResidualModel:
     """Formulation Q (same options as :func:`formulations.dualquat.build`)."""
     a, ad, b, bd = motions.dual_quaternions
-    return _screw_like_model(dualquat.NAME, (a, b, ad, bd), np.arange(motions.n), motions.n, normalisation,
+    return _screw_like_model(dualquat.NAME, (a, b, ad, bd), np.arange(motions.n), normalisation,
                              gauge, prior)
 
 
@@ -153,7 +153,7 @@ def screw_model(motions: Motions, theta_min: float = screw.DEFAULT_THETA_MIN,
     if len(kept) < 2:  # same refusal as the monolithic build
         screw.build(motions.subset(kept), theta_min=theta_min)
     groups = tuple(_pad(g[kept]) for g in (la, lb, ma, mb))
-    return _screw_like_model(screw.NAME, groups, kept, motions.n, normalisation, gauge, prior)
+    return _screw_like_model(screw.NAME, groups, kept, normalisation, gauge, prior)
 
 
 def _pad(v: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ def build(motions: Motions, theta_min: float = DEFAULT_THETA_MIN,
             f"formulation S needs at least 2 motions rotating by >= {theta_min:g} rad; "
             f"only {len(kept)} of {motions.n} do", n_motions=int(len(kept)))
     C = dualquat.screw_blocks(la[kept], ma[kept], lb[kept], mb[kept])
-    return dualquat.finish(NAME, C, motions.n, kept, normalisation, gauge, prior)
+    return dualquat.finish(NAME, C, kept, normalisation, gauge, prior)
 
 
 def plucker(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -8,9 +8,6 @@ PAPER_LABELS = {"linf-kron": "OUR1", "linf-dq": "OUR2", "linf-screw": "S", "hd":
 #: Table I: average running time per trial (s), MATLAB 7.6 + SeDuMi on a Pentium 4 3.0 GHz, 10 motions.
 TABLE_I_S = {"linf-kron": 0.1935, "zs": 2.6643, "linf-dq": 0.2025, "hd": 5.8863}
 
-#: Table II: second real experiment (endoscope), running time (s) — for reference only (needs images).
-TABLE_II_S = {"linf-kron": 0.1347, "zs": 0.4766, "linf-dq": 0.1805, "hd": 2.0115}
-
 
 def label(method: str) -> str:
     """``linf-dq`` → ``OUR2 (linf-dq)``; other methods keep their name."""
