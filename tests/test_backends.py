@@ -15,7 +15,7 @@ import pytest
 from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.formulations import FORMULATIONS, ConeData, Cones, l2_qp, linf_socp
 from handeye_bench.formulations.errors import HandEyeError, ProblemClassError
-from handeye_bench.solvers.base import STATUSES, Settings
+from handeye_bench.solvers.base import Settings
 from handeye_bench.solvers.profiles import names_for
 
 from handeye_bench import solvers
@@ -316,6 +316,14 @@ def test_time_limit_gives_failure_record(name: str) -> None:
     assert sol.status in FAILED, (sol.status, sol.raw_status)
 
 
+#: What a backend reports on NaN data where that is not ``error`` (every other backend, and every CVXPY
+#: route — CVXPY refuses a NaN parameter value — reports ``error``).
+NAN_STATUS = {"proxsuite": "max_iter"}  # ProxQP iterates on NaNs to its iteration cap
+#: Backends that do not look for NaNs: their status is noise (ECOS: seen "close to optimal" and "close to
+#: dual infeasible", depending on earlier calls); only the independent check catches them.
+NAN_UNDETECTED = {"ecos"}
+
+
 @pytest.mark.parametrize("name", AVAILABLE)
 def test_nan_data_gives_record_not_exception(name: str) -> None:
     good = some_data(name)
@@ -325,19 +333,31 @@ def test_nan_data_gives_record_not_exception(name: str) -> None:
     c[0] = np.nan
     bad = ConeData(c, good.A, b, good.cones, good.n_x, good.recover, good.residuals, P=good.P)
     sol = solvers.solve(bad, name, Settings("high"))
-    assert sol.status in STATUSES
+    if name in NAN_UNDETECTED:
+        assert sol.check is not None and not sol.check.success, sol.check  # the check ran and says no
+    else:
+        assert sol.status == NAN_STATUS.get(name, "error"), (sol.status, sol.raw_status, sol.message)
     assert not sol.verified  # never a "success" on garbage
+    if sol.status == "error":
+        assert sol.message or sol.raw_status != "error"  # the record names what went wrong
+
+
+#: Backends that take an unknown option without complaint: SeDuMi ignores unknown fields of ``pars``
+#: (MATLAB-struct semantics); CVXPY's QOCO and PROXQP interfaces drop unknown keyword arguments.
+IGNORES_UNKNOWN_OPTIONS = {"sedumi", "cvxpy-qoco", "cvxpy-proxqp"}
+#: What the error message names where it is not the option (CVXPY's SCIPY route wants ``scipy_options``).
+OPTION_ERROR = {"cvxpy-scipy": "scipy_options"}
 
 
 @pytest.mark.parametrize("name", AVAILABLE)
 def test_raising_solver_gives_error_record(name: str) -> None:
     """An option the solver rejects makes it raise; that is an ``error`` record, not an exception."""
     sol = solvers.solve(some_data(name), name, Settings(options={"no_such_option_xyz": 1}))
-    assert sol.status in STATUSES
-    if sol.status == "error":
-        assert sol.message
-    else:  # SeDuMi ignores unknown fields of ``pars`` (MATLAB-struct semantics): a normal answer
-        assert sol.verified or sol.status != "optimal"
+    if name in IGNORES_UNKNOWN_OPTIONS:  # the option is dropped: the normal answer
+        assert sol.status == "optimal" and sol.verified, (sol.status, sol.message)
+    else:
+        named = OPTION_ERROR.get(name, "no_such_option_xyz")
+        assert sol.status == "error" and named in sol.message, (sol.status, sol.message)
 
 
 # ------------------------------------------------------------------------------------------- registry, CVXPY
@@ -357,14 +377,18 @@ def test_registry_and_table() -> None:
 @pytest.mark.parametrize("name", [n for n in AVAILABLE if n.startswith("cvxpy-")])
 def test_cvxpy_compiles_once_per_shape(name: str) -> None:
     """Second solve of the same shape (new data, same sparsity) reuses the compiled DPP problem."""
+    from handeye_bench.solvers import cvxpy_solver
+
+    cvxpy_solver.clear_cache()  # so the first solve compiles, whichever tests ran before in this process
     first = solvers.solve(some_data(name), name, Settings("high", options={}))
     data2 = {"SOCP": lambda: socp("dq", 1), "QP": lambda: qp("dq", 1), "LP": lambda: lp("dq", 1)}[
         some_data(name).problem_class]()
     second = solvers.solve(data2, name, Settings("high"))
     third = solvers.solve(data2, name, Settings("high"))
     assert first.compile_s is not None and second.compile_s is not None
-    assert "cached" in second.message and "cached" in third.message
-    assert third.compile_s < 0.5 * max(first.compile_s, 1e-3) or "compiled" not in first.message
+    assert "compiled" in first.message and "cached" in second.message and "cached" in third.message
+    # one model, built once, for all three (a count, not a timing: the cached compile_s is a few ms, noisy)
+    assert cvxpy_solver.cache_info()["models"] == 1
 
 
 def test_solvers_command(capsys) -> None:

@@ -59,6 +59,22 @@ def store(tmp_path_factory):
 
 
 CLI = (sys.executable, "-m", "handeye_bench.bench.cli")
+E_R, E_T = "**e_R (rotation, Frobenius)**", "**e_t (translation, relative)**"
+
+
+def table(md: str, title: str) -> dict[str, list[str]]:
+    """The Markdown table under the line ``title``: column header → cells, top to bottom."""
+    lines = md.splitlines()
+    start = lines.index(title) + 1
+    while not lines[start].startswith("|"):
+        start += 1
+    rows = []
+    for line in lines[start:]:
+        if not line.startswith("|"):
+            break
+        rows.append([cell.strip() for cell in line.strip("|").split("|")])
+    header, body = rows[0], rows[2:]  # rows[1] is the |---| separator
+    return {h: [r[k] for r in body] for k, h in enumerate(header)}
 
 
 def test_render_is_deterministic_and_store_driven(store, tmp_path):
@@ -72,7 +88,15 @@ def test_render_is_deterministic_and_store_driven(store, tmp_path):
         db.execute("UPDATE tasks SET e_R_fro = e_R_fro * 3 WHERE method = 'linf-dq' AND study = 'fig2'")
     try:
         c = render(store, tmp_path / "c").read_text()
-        assert c != a
+        # the report's numbers come from the store: OUR2's e_R column of Fig. 2 triples, nothing beside it moves
+        e_R_a, e_R_c = table(a, E_R), table(c, E_R)
+        assert list(e_R_a) == list(e_R_c) and "OUR2 (linf-dq)" in e_R_a and len(e_R_a["σ"]) == 2
+        for col, values in e_R_a.items():
+            if col == "OUR2 (linf-dq)":  # printed to 3 significant digits
+                assert [float(v) for v in e_R_c[col]] == pytest.approx([3 * float(v) for v in values], rel=5e-3)
+            else:
+                assert e_R_c[col] == values
+        assert table(c, E_T) == table(a, E_T)
     finally:
         with sqlite3.connect(store) as db:
             db.execute("UPDATE tasks SET e_R_fro = e_R_fro / 3 WHERE method = 'linf-dq' AND study = 'fig2'")
