@@ -94,6 +94,7 @@ def reference(tmp_path_factory):
     return d / "ref.sqlite"
 
 
+@pytest.mark.slow  # ~10 s: two full runs of a 2520-task matrix (the reference and the killed + resumed one)
 def test_sigkill_then_resume_equals_uninterrupted(tmp_path, reference):
     cfg = write(tmp_path, MATRIX)
     store = tmp_path / "killed.sqlite"

@@ -1,8 +1,9 @@
 """pytest-benchmark suite of the solvers and methods (``tox -e bench``; see bench_*.py here).
 
-Timed: ``tox -e bench`` (``--benchmark-enable --benchmark-only --benchmark-json=reports/benchmarks.json``).
-Not timed (CI, and every plain ``pytest`` run, whose default options hold ``--benchmark-disable``): each
-benchmark body runs once, so the suite cannot rot; nothing here asserts on speed.
+Every test here is marked ``bench`` (hook below), which the README's plain ``python -m pytest`` leaves out.
+Timed: ``tox -e bench`` (``-m bench --benchmark-enable --benchmark-only --benchmark-json=reports/benchmarks.json``).
+Not timed (CI: ``python -m pytest -m bench tests/benchmarks``, whose default options hold
+``--benchmark-disable``): each benchmark body runs once, so the suite cannot rot; nothing here asserts on speed.
 ``--bench-large`` adds the 10⁶-motion active-set case (about 10 s of data generation).
 
 The machine info of the JSON report is extended with the solver versions, threadpoolctl's BLAS view and the
@@ -12,8 +13,18 @@ OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE variables (``pytest_benchmark_update_machin
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m` deselects: the default run leaves this suite out
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark every test of this folder ``bench`` (the hook sees the whole session's items)."""
+    here = Path(__file__).parent
+    for item in items:
+        if here in item.path.parents:
+            item.add_marker(pytest.mark.bench)
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
