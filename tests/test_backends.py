@@ -318,7 +318,7 @@ def test_time_limit_gives_failure_record(name: str) -> None:
 
 #: What a backend reports on NaN data where that is not ``error`` (every other backend, and every CVXPY
 #: route — CVXPY refuses a NaN parameter value — reports ``error``).
-NAN_STATUS = {"proxsuite": "max_iter"}  # ProxQP iterates on NaNs to its iteration cap
+NAN_STATUS = dict.fromkeys(("proxsuite", "osqp", "piqp"), "max_iter")  # they iterate on NaNs to their cap
 #: Backends that do not look for NaNs: their status is noise (ECOS: seen "close to optimal" and "close to
 #: dual infeasible", depending on earlier calls); only the independent check catches them.
 NAN_UNDETECTED = {"ecos"}
@@ -343,8 +343,8 @@ def test_nan_data_gives_record_not_exception(name: str) -> None:
 
 
 #: Backends that take an unknown option without complaint: SeDuMi ignores unknown fields of ``pars``
-#: (MATLAB-struct semantics); CVXPY's QOCO and PROXQP interfaces drop unknown keyword arguments.
-IGNORES_UNKNOWN_OPTIONS = {"sedumi", "cvxpy-qoco", "cvxpy-proxqp"}
+#: (MATLAB-struct semantics); CVXPY's QOCO, PROXQP and DAQP interfaces drop unknown keyword arguments.
+IGNORES_UNKNOWN_OPTIONS = {"sedumi", "cvxpy-qoco", "cvxpy-proxqp", "cvxpy-daqp"}
 #: What the error message names where it is not the option (CVXPY's SCIPY route wants ``scipy_options``).
 OPTION_ERROR = {"cvxpy-scipy": "scipy_options"}
 

@@ -59,13 +59,13 @@ def store(tmp_path_factory):
 
 
 CLI = (sys.executable, "-m", "handeye_bench.bench.cli")
-E_R, E_T = "**e_R (rotation, Frobenius)**", "**e_t (translation, relative)**"
+E_R, E_T = "**e_R (rotation, Frobenius)", "**e_t (translation, relative)"
 
 
 def table(md: str, title: str) -> dict[str, list[str]]:
-    """The Markdown table under the line ``title``: column header → cells, top to bottom."""
+    """The Markdown table under the first line starting with ``title``: column header → cells, top to bottom."""
     lines = md.splitlines()
-    start = lines.index(title) + 1
+    start = next(k for k, line in enumerate(lines) if line.startswith(title)) + 1
     while not lines[start].startswith("|"):
         start += 1
     rows = []
