@@ -15,7 +15,7 @@ import pytest
 from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.formulations import Cones, ConicProblem, HandEyeProblem, formulation, l2_qp, linf_socp
 from handeye_bench.formulations.errors import HandEyeError, ProblemClassError
-from handeye_bench.formulations.status import FAILED_STATUSES, STATUSES
+from handeye_bench.formulations.status import FAILED_STATUSES
 from handeye_bench.solvers.base import Settings
 from handeye_bench.solvers.profiles import names_for
 
@@ -331,15 +331,22 @@ def test_nan_data_is_refused_when_the_problem_is_built(field: str) -> None:
         dataclasses.replace(good, **{field: arrays[field]})
 
 
+#: Backends that take an unknown option without complaint: SeDuMi ignores unknown fields of ``pars``
+#: (MATLAB-struct semantics); CVXPY's QOCO, PROXQP and DAQP interfaces drop unknown keyword arguments.
+IGNORES_UNKNOWN_OPTIONS = {"sedumi", "cvxpy-qoco", "cvxpy-proxqp", "cvxpy-daqp"}
+#: What the error message names where it is not the option (CVXPY's SCIPY route wants ``scipy_options``).
+OPTION_ERROR = {"cvxpy-scipy": "scipy_options"}
+
+
 @pytest.mark.parametrize("name", AVAILABLE)
 def test_raising_solver_gives_error_record(name: str) -> None:
     """An option the solver rejects makes it raise; that is an ``error`` record, not an exception."""
     sol = solvers.solve(some_data(name).conic, name, Settings(options={"no_such_option_xyz": 1}))
-    assert sol.status in STATUSES
-    if sol.status == "error":
-        assert sol.message
-    else:  # SeDuMi ignores unknown fields of ``pars`` (MATLAB-struct semantics): a normal answer
-        assert sol.verified or sol.status != "optimal"
+    if name in IGNORES_UNKNOWN_OPTIONS:  # the option is dropped: the normal answer
+        assert sol.status == "optimal" and sol.verified, (sol.status, sol.message)
+    else:
+        named = OPTION_ERROR.get(name, "no_such_option_xyz")
+        assert sol.status == "error" and named in sol.message, (sol.status, sol.message)
 
 
 # ------------------------------------------------------------------------------------------- registry, CVXPY
@@ -359,14 +366,18 @@ def test_registry_and_table() -> None:
 @pytest.mark.parametrize("name", [n for n in AVAILABLE if n.startswith("cvxpy-")])
 def test_cvxpy_compiles_once_per_shape(name: str) -> None:
     """Second solve of the same shape (new data, same sparsity) reuses the compiled DPP problem."""
+    from handeye_bench.solvers import cvxpy_solver
+
+    cvxpy_solver.clear_cache()  # so the first solve compiles, whichever tests ran before in this process
     first = solvers.solve(some_data(name).conic, name, Settings("high", options={}))
     data2 = {"SOCP": lambda: socp("dq", 1), "QP": lambda: qp("dq", 1), "LP": lambda: lp("dq", 1)}[
         some_data(name).conic.problem_class]()
     second = solvers.solve(data2.conic, name, Settings("high"))
     third = solvers.solve(data2.conic, name, Settings("high"))
     assert first.compile_s is not None and second.compile_s is not None
-    assert "cached" in second.message and "cached" in third.message
-    assert third.compile_s < 0.5 * max(first.compile_s, 1e-3) or "compiled" not in first.message
+    assert "compiled" in first.message and "cached" in second.message and "cached" in third.message
+    # one model, built once, for all three (a count, not a timing: the cached compile_s is a few ms, noisy)
+    assert cvxpy_solver.cache_info()["models"] == 1
 
 
 def test_solvers_command(capsys) -> None:
