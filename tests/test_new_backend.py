@@ -5,13 +5,13 @@ with nothing else changed anywhere, and its answers agree with Clarabel's and pa
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import time
 
 import numpy as np
 import pytest
 from handeye_bench.bench import runner
 from handeye_bench.bench.config import load_config
+from handeye_bench.bench.executors import isolated, process_pool
 from handeye_bench.bench.store import load_tasks
 from handeye_bench.formulations.conic import ConicProblem
 from handeye_bench.solvers.base import Settings, Solution, failure
@@ -62,8 +62,8 @@ profiles = ["high"]
 def registered(monkeypatch):
     """... plus its one registry line (``solvers.register`` at run time). Workers are forked here so they
     inherit it, as they inherit a backend listed in ``solvers.BACKENDS`` by importing the package."""
+    monkeypatch.setattr(process_pool, "process_starter", lambda: isolated.process_starter("fork"))
     solvers.register(KKT)
-    monkeypatch.setattr(runner, "_context", lambda: mp.get_context("fork"))
     yield KKT
     solvers.unregister(NAME)
 

@@ -102,9 +102,12 @@ def _worker_main(conn: mpc.Connection) -> None:
 
 # --- starting a worker ------------------------------------------------------------------------------------
 
-def process_starter() -> Starter:
-    """A starter of ``multiprocessing`` workers (forkserver with the task modules preloaded on Linux)."""
-    if sys.platform.startswith("linux"):
+def process_starter(method: str | None = None) -> Starter:
+    """A starter of ``multiprocessing`` workers (forkserver with the task modules preloaded on Linux;
+    ``method`` names another start method, e.g. "fork" for workers that inherit run-time state)."""
+    if method is not None:
+        ctx = mp.get_context(method)
+    elif sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload([f"handeye_bench.bench.{m}" for m in ("tasks", "methods", "metrics", "store")])
         _start_forkserver()
