@@ -264,7 +264,8 @@ def start_point(m: Motions, start: str, seed: int | None) -> tuple[np.ndarray, n
 
 
 def run_hd(motions: Motions, options: Mapping[str, Any] | None = None) -> Estimate:
-    """Horaud–Dornaika nonlinear L2 (module docstring); options: start, seed, lam, max_iter, time_limit."""
+    """Horaud–Dornaika nonlinear L2 (module docstring); options: start, seed, lam, max_iter, time_limit,
+    and ``start_pose`` = (R, t) to start from a given X instead of ``start``."""
     return _run("hd", motions, options or {}, default_start="daniilidis")
 
 
@@ -278,7 +279,12 @@ def _run(method: str, m: Motions, options: Mapping[str, Any], default_start: str
     limits = IpoptLimits.from_options(options)
     lam = float(options.get("lam", DEFAULT_LAMBDA))
     start = options.get("start") or default_start
-    R0, t0 = start_point(m, start, options.get("seed"))
+    given = options.get("start_pose")  # (R, t): a start computed by the caller (the sdp-* refinement)
+    if given is not None:
+        start = "given"
+        R0, t0 = np.asarray(given[0], dtype=float), np.asarray(given[1], dtype=float)
+    else:
+        R0, t0 = start_point(m, start, options.get("seed"))
     n = m.n
     builder = _build_hd if method == "hd" else _build_zs
     prob, hit = cached_problem((method, n, limits), lambda: builder(n, limits))

@@ -91,13 +91,18 @@ def manifold_violation(manifold: str, x: np.ndarray) -> float:
 
 def run(decl: Formulation, motions: Motions, options: Mapping[str, Any] | None = None) -> Estimate:
     """Estimate of ``nlp-<decl.name>``; options: ``formulation`` (build options), ``start``
-    ("l2" default, or "identity"), ``max_iter``, ``tol``, ``time_limit``."""
+    ("l2" default, or "identity"), ``start_pose`` = (R, t) (start from a given X instead), ``max_iter``,
+    ``tol``, ``time_limit``."""
     options = options or {}
     name = f"nlp-{decl.name}"
     t_start = time.perf_counter()
     blocks = decl.build(motions, **dict(options.get("formulation") or {}))
     start = options.get("start") or "l2"
-    if start == "l2":
+    given = options.get("start_pose")  # (R, t): a start computed by the caller (the sdp-* refinement)
+    if given is not None:
+        start = "given"
+        x0 = decl.encode(np.asarray(given[0], dtype=float), np.asarray(given[1], dtype=float))
+    elif start == "l2":
         x0 = project(blocks, decl, l2_start(blocks))
     elif start == "identity":
         x0 = decl.encode(np.eye(3), np.zeros(3))

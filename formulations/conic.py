@@ -1,8 +1,10 @@
 """The conic problem a backend receives: ``min ½ zᵀPz + cᵀz + offset  s.t.  A z + s = b,  s ∈ K``.
 
 K is a product of cones in a canonical order: ``zero`` rows (s = 0), then ``nonneg`` rows (s ≥ 0), then
-second-order cones ``SOC(k) = {(s0, s̄) : ‖s̄‖₂ ≤ s0}`` of the given sizes. This is Clarabel's and SCS's form;
-other backends map it once (spec §5).
+second-order cones ``SOC(k) = {(s0, s̄) : ‖s̄‖₂ ≤ s0}`` of the given sizes, then positive-semidefinite
+blocks ``PSD(n)`` of n(n+1)/2 rows each, in the scaled lower-triangle column-major vectorisation of
+:mod:`formulations.psd` (√2 off the diagonal; SCS's order). This is Clarabel's and SCS's form; other
+backends map it once (spec §5).
 
 :class:`ConicProblem` is validated when it is built (shapes, cone rows, a square symmetric P, finite
 values) and immutable: its arrays are read-only (the caller's are copied unless they already are
@@ -31,20 +33,31 @@ import scipy.sparse as sp
 
 from .errors import HandEyeError
 
-ProblemClass = Literal["LP", "SOCP", "QP"]
+ProblemClass = Literal["LP", "SOCP", "QP", "SDP"]
 
 
 @dataclass(frozen=True)
 class Cones:
-    """Cone sizes in canonical order: zero, nonnegative, then one SOC per entry of ``soc``."""
+    """Cone sizes in canonical order: zero, nonnegative, one SOC per entry of ``soc``, then one PSD block
+    per entry of ``psd`` (the side n of an n×n block; it takes n(n+1)/2 rows, :mod:`formulations.psd`)."""
 
     zero: int = 0
     nonneg: int = 0
     soc: tuple[int, ...] = ()
+    psd: tuple[int, ...] = ()
+
+    @property
+    def psd_start(self) -> int:
+        """First row of the PSD blocks (after the zero, nonnegative and SOC rows)."""
+        return self.zero + self.nonneg + int(sum(self.soc))
+
+    @property
+    def psd_rows(self) -> int:
+        return int(sum(n * (n + 1) // 2 for n in self.psd))
 
     @property
     def rows(self) -> int:
-        return self.zero + self.nonneg + int(sum(self.soc))
+        return self.psd_start + self.psd_rows
 
 
 @dataclass(frozen=True)
@@ -144,8 +157,8 @@ def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
 @lru_cache(maxsize=64)  # one entry per cone structure in use (as the per-shape layouts)
 def _cone_rows(cones: Cones) -> int:
     """The rows of valid cone sizes (checked once per cone structure)."""
-    if min(cones.zero, cones.nonneg, *cones.soc, 0) < 0 or any(k < 1 for k in cones.soc):
-        raise HandEyeError(f"conic problem: cone sizes must be non-negative (SOC sizes ≥ 1): {cones}")
+    if min(cones.zero, cones.nonneg, *cones.soc, 0) < 0 or any(k < 1 for k in (*cones.soc, *cones.psd)):
+        raise HandEyeError(f"conic problem: cone sizes must be non-negative (SOC and PSD sizes ≥ 1): {cones}")
     return cones.rows
 
 
@@ -209,6 +222,8 @@ class ConicProblem:
 
     @property
     def problem_class(self) -> ProblemClass:
+        if self.cones.psd:
+            return "SDP"
         if self.P is not None:
             return "QP"
         return "SOCP" if self.cones.soc else "LP"

@@ -21,6 +21,7 @@ from handeye_bench.formulations.status import FAILED_STATUSES, OK_STATUSES, STAT
 
 from . import (
     clarabel_solver,
+    cvxopt_solver,
     cvxpy_solver,
     daqp_solver,
     ecos_solver,
@@ -30,6 +31,7 @@ from . import (
     proxsuite_solver,
     qoco_solver,
     scs_solver,
+    sdpa_solver,
     sedumi_solver,
 )
 from .base import PROFILES, Settings, Solution, failure, guarded
@@ -48,6 +50,8 @@ BACKENDS: list[Backend] = [
     piqp_solver.BACKEND,
     daqp_solver.BACKEND,
     highs_solver.BACKEND,
+    cvxopt_solver.BACKEND,
+    sdpa_solver.BACKEND,
 ]
 #: CVXPY solvers always listed as routes (``cvxpy-<name>``), installed or not, before the other installed ones.
 CVXPY_ROUTES: tuple[str, ...] = ("CLARABEL", "ECOS", "SCS")

@@ -5,6 +5,10 @@ update keeps the equilibration computed from the first data, so an updated solve
 which data it saw first (by up to 3.4e-6, measured). With the option ``equilibrate_enable = False`` the
 updated solve is bit-identical to a fresh one (tested), and only then is a solver kept and reused
 (:data:`REUSE`, through :func:`solvers.cache.borrow`).
+
+PSD blocks (SDPs): Clarabel's ``PSDTriangleConeT`` takes the scaled *upper* triangle, column-major; the
+canonical rows (scaled lower triangle, :mod:`formulations.psd`) are permuted to it and the slack and dual
+mapped back. SDPs are never reused (the relaxations are few and small).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 from handeye_bench.formulations.conic import Cones, ConicProblem
+from handeye_bench.formulations.psd import row_order
 
 from .base import Settings, Solution, dist_version
 from .cache import BoundedCache, borrow, memo
@@ -89,6 +94,8 @@ def _cones(cones: Cones) -> list:
     if cones.nonneg:
         out.append(clarabel.NonnegativeConeT(cones.nonneg))
     out.extend(clarabel.SecondOrderConeT(k) for k in cones.soc)
+    # PSD blocks: rows reordered from the canonical lower triangle in :func:`_solve_psd`
+    out.extend(clarabel.PSDTriangleConeT(n) for n in cones.psd)
     return out
 
 
@@ -111,6 +118,8 @@ def solve(problem: ConicProblem, settings: Settings) -> Solution:
     import clarabel
 
     t0 = time.perf_counter()
+    if problem.cones.psd:  # SDP: reorder the PSD rows (never reused: REUSE lists no SDP)
+        return _solve_psd(problem, settings, t0)
     P, c, b, A = p_upper(problem), problem.c, problem.b, problem.A
     key = REUSE.key(problem, settings, settings.options, P)
     with borrow(CACHE, key) as loan:
@@ -135,7 +144,25 @@ def solve(problem: ConicProblem, settings: Settings) -> Solution:
     return out
 
 
+def _solve_psd(problem: ConicProblem, settings: Settings, t0: float) -> Solution:
+    """A problem with PSD blocks: rows permuted to Clarabel's triangle order, slack and dual mapped back."""
+    import clarabel
+
+    c = problem.cones
+    order = row_order(problem.m, c.psd_start, c.psd)
+    solver = clarabel.DefaultSolver(p_upper(problem), problem.c, problem.A[order].tocsc(), problem.b[order],
+                                    cones_of(problem), make_settings(settings))
+    t1 = time.perf_counter()
+    sol = solver.solve()
+    wall = time.perf_counter() - t0
+    raw = str(sol.status)
+    y, s = np.empty(problem.m), np.empty(problem.m)
+    y[order], s[order] = np.array(sol.z), np.array(sol.s)
+    return Solution(NAME, _STATUS.get(raw, "error"), raw, np.array(sol.x), float(sol.obj_val) + problem.offset,
+                    int(sol.iterations), t1 - t0, float(sol.solve_time), wall, y=y, s=s)
+
+
 BACKEND = Backend(
-    name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP"}), version=version, solve=solve, options=OPTIONS,
+    name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP", "SDP"}), version=version, solve=solve, options=OPTIONS,
     setup_reported=False,  # no setup time in its info: setup_s is the measured constructor wall
-    reuse=REUSE, distribution="clarabel", description="Clarabel interior point (Rust), LP/SOCP/QP")
+    reuse=REUSE, distribution="clarabel", description="Clarabel interior point (Rust), LP/SOCP/QP/SDP")

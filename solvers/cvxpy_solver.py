@@ -3,9 +3,11 @@ CVXPY solver behind it (registry names ``cvxpy-<solver>``, e.g. ``cvxpy-clarabel
 
 Model (one per *shape*): ``z`` variable (n); parameters ``A`` (sparse, with the data's sparsity pattern),
 ``b`` (m), ``c`` (n) and, for QPs, ``F`` (n×n) with ``FᵀF = P``; ``ŝ = b − A z``;
-``min cᵀz (+ ½‖F z‖²)`` s.t. ``ŝ[zero] = 0``, ``ŝ[nonneg] ≥ 0`` and one vectorised ``SOC`` constraint per
-run of equal-sized cones. The objective is written with the factor F because ``quad_form(z, P)`` with a
-parameter P is not DPP; F comes from an eigendecomposition of the (n×n, here 8×8 or 12×12) P.
+``min cᵀz (+ ½‖F z‖²)`` s.t. ``ŝ[zero] = 0``, ``ŝ[nonneg] ≥ 0``, one vectorised ``SOC`` constraint per
+run of equal-sized cones, and one ``S ⪰ 0`` per PSD block, S the symmetric matrix of the block's scaled
+lower triangle (formulations.psd; its dual, a matrix Z, is returned as svec(Z)). The objective is
+written with the factor F because ``quad_form(z, P)`` with a parameter P is not DPP; F comes from an
+eigendecomposition of the (n×n, here 8×8 or 12×12) P.
 
 Shapes are keyed on (CVXPY solver, n, m, cone structure, sparsity pattern of A, QP or not): the first
 solve of a shape builds the model and lets CVXPY canonicalise it once; later solves of the same shape only
@@ -30,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from handeye_bench.formulations.conic import Cones, ConicProblem
+from handeye_bench.formulations.psd import full_rows, svec, tri_size
 
 from .base import Settings, Solution, dist_version
 from .cache import BoundedCache, memo
@@ -48,6 +51,11 @@ OPTIONS: dict[str, OptionNames] = {
     # the native backend records such an overrun as time_limit, which a route cannot: through CVXPY the
     # limit is not sent, and the solve says so ("time_limit ignored").
     "DAQP": OptionNames(("primal_tol", "dual_tol"), (), None, ("iter_limit",)),
+    # CVXPY's CVXOPT interface names the iteration cap max_iters; its own KKT solver ("chol") failed on 2
+    # of 9 SOCPs at ``high`` where its "robust" (LDL) one and native CVXOPT solve them (measured): the
+    # tolerance profiles use "robust".
+    "CVXOPT": OptionNames(("abstol", "feastol"), ("reltol",), None, ("max_iters",),
+                          extra_high=(("kktsolver", "robust"),), extra_low=(("kktsolver", "robust"),)),
 }
 
 _dist = dist_version
@@ -65,13 +73,14 @@ def installed() -> tuple[str, ...]:
 
 @memo("backends")
 def classes_for(solver: str) -> frozenset[str]:
-    """Problem classes CVXPY sends to ``solver``: zero + nonneg cones ⇒ LP; SOC ⇒ SOCP; a quadratic
+    """Problem classes CVXPY sends to ``solver``: zero + nonneg cones ⇒ LP; SOC ⇒ SOCP; PSD ⇒ SDP; a quadratic
     objective (conic interface that takes P, or a QP interface) ⇒ QP. A QP is *not* offered to an SOC
     solver without quadratic objective (ECOS): CVXPY would rewrite it as an SOCP, and ECOS's tolerances
     on that epigraph form left dual residuals of 1e-5 at the ``high`` profile (measured), so such a
     backend refuses QPs like native ECOS does."""
     try:
-        from cvxpy.constraints import SOC, NonNeg, Zero
+        from cvxpy.constraints import PSD, SOC, NonNeg, Zero
+        from cvxpy.constraints.psd import SvecPSD
         from cvxpy.reductions.solvers.defines import SOLVER_MAP_CONIC, SOLVER_MAP_QP
     except ImportError:
         return frozenset()
@@ -83,6 +92,8 @@ def classes_for(solver: str) -> frozenset[str]:
             classes.add("LP")
         if SOC in supported:
             classes.add("SOCP")
+        if PSD in supported or SvecPSD in supported:
+            classes.add("SDP")
         if conic.supports_quad_obj():
             classes.add("QP")
     if solver in SOLVER_MAP_QP:
@@ -104,6 +115,7 @@ class _Model:
     nonneg: object | None
     socs: list[tuple[object, np.ndarray, np.ndarray]]  # (constraint, head rows, tail rows (k−1, count))
     build_s: float
+    psds: list[tuple[object, int, int]] = field(default_factory=list)  # (constraint, first row, side n)
     solves: int = 0
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -144,6 +156,7 @@ def _build(data: ConicProblem) -> _Model:
         objective = objective + 0.5 * cp.sum_squares(F @ z)
     A = b = zero = nonneg = None
     socs: list[tuple[object, np.ndarray, np.ndarray]] = []
+    psds: list[tuple[object, int, int]] = []
     constraints = []
     if m:
         cols = np.repeat(np.arange(n), np.diff(data.A.indptr))
@@ -167,8 +180,22 @@ def _build(data: ConicProblem) -> _Model:
                                                        order="F"), axis=0)
             constraints.append(con)
             socs.append((con, starts, tails))
+        lo = cones.psd_start
+        for side in cones.psd:
+            S = cp.reshape(_smat_operator(side) @ s_hat[lo:lo + tri_size(side)], (side, side), order="F")
+            con = 0.5 * (S + S.T) >> 0  # S is symmetric by construction; CVXPY cannot see that
+            constraints.append(con)
+            psds.append((con, lo, side))
+            lo += tri_size(side)
     problem = cp.Problem(cp.Minimize(objective), constraints)
-    return _Model(problem, z, A, b, c, F, zero, nonneg, socs, time.perf_counter() - t0)
+    return _Model(problem, z, A, b, c, F, zero, nonneg, socs, time.perf_counter() - t0, psds)
+
+
+@memo("models")
+def _smat_operator(n: int) -> sp.csr_matrix:
+    """(n², n(n+1)/2) matrix taking a scaled lower triangle to the column-major full symmetric matrix."""
+    src, dst, fac = full_rows(n)
+    return sp.csr_matrix((fac, (dst, src)), shape=(n * n, tri_size(n)))
 
 
 def _model(data: ConicProblem, solver: str) -> tuple[_Model, bool]:
@@ -223,6 +250,8 @@ def _duals(model: _Model, data: ConicProblem) -> np.ndarray | None:
                 y[tails.ravel(order="F")] = np.asarray(dv[1], dtype=float).ravel(order="F")
             else:
                 y[heads] = np.asarray(dv, dtype=float).reshape(-1)
+        for con, lo, side in model.psds:
+            y[lo:lo + tri_size(side)] = svec(np.asarray(con.dual_value, dtype=float))
     except (TypeError, ValueError):  # a solver that returns no duals
         return None
     return y

@@ -1,9 +1,10 @@
 """SCS (splitting conic solver, first order, C) on the canonical cone data, which is SCS's own form.
 
 SCS 3 solves ``min ½xᵀPx + cᵀx  s.t.  A x + s = b,  s ∈ K`` with the rows ordered zero (``z``),
-nonnegative (``l``), SOC (``q``) — the canonical order — and returns ``y ∈ K*`` with ``P x + Aᵀy + c = 0``,
-so data and duals pass through unchanged. P is sent as its upper triangle (SCS's convention), so SCS
-takes QPs too. SCS reports setup/solve times in milliseconds; they are converted to seconds here.
+nonnegative (``l``), SOC (``q``), PSD (``s``, scaled lower triangle column-major) — the canonical order
+— and returns ``y ∈ K*`` with ``P x + Aᵀy + c = 0``, so data and duals pass through unchanged. P is sent
+as its upper triangle (SCS's convention), so SCS takes QPs too. SCS reports setup/solve times in
+milliseconds; they are converted to seconds here.
 
 Accuracy: SCS is a first-order (ADMM) method. Its ``eps_abs``/``eps_rel`` bound the residuals of the
 unscaled problem, so the ``high`` profile (1e-9, 0) is a real target, but reaching it may take many
@@ -45,7 +46,10 @@ def version() -> str | None:
 @memo("dims")
 def cone_of(cones: Cones) -> dict[str, object]:
     """SCS's cone dictionary (cached per cone structure)."""
-    return {"z": int(cones.zero), "l": int(cones.nonneg), "q": [int(k) for k in cones.soc]}
+    out: dict[str, object] = {"z": int(cones.zero), "l": int(cones.nonneg), "q": [int(k) for k in cones.soc]}
+    if cones.psd:  # SCS's own vectorisation (scaled lower triangle, column-major) is the canonical one
+        out["s"] = [int(n) for n in cones.psd]
+    return out
 
 
 def solve(data: ConicProblem, settings: Settings) -> Solution:
@@ -85,7 +89,7 @@ def solve(data: ConicProblem, settings: Settings) -> Solution:
 
 
 BACKEND = Backend(
-    name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP"}), version=version, solve=solve, options=OPTIONS,
-    setup_reported=True,  # setup_s is SCS info["setup_time"]
+    name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP", "SDP"}), version=version, solve=solve,
+    options=OPTIONS, setup_reported=True,  # setup_s is SCS info["setup_time"]
     max_monolithic=1000,  # first order, slowest monolithic growth in N: the scaling rows stay ≤ ~5 s
-    distribution="scs", description="SCS splitting conic solver (first order, C), LP/SOCP/QP")
+    distribution="scs", description="SCS splitting conic solver (first order, C), LP/SOCP/QP/SDP")

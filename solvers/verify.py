@@ -6,7 +6,8 @@ For the canonical problem ``min ½zᵀPz + cᵀz  s.t.  A z + s = b,  s ∈ K`` 
 slack or residuals:
 
 - primal residual ``r_p = ‖ŝ − Π_K(ŝ)‖∞`` with ``ŝ := b − A z`` — the distance of the implied slack to K
-  (per cone block; for a SOC block the Euclidean distance vector, taken in the ∞-norm over entries),
+  (per cone block; for a SOC block the Euclidean distance vector, taken in the ∞-norm over entries; for
+  a PSD block the svec of the negative-eigenvalue part of the matrix, i.e. eigenvalues ≥ −tol),
   scale ``σ_p = max(‖b‖∞, ‖A z‖∞)``;
 - dual residual ``r_d = ‖P z + Aᵀ y + c‖∞``, scale ``σ_d = max(‖c‖∞, ‖P z‖∞, ‖Aᵀ y‖∞)``;
 - dual cone residual ``r_k = ‖y_K − Π_K(y_K)‖∞`` over the non-zero-cone rows (y on zero rows is free),
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from handeye_bench.formulations.conic import Cones, ConicProblem
+from handeye_bench.formulations.psd import psd_distance, tri_size
 
 from .base import Settings, Solution, Tolerance
 from .cache import memo
@@ -108,6 +110,10 @@ def cone_distance(v: np.ndarray, cones: Cones, dual: bool = False) -> np.ndarray
     for first, k, count in _soc_runs(cones):
         lo = k1 + first
         out[lo:lo + k * count] = _soc_distance(v[lo:lo + k * count].reshape(count, k)).reshape(-1)
+    lo = cones.psd_start
+    for n in cones.psd:  # self-dual: the same projection for K and K*
+        out[lo:lo + tri_size(n)] = psd_distance(v[lo:lo + tri_size(n)])
+        lo += tri_size(n)
     return out
 
 
@@ -148,6 +154,10 @@ def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
     for first, k, count in _soc_runs(cones):
         lo = k1 + first
         r = np.maximum(r, _soc_residual(v[lo:lo + k * count].reshape(count, k)))
+    lo = cones.psd_start
+    for n in cones.psd:
+        r = np.maximum(r, _norm_inf(psd_distance(v[lo:lo + tri_size(n)])))
+        lo += tri_size(n)
     return float(r)
 
 

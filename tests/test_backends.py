@@ -82,6 +82,13 @@ TIGHT: dict[str, dict[str, object]] = {
 }
 
 
+#: Translation agreement of the "tight" test per backend where its tightest options cannot reach 1e-5
+#: (measured): CVXOPT's conelp ends in "ValueError: math domain error" below abstol = feastol = 1e-9 on 6
+#: of these 9 instances at 1e-11, so its tightest is ``high``, which leaves t 2.9e-5 from the reference
+#: (dq, seed 0; SeDuMi, comparable, is within 1e-5 only with eps = 1e-12).
+TIGHT_T_REL = {"cvxopt": 5e-5}
+
+
 def tight_options(name: str) -> dict[str, object]:
     inner = name[len("cvxpy-"):] if name.startswith("cvxpy-") else name
     return TIGHT.get(inner.replace("_bb", ""), {})
@@ -140,7 +147,8 @@ def test_socp_tight_agrees(name: str, form: str) -> None:
         R, t = data.recover(sol.z)
         R_ref, t_ref = reference(form, seed)
         assert np.linalg.norm(R - R_ref) <= 1e-5, seed
-        assert t_rel(t, t_ref) <= 1e-5, (seed, t_rel(t, t_ref))
+        limit = TIGHT_T_REL.get(name.removeprefix("cvxpy-"), 1e-5)
+        assert t_rel(t, t_ref) <= limit, (seed, t_rel(t, t_ref))
 
 
 @pytest.mark.parametrize("form", FORMS)
@@ -273,6 +281,11 @@ def test_lp_objective_agrees(name: str) -> None:
 
 def some_data(name: str) -> HandEyeProblem:
     classes = solvers.backend(name).problem_classes
+    if classes == {"SDP"}:  # an SDP-only backend (SDPA): the relaxation of nlp-dq's cost
+        from handeye_bench.formulations.qcqp import shor
+        from handeye_bench.formulations.sdp import formulation_qcqp
+
+        return shor(formulation_qcqp(formulation("dq").build(motions(0).motions)))
     return socp("dq", 0) if "SOCP" in classes else qp("dq", 0) if "QP" in classes else lp("dq", 0)
 
 

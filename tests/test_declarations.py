@@ -19,16 +19,16 @@ def test_every_native_backend_is_one_declaration() -> None:
     assert names[:6] == ["clarabel", "ecos", "scs", "sedumi", "proxsuite", "qoco"]  # a new one goes after
     for b in solvers.BACKENDS:
         assert isinstance(b, Backend) and isinstance(b.options, OptionNames) and b.native
-        assert b.problem_classes <= {"LP", "SOCP", "QP"} and b.distribution
+        assert b.problem_classes <= {"LP", "SOCP", "QP", "SDP"} and b.distribution
         assert solvers.backend(b.name) is b
 
 
 def test_default_solver_follows_the_declarations() -> None:
     # the first native light backend that certifies infeasibility: Clarabel (QOCO does not certify)
-    assert {solvers.default_solver(c) for c in ("LP", "SOCP", "QP")} == {"clarabel"}
+    assert {solvers.default_solver(c) for c in ("LP", "SOCP", "QP", "SDP")} == {"clarabel"}
     assert not solvers.backend("qoco").certifies_infeasibility
-    with pytest.raises(HandEyeError, match="no registered backend takes SDP"):
-        solvers.default_solver("SDP")
+    with pytest.raises(HandEyeError, match="no registered backend takes MIQP"):
+        solvers.default_solver("MIQP")
 
 
 def test_bench_reads_costs_caps_and_distributions_from_declarations() -> None:
