@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from handeye_bench.bench.certify import certificate_of
 from handeye_bench.bench.datasets import MIN_POSES, UNIT_TOL, _check_transforms
 from handeye_bench.bench.datasets import load_poses as load_pose_file
 from handeye_bench.bench.methods import estimate, get_method, user_residuals
@@ -24,7 +25,7 @@ from handeye_bench.formulations import formulation as formulation_of
 from handeye_bench.formulations.errors import HandEyeError
 from handeye_bench.formulations.geometry import invert_transform, make_transform
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
-from handeye_bench.formulations.result import Estimate
+from handeye_bench.formulations.result import Certificate, Estimate
 from scipy.spatial.transform import Rotation
 
 SETUPS = ("eye-in-hand", "eye-to-hand")
@@ -56,8 +57,9 @@ class Calibration:
     residuals of the method's formulation (formulation Q at X for methods without one); ``kappa`` κ_t
     of the motions (axis spread, 0 = all rotation axes parallel). Optional fields are None where they do
     not apply: ``target_in_hand`` (eye-to-hand), ``kept`` / ``removed`` (motion indices; selection),
-    ``lower_bound`` / ``upper_bound`` (active set), ``certificate`` (global-optimality certificate; not
-    produced yet). ``estimate`` is the method's raw :class:`~formulations.result.Estimate` of
+    ``lower_bound`` / ``upper_bound`` (active set), ``certificate`` (the global-optimality
+    :class:`~formulations.result.Certificate`: always for ``sdp-*``, with ``certify=True`` for hd, zs and
+    nlp-*). ``estimate`` is the method's raw :class:`~formulations.result.Estimate` of
     X⁻¹ = C_T_E (the frame convention of the formulations).
     """
 
@@ -78,7 +80,7 @@ class Calibration:
     removed: np.ndarray | None = None
     lower_bound: float | None = None
     upper_bound: float | None = None
-    certificate: object | None = None
+    certificate: Certificate | None = None
     estimate: Estimate | None = None
 
     @property
@@ -124,8 +126,8 @@ _EYE3 = np.eye(3)
 def options_for(method: str, solver: str | None = None, profile: str = "default", check: bool = True,
                 **options: Any) -> MethodOptions:
     """MethodOptions of ``method`` from the API's keyword options: ``time_limit``, ``strategy``,
-    ``select``, ``threshold``, ``start``, ``seed``, the formulation's build options (by name, e.g.
-    ``refit_t`` for kron) and the method's own options (e.g. ``max_iter``)."""
+    ``select``, ``threshold``, ``start``, ``seed``, ``certify`` (hd, zs, nlp-*), the formulation's build
+    options (by name, e.g. ``refit_t`` for kron) and the method's own options (e.g. ``max_iter``)."""
     m = get_method(method)
     names = [s.name for s in formulation_of(m.formulation).options] if m.formulation else []
     form = {k: options.pop(k) for k in list(options) if k in names}
@@ -138,7 +140,7 @@ def options_for(method: str, solver: str | None = None, profile: str = "default"
 
 
 #: Keyword options of :func:`options_for` that every method understands (validated by bench.options.parse).
-_GENERAL = ("time_limit", "strategy", "select", "threshold", "start", "seed")
+_GENERAL = ("time_limit", "strategy", "select", "threshold", "start", "seed", "certify")
 
 
 @dataclass(frozen=True)
@@ -169,6 +171,8 @@ def run(req: Request, hand: Any, eye: Any) -> Calibration:
     hand, eye = check_poses(hand, eye)
     motions = motions_from_poses(hand, eye, req.setup, req.pairs)
     est = estimate(motions, req.method, req.options, min_kappa=req.min_kappa)
+    # after the method's own timers: the certificate verifies the answer, it is not part of data → X
+    cert = certificate_of(est, motions, req.method, req.options)
     X_user = invert_transform(est.X)  # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
     target = None
     if req.setup == "eye-to-hand" and est.ok:
@@ -184,7 +188,7 @@ def run(req: Request, hand: Any, eye: Any) -> Calibration:
         kappa=float(motions.kappa), timings=Timings(est.build_s, est.solve_s, est.total_s, est.check_s),
         setup=req.setup, n_motions=motions.n, iterations=est.iterations, message=est.message,
         target_in_hand=target, kept=est.kept, removed=est.removed, lower_bound=est.lower_bound,
-        upper_bound=est.upper_bound, estimate=est)
+        upper_bound=est.upper_bound, certificate=cert, estimate=est)
 
 
 def calibrate(hand: Any, eye: Any, *, setup: str = "eye-in-hand", method: str = "linf-dq",

@@ -2,7 +2,9 @@
 
 Conic methods (``linf-<f>`` SOCPs and ``l2-<f>`` QPs) are generated from each formulation declaration of
 :data:`formulations.REGISTRY` and run on a backend of :mod:`solvers`; baselines (closed forms,
-CasADi/Ipopt including the generated ``nlp-<f>``, OpenCV) come from :func:`baselines.registry`. Every
+CasADi/Ipopt including the generated ``nlp-<f>``, OpenCV) come from :func:`baselines.registry`; the
+``sdp-<m>`` methods (SDP relaxation of a local L2 method's cost, refined by that method, with a
+certificate: :mod:`bench.certify`) are generated for every local method that has one. Every
 method maps ``Motions`` and typed :class:`~bench.options.MethodOptions` to an
 :class:`formulations.result.Estimate` of X = C_T_E.
 """
@@ -29,8 +31,8 @@ __all__ = ["METHODS", "Method", "MethodOptions", "estimate", "get_method", "solv
 
 @dataclass(frozen=True)
 class Method:
-    """One method: ``family`` is "linf" | "l2" | "nlp" | "nonlinear" | "closed-form" | "opencv";
-    ``problem_class`` "SOCP" | "QP" for conic methods (they take ``--solver``); ``starts`` the start kinds
+    """One method: ``family`` is "linf" | "l2" | "sdp" | "nlp" | "nonlinear" | "closed-form" | "opencv";
+    ``problem_class`` "SOCP" | "QP" | "SDP" for conic methods (they take ``--solver``); ``starts`` the start kinds
     a local method takes (``default_start`` when none is given); ``params`` the method's own options."""
 
     name: str
@@ -116,6 +118,19 @@ def _from_baseline(b) -> Method:
                   b.default_start, b.params)
 
 
+def _sdp(name: str, local: Method) -> Method:
+    def run(motions: Motions, opts: MethodOptions) -> Estimate:
+        from handeye_bench.bench.certify import run_sdp
+
+        return run_sdp(name, motions, opts)
+
+    # no start and no strategy (validate refuses them); the local method's own options go to the
+    # refinement; available where the refining local method is (CasADi)
+    return Method(name, "sdp", default_solver("SDP"), run, local.available, local.formulation, "SDP",
+                  f"SDP (Shor) relaxation of {local.name}'s cost, X refined by {local.name}, with a "
+                  "global-optimality certificate", params=local.params)
+
+
 def _build_registry() -> dict[str, Method]:
     names = [f.name for f in REGISTRY]
     if len(set(names)) != len(names):
@@ -127,6 +142,10 @@ def _build_registry() -> dict[str, Method]:
             methods[m.name] = m
     for name, b in baseline_registry().items():
         methods[name] = _from_baseline(b)
+    from handeye_bench.bench.certify import local_of
+
+    for name, local in local_of().items():
+        methods[name] = _sdp(name, methods[local])
     return methods
 
 

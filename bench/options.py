@@ -107,7 +107,8 @@ class MethodOptions:
     ``formulation`` (the formulation's build options, e.g. ``refit_t`` for kron), ``strategy``,
     ``start`` (None = the method's default start), ``params`` (the method's own declared options),
     ``check`` (run the independent re-check of a conic answer, :func:`solvers.attach_check`; off = less
-    work, not another answer).
+    work, not another answer), ``certify`` (add the SDP certificate of an hd/zs/nlp-* answer,
+    :func:`bench.certify.certificate_of`; the sdp-* methods always certify).
     """
 
     solver: str | None = None
@@ -117,6 +118,7 @@ class MethodOptions:
     start: Start | None = None
     params: Mapping[str, Any] = field(default_factory=lambda: EMPTY)
     check: bool = True
+    certify: bool = False
 
 
 # --- parsing raw values -----------------------------------------------------------------------------------
@@ -162,7 +164,8 @@ def strategy_of(strategy: str | Strategy | None = None, select: str | None = Non
 def parse(method: str, *, solver: str | None = None, profile: str = "default", time_limit: float | None = None,
           strategy: str | Strategy | None = None, select: str | None = None, threshold: float | None = None,
           start: str | Start | None = None, seed: int | None = None,
-          formulation: Mapping[str, Any] | None = None, check: bool = True, **params: Any) -> MethodOptions:
+          formulation: Mapping[str, Any] | None = None, check: bool = True, certify: bool = False,
+          **params: Any) -> MethodOptions:
     """Raw option values → validated :class:`MethodOptions` for ``method`` (the one entry point of the CLI,
     the config and the API). ``seed`` is the seed of a random start (refused with any other start)."""
     from handeye_bench.bench.methods import get_method
@@ -182,22 +185,26 @@ def parse(method: str, *, solver: str | None = None, profile: str = "default", t
     strat = strategy_of(strategy, select, threshold)
     if not isinstance(check, bool):
         raise HandEyeError(f"check must be True or False, got {check!r}")
+    if not isinstance(certify, bool):
+        raise HandEyeError(f"certify (--certify) must be True or False, got {certify!r}")
     opts = MethodOptions(solver=solver, settings=settings, formulation=dict(formulation or {}),
                          strategy=strat if strat is not None else MONOLITHIC, start=start, params=params,
-                         check=check)
+                         check=check, certify=certify)
     return validate(m, opts, strategy_given=strat is not None)
 
 
 def from_study(method: str, options: Mapping[str, Any], formulation: Mapping[str, Any], profile: str = "default",
-               time_limit: float | None = None, seed: int = 0, solver: str | None = None) -> MethodOptions:
+               time_limit: float | None = None, seed: int = 0, solver: str | None = None,
+               certify: bool = False) -> MethodOptions:
     """MethodOptions of one method of a benchmark study from its raw ``options`` and ``formulation``
     tables (``options``: strategy, select, threshold, start and the method's own options); a random start
-    is seeded by ``seed`` (the task's method seed)."""
+    is seeded by ``seed`` (the task's method seed); ``certify``: the study's ``certify`` for a
+    certifiable method."""
     raw = dict(options)
     start = raw.pop("start", None)
     return parse(method, solver=solver, profile=profile, time_limit=time_limit, strategy=raw.pop("strategy", None),
                  select=raw.pop("select", None), threshold=raw.pop("threshold", None), start=start,
-                 seed=seed if start == "random" else None, formulation=formulation, **raw)
+                 seed=seed if start == "random" else None, formulation=formulation, certify=certify, **raw)
 
 
 # --- the combination ------------------------------------------------------------------------------------
@@ -223,6 +230,12 @@ def validate(m: Method, opts: MethodOptions, strategy_given: bool | None = None)
                                f"one QP (monolithic); active set and selection are for linf-*")
         if isinstance(s, Selection) and isinstance(s.inner, Selection):
             raise HandEyeError("select (--select): the inner strategy of a selection cannot be a selection")
+    if opts.certify and m.family != "sdp":
+        from handeye_bench.bench.certify import certifiable
+
+        if name not in certifiable():
+            raise HandEyeError(f"certify (--certify) applies to {', '.join(certifiable())} and the sdp-* "
+                               f"methods, not to method {name!r}")
     if opts.start is not None:
         if not m.starts:
             raise HandEyeError(f"start (--start) does not apply to method {name!r}: it needs no starting point")

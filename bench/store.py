@@ -80,6 +80,11 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
     "kappa": ("REAL", "κ_t of the fitted motions (spec §9)"),
     "check_ok": ("INTEGER", "independent residual check (solvers.verify) passed: 1/0; NULL if none"),
     "check": ("TEXT", "JSON of the independent residual check"),
+    "cert_lower_bound": ("REAL", "SDP lower bound on the method's L2 cost (sdp-*; hd/zs/nlp-* with study "
+                                 "certify = true), else NULL"),
+    "cert_gap": ("REAL", "cost of the answer minus cert_lower_bound (same units), else NULL"),
+    "cert_global": ("INTEGER", "1 when the answer is certified globally optimal (gap within tolerance), 0 when "
+                               "not, NULL when not certified"),
     "build_s": ("REAL", "median over repeats: problem construction (s)"),
     "solve_s": ("REAL", "median over repeats: solver-reported solve time (s)"),
     "total_s": ("REAL", "median over repeats: wall time data → X (s)"),
@@ -94,6 +99,9 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
     "attempt": ("INTEGER", "1, +1 per rerun (--rerun-failed)"),
     "inputs": ("TEXT", "canonical JSON of the hashed inputs"),
 }
+
+#: Nullable columns added to an existing store on opening (older stores lack them; NULL there).
+ADDED_COLUMNS = ("cert_lower_bound", "cert_gap", "cert_global")
 
 #: Columns that must be identical between runs of the same task (resume, executors, worker counts).
 ACCURACY_COLUMNS = ("task_id", "status", "ok", "e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel",
@@ -156,6 +164,10 @@ class Store:
         if int(v) != SCHEMA_VERSION:
             raise HandEyeError(f"{self.path}: store schema version {v}, this version writes {SCHEMA_VERSION}")
         cols = [r[1] for r in self.db.execute("PRAGMA table_info(tasks)")]
+        for c in ADDED_COLUMNS:  # nullable columns added after schema 1 stores were written: add them
+            if c not in cols and "task_id" in cols:
+                self.db.execute(f'ALTER TABLE tasks ADD COLUMN "{c}" {TASK_COLUMNS[c][0]}')
+                cols.append(c)
         missing = [c for c in TASK_COLUMNS if c not in cols]
         if missing:
             raise HandEyeError(f"{self.path}: tasks table lacks columns {missing}: "

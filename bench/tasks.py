@@ -158,6 +158,8 @@ def _task(cfg: Config, study, sc, point: dict, method: str, family: str, solver:
               "trial": trial, "method": method, "solver": solver, "profile": profile,
               "options": study.options, "formulation": study.formulation, "min_kappa": study.min_kappa,
               "repeats": study.repeats, "time_limit": study.time_limit}
+    if study.certify and method in _certifiable():
+        inputs["certify"] = True  # only when set, so that the ids of every other task stay as they were
     tid = task_id_of(inputs)
     data_seed = seed_of("data", cfg.seed, point["n_motions"], trial) if point["kind"] == "synthetic" else None
     labels = {"study": study.name, "scenario": sc.name, "family": family,
@@ -166,6 +168,12 @@ def _task(cfg: Config, study, sc, point: dict, method: str, family: str, solver:
            point.get("n_motions", point.get("n_poses")))
     return Task(tid, inputs, labels, data_seed, seed_of("method", tid), study.repeats, study.time_limit,
                 cfg.kill_grace, cfg.warmup, _weight(solver), cfg.debug, key)
+
+
+def _certifiable() -> tuple[str, ...]:
+    from handeye_bench.bench.certify import certifiable
+
+    return certifiable()
 
 
 # --- execution ---------------------------------------------------------------------------------------
@@ -239,10 +247,10 @@ def _options(task: Task):
     inp = task.inputs
     if task.labels["family"] == "debug":
         return None
-    # conic methods get the task's backend; baselines use their own solver
-    solver = inp["solver"] if task.labels["family"] in ("linf", "l2") else None
+    # conic methods (and the SDP relaxations) get the task's backend; baselines use their own solver
+    solver = inp["solver"] if task.labels["family"] in ("linf", "l2", "sdp") else None
     return from_study(inp["method"], inp["options"], inp["formulation"], inp["profile"], inp["time_limit"],
-                      task.method_seed, solver)
+                      task.method_seed, solver, bool(inp.get("certify", False)))
 
 
 def _run_debug(task: Task, data: _Data):
@@ -301,6 +309,7 @@ def execute(task: Task, worker: str | None = None) -> dict:
                 ests.append((est, time.perf_counter() - w0))
             caught = sorted({str(w.message) for w in wlist})
         _fill_estimate(rec, task, data, ests)
+        _fill_certificate(rec, task, data, ests[0][0], opts)
     except Exception as exc:  # noqa: BLE001 — a failing task is a record, not a crash
         from handeye_bench.formulations.errors import HandEyeError
 
@@ -314,6 +323,19 @@ def execute(task: Task, worker: str | None = None) -> dict:
     rec["wall_s"] = time.perf_counter() - t0
     rec["finished_at"] = utcnow()
     return rec
+
+
+def _fill_certificate(rec: dict, task: Task, data: _Data, est, opts) -> None:
+    """cert_* columns: an sdp-* method's own certificate, or (study ``certify = true``) the certificate of
+    an hd/zs/nlp-* answer, computed after the timed calls (verification, not part of data → X)."""
+    if opts is None:  # the debug hooks
+        return
+    from handeye_bench.bench.certify import certificate_of
+
+    cert = certificate_of(est, data.fit, task.inputs["method"], opts)
+    if cert is not None:
+        rec["cert_lower_bound"], rec["cert_gap"] = _f(cert.lower_bound), _f(cert.gap)
+        rec["cert_global"] = int(bool(cert.is_global))
 
 
 def _fill_estimate(rec: dict, task: Task, data: _Data, ests: list) -> None:

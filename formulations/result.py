@@ -31,6 +31,41 @@ class ActiveSetReport:
         return int(len(self.working_set))
 
 
+@dataclass(frozen=True)
+class Certificate:
+    """A global-optimality certificate of one L2 answer (:mod:`bench.certify` states the rule).
+
+    ``lower_bound`` ℓ on the global minimum of the method's own cost (from its SDP relaxation, solved on
+    ``solver``), ``cost`` f of the certified point (same units), ``gap`` = f − ℓ, ``relative_gap`` =
+    gap / max(|f|, 1e-12), ``is_global``: the relaxation passed the independent check and gap ≤
+    ``tolerance``; ``verified``: the relaxation passed the check; ``eig_ratio`` = λ₂/λ₁ of the
+    relaxation's matrix (a diagnostic only); ``solve_s`` the relaxation's solve time (s). Non-finite
+    numbers (a failed relaxation) are NaN.
+    """
+
+    lower_bound: float
+    cost: float
+    gap: float
+    relative_gap: float
+    is_global: bool
+    solver: str
+    tolerance: float
+    verified: bool
+    eig_ratio: float
+    solve_s: float
+
+    def as_dict(self) -> dict[str, object]:
+        """The JSON form (``calibrate --json``): keys lower_bound, cost, gap, relative_gap, global,
+        solver, tolerance, relaxation_verified, eig_ratio, solve_s; NaN as None."""
+        def num(v: float) -> float | None:
+            return float(v) if np.isfinite(v) else None
+
+        return {"lower_bound": num(self.lower_bound), "cost": num(self.cost), "gap": num(self.gap),
+                "relative_gap": num(self.relative_gap), "global": self.is_global, "solver": self.solver,
+                "tolerance": self.tolerance, "relaxation_verified": self.verified,
+                "eig_ratio": num(self.eig_ratio), "solve_s": self.solve_s}
+
+
 @dataclass(frozen=True, eq=False)
 class Estimate:
     """X = C_T_E of ``A X = X B`` (see :mod:`formulations.motions`) and how it was obtained.
@@ -57,6 +92,8 @@ class Estimate:
       ``check_s`` its wall time (s; not part of ``total_s``).
     - ``cache_hit``: the CasADi problem was reused; ``start``: the starting point a local method ran from;
       ``constraint_violation``: how far a nonlinear method's raw solution is off its manifold.
+    - ``certificate``: the global-optimality :class:`Certificate` of an ``sdp-*`` answer;
+      ``relaxation_X``: the (R, t) read from its relaxation before the local refinement.
     """
 
     R: np.ndarray
@@ -88,6 +125,8 @@ class Estimate:
     cache_hit: bool | None = None
     start: str | None = None
     constraint_violation: float | None = None
+    certificate: Certificate | None = None
+    relaxation_X: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def X(self) -> np.ndarray:

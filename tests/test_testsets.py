@@ -155,8 +155,9 @@ def test_bad_header_values_are_refused(tmp_path) -> None:
         load(_toml(tmp_path, HEAD + group, name="other"))
     with pytest.raises(HandEyeError, match="unknown solver 'nosuch'"):
         load(_toml(tmp_path, HEAD.replace('"osqp"', '"nosuch"') + group))
-    with pytest.raises(HandEyeError, match="unknown conic method 'sdp-dq' .*SDP relaxation"):
-        load(_toml(tmp_path, HEAD.replace('"l2-dq"', '"sdp-dq"') + group))
+    with pytest.raises(HandEyeError, match="unknown conic method 'sdp-nosuch' .*sdp-dq"):
+        load(_toml(tmp_path, HEAD.replace('"l2-dq"', '"sdp-nosuch"') + group))
+    assert "sdp-dq" in load(_toml(tmp_path, HEAD.replace('"l2-dq"', '"sdp-dq"') + group)).methods
     with pytest.raises(HandEyeError, match="unknown test set 'nosuch'"):
         load("nosuch")
 

@@ -56,6 +56,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "this (default %(default)s)")
     p.add_argument("--refit-t", action="store_true",
                    help="linf-kron/l2-kron/nlp-kron: re-solve t after projecting R (not in the paper)")
+    p.add_argument("--certify", action="store_true",
+                   help="hd, zs, nlp-*: certify the answer by the SDP relaxation of the same cost (lower bound, "
+                        "gap, global; on the default SDP backend); sdp-* methods always certify")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -70,6 +73,8 @@ def _request(args: argparse.Namespace):
         raise HandEyeError("seed (--seed) applies to --demo data and to start 'random' only")
     if args.refit_t:
         options["refit_t"] = True
+    if args.certify:
+        options["certify"] = True
     return request(setup=args.setup, method=args.method, solver=args.solver, profile=args.profile,
                    pairs=args.pairs, min_kappa=args.min_kappa, **options)
 
@@ -145,7 +150,7 @@ def output(cal: Calibration) -> dict[str, object]:
     if est.cache_hit is not None:
         out["cache_hit"] = est.cache_hit
     if cal.certificate is not None:
-        out["certificate"] = cal.certificate
+        out["certificate"] = cal.certificate.as_dict()
     return out
 
 
@@ -174,6 +179,13 @@ def _print_human(out: dict) -> None:
             f"{v: .5f}" for v in np.asarray(out["target_in_hand"])[:3, 3]))
     if "removed" in out:
         lines.append(f"Algorithm 1 kept {len(out['kept'])} motions, removed {out['removed']}")
+    if "certificate" in out:
+        c = out["certificate"]
+        verdict = "global optimum (certified)" if c["global"] else "NOT certified global"
+        num = lambda v: "n/a" if v is None else f"{v:.6g}"  # noqa: E731 — NaN (a failed relaxation) is None
+        lines.append(f"certificate: {verdict}: cost {num(c['cost'])}, lower bound {num(c['lower_bound'])}, "
+                     f"gap {num(c['gap'])} (tolerance {c['tolerance']:.3g}; SDP on {c['solver']}"
+                     f"{'' if c['relaxation_verified'] else ', relaxation failed the check'})")
     if "demo_error" in out:
         e = out["demo_error"]
         lines.append(f"demo: error vs the true X: {e['rotation_deg']:.4f} deg, {e['translation_m'] * 1e3:.3f} mm")

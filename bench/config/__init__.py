@@ -57,6 +57,7 @@ Layout (every key is listed; anything else is an error)::
     formulation = { refit_t = false } # formulation build options (the formulation's declared schema)
     min_kappa = 0.05                  # degeneracy refusal threshold (spec §9)
     skip_unavailable = false          # true: skip methods/solvers whose optional dependency is missing
+    certify = false                   # true: hd/zs/nlp-* tasks record their SDP certificate (cert_* columns)
 
 Test hooks (not for users; not in any method list): with ``[debug] enabled = true`` a study may list the
 diagnostic methods of :data:`DEBUG_METHODS` (``debug-hang`` sleeps forever, ``debug-crash`` kills its own

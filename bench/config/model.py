@@ -46,6 +46,8 @@ class Study:
     formulation: dict[str, Any] = field(default_factory=dict)
     min_kappa: float = 0.05
     skip_unavailable: bool = False
+    #: record the SDP certificate of every hd/zs/nlp-* task (sdp-* tasks always record theirs)
+    certify: bool = False
 
 
 @dataclass(frozen=True)

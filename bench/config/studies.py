@@ -6,7 +6,7 @@ from .model import Study
 from .readers import Ctx, boolean, check_keys, integer, number, string_list, table
 
 STUDY_KEYS = {"name", "scenarios", "methods", "solvers", "profiles", "repeats", "time_limit", "options",
-              "formulation", "min_kappa", "skip_unavailable"}
+              "formulation", "min_kappa", "skip_unavailable", "certify"}
 #: Test hooks (see the package docstring); ``debug-sleep`` takes ``options.seconds``.
 DEBUG_METHODS = ("debug-hang", "debug-crash", "debug-raise", "debug-sleep")
 
@@ -81,8 +81,15 @@ def study(ctx: Ctx, where: str, name: str, st: dict, scenarios: dict, repeats: i
     for m in kept_methods:
         _check_options(ctx, where, m, opts, form, tl)
     mk = number(ctx, f"{where}.min_kappa", st.get("min_kappa", 0.05), lo=0.0)
+    certify = boolean(ctx, f"{where}.certify", st.get("certify", False))
+    if certify:
+        from handeye_bench.bench.certify import certifiable
+
+        if not any(m in certifiable() for m in kept_methods):
+            ctx.fail(f"{where}.certify", f"no method of this study can be certified (certifiable: "
+                                         f"{', '.join(certifiable())}; sdp-* methods always certify)")
     return Study(name, tuple(scen), tuple(kept_methods), solv, tuple(profiles), rep, tl, dict(opts),
-                 dict(form), mk, skip)
+                 dict(form), mk, skip, certify)
 
 
 def _check_options(ctx: Ctx, where: str, method: str, opts: dict, form: dict, time_limit: float) -> None:

@@ -188,7 +188,10 @@ def starts_table(tasks: pd.DataFrame) -> pd.DataFrame:
     chosen = ["start" in json.loads(o) if isinstance(o, str) else False for o in df["options"]]
     df["start"] = [s + ("" if c else " (default)") if isinstance(s, str) and s else ""
                    for s, c in zip(df["start"], chosen, strict=True)]
-    # certified_global (a global-optimality certificate per fit) is passed on when the store has it (C6)
+    # certified_global (a global-optimality certificate per fit) is passed on when the store has it (C6):
+    # the store's cert_global (1/0, NULL where the fit was not certified: a study without certify = true)
+    if "certified_global" not in df and "cert_global" in df and df["cert_global"].notna().any():
+        df["certified_global"] = df["cert_global"].map(lambda v: None if pd.isna(v) else bool(v)).astype(object)
     cols = ["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"] + (
         ["certified_global"] if "certified_global" in df else [])
     return df[cols].reset_index(drop=True)

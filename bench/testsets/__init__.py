@@ -1,8 +1,8 @@
 """Named, versioned test sets of the backend benchmark: TOML files in this folder, loaded and expanded here.
 
 A test set is a list of problems (motions built by :mod:`bench.testsets.data` from seeded or recorded
-data) × the methods it lists (``linf-*`` SOCPs, ``l2-*`` QPs; the SDP relaxations plug in as further
-method names once they are registered in :mod:`bench.methods`, see ``SDP_HOOK``) × backend runs
+data) × the methods it lists (``linf-*`` SOCPs, ``l2-*`` QPs, ``sdp-*`` SDP relaxations with their
+certificates, :mod:`bench.certify`) × backend runs
 (solvers × settings profiles). It expands into ordinary :class:`bench.tasks.Task` objects, so it runs
 on the same runner into the same store as a benchmark matrix; the rows carry ``study = "testset:NAME"``.
 
@@ -64,10 +64,7 @@ GROUP_KEYS = {
                         "kappa_range"},
     "dataset": {"name", "kind", "methods", "path", "format", "setup", "motions", "window"},
 }
-#: Method-name prefixes of the SDP relaxations (helper D's issue): listed in a test set's ``methods`` they
-#: run like the others once :mod:`bench.methods` knows them; until then they are refused as unknown.
-SDP_HOOK = ("sdp-",)
-#: Problem classes by method family, for the pages (SOCP for linf-*, QP for l2-*, SDP for the hook).
+#: Problem classes by method family, for the pages (SOCP for linf-*, QP for l2-*, SDP for sdp-*).
 CLASS_OF_PREFIX = {"linf-": "SOCP", "l2-": "QP", "sdp-": "SDP"}
 
 
@@ -203,8 +200,7 @@ def _methods(ctx, methods: list[str]) -> list[str]:
         known = METHODS.get(m)
         if known is None or known.problem_class is None:
             conic = ", ".join(k for k, v in METHODS.items() if v.problem_class is not None)
-            hint = " (an SDP relaxation: not registered in this build)" if m.startswith(SDP_HOOK) else ""
-            ctx.fail("methods", f"unknown conic method {m!r}{hint} (known: {conic})")
+            ctx.fail("methods", f"unknown conic method {m!r} (known: {conic})")
     if len(set(methods)) != len(methods):
         ctx.fail("methods", "duplicate method")
     return methods
