@@ -107,4 +107,7 @@ def solve(data: ConicProblem, settings: Settings) -> Solution:
 BACKEND = Backend(
     name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP", "SDP"}), version=version, solve=solve,
     options=OPTIONS, setup_reported=False,  # setup_s is the measured conversion to CVXOPT matrices
+    # monolithic linf-dq (measured, wall per solve): 0.56 s at N = 10³, 16 s at N = 10⁴, so the scaling
+    # study's monolithic rows stop at 10³ (its active-set rows run on the whole grid)
+    max_monolithic=1000,
     distribution="cvxopt", description="CVXOPT primal-dual interior point (Python/C), LP/SOCP/QP/SDP")
