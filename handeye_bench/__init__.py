@@ -24,12 +24,12 @@ try:
 except PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0+unknown"
 
-__all__ = ["__version__", "calibrate", "load_poses", "Calibration", "Timings", "HandEyeError"]
+__all__ = ["__version__", "calibrate", "load_poses", "Calibration", "Certificate", "Timings", "HandEyeError"]
 
 #: Imported on first use, so that ``import handeye_bench`` (e.g. for ``__version__``) stays cheap.
 _LAZY = {"calibrate": "handeye_bench.bench.calibration", "load_poses": "handeye_bench.bench.calibration",
          "Calibration": "handeye_bench.bench.calibration", "Timings": "handeye_bench.bench.calibration",
-         "HandEyeError": "handeye_bench.formulations.errors"}
+         "Certificate": "handeye_bench.formulations.result", "HandEyeError": "handeye_bench.formulations.errors"}
 
 
 def __getattr__(name: str) -> Any:
