@@ -82,6 +82,13 @@ TIGHT: dict[str, dict[str, object]] = {
 }
 
 
+#: Translation agreement of the "tight" test per backend where its tightest options cannot reach 1e-5
+#: (measured): CVXOPT's conelp ends in "ValueError: math domain error" below abstol = feastol = 1e-9 on 6
+#: of these 9 instances at 1e-11, so its tightest is ``high``, which leaves t 2.9e-5 from the reference
+#: (dq, seed 0; SeDuMi, comparable, is within 1e-5 only with eps = 1e-12).
+TIGHT_T_REL = {"cvxopt": 5e-5}
+
+
 def tight_options(name: str) -> dict[str, object]:
     inner = name[len("cvxpy-"):] if name.startswith("cvxpy-") else name
     return TIGHT.get(inner.replace("_bb", ""), {})
@@ -140,7 +147,8 @@ def test_socp_tight_agrees(name: str, form: str) -> None:
         R, t = data.recover(sol.z)
         R_ref, t_ref = reference(form, seed)
         assert np.linalg.norm(R - R_ref) <= 1e-5, seed
-        assert t_rel(t, t_ref) <= 1e-5, (seed, t_rel(t, t_ref))
+        limit = TIGHT_T_REL.get(name.removeprefix("cvxpy-"), 1e-5)
+        assert t_rel(t, t_ref) <= limit, (seed, t_rel(t, t_ref))
 
 
 @pytest.mark.parametrize("form", FORMS)
@@ -273,6 +281,11 @@ def test_lp_objective_agrees(name: str) -> None:
 
 def some_data(name: str) -> HandEyeProblem:
     classes = solvers.backend(name).problem_classes
+    if classes == {"SDP"}:  # an SDP-only backend (SDPA): the relaxation of nlp-dq's cost
+        from handeye_bench.formulations.qcqp import shor
+        from handeye_bench.formulations.sdp import formulation_qcqp
+
+        return shor(formulation_qcqp(formulation("dq").build(motions(0).motions)))
     return socp("dq", 0) if "SOCP" in classes else qp("dq", 0) if "QP" in classes else lp("dq", 0)
 
 
@@ -332,8 +345,10 @@ def test_nan_data_is_refused_when_the_problem_is_built(field: str) -> None:
 
 
 #: Backends that take an unknown option without complaint: SeDuMi ignores unknown fields of ``pars``
-#: (MATLAB-struct semantics); CVXPY's QOCO, PROXQP and DAQP interfaces drop unknown keyword arguments.
-IGNORES_UNKNOWN_OPTIONS = {"sedumi", "cvxpy-qoco", "cvxpy-proxqp", "cvxpy-daqp"}
+#: (MATLAB-struct semantics); CVXPY's QOCO, PROXQP and DAQP interfaces drop unknown keyword arguments, and
+#: so does CVXOPT's GLPK interface behind CVXPY's GLPK routes. (CVXOPT itself also drops them: its backend and
+#: its CVXPY route refuse unknown names against CVXOPT's documented option list instead.)
+IGNORES_UNKNOWN_OPTIONS = {"sedumi", "cvxpy-qoco", "cvxpy-proxqp", "cvxpy-daqp", "cvxpy-glpk", "cvxpy-glpk_mi"}
 #: What the error message names where it is not the option (CVXPY's SCIPY route wants ``scipy_options``).
 OPTION_ERROR = {"cvxpy-scipy": "scipy_options"}
 
