@@ -237,7 +237,7 @@ def validate(m: Method, opts: MethodOptions, strategy_given: bool | None = None)
     else:
         from handeye_bench.formulations import formulation
 
-        form = formulation(m.formulation).parse_options(opts.formulation)
+        form = formulation(m.formulation).parse_options(opts.formulation, m.family)
     params = parse_options(m.params, opts.params, f"method {name!r}")
     return replace(opts, formulation=form, params=params)
 

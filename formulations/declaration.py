@@ -10,7 +10,7 @@ registry is the list :data:`formulations.REGISTRY`; adding a formulation is one 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -37,6 +37,10 @@ class Formulation:
             strategy, or None to derive it from the blocks (:func:`formulations.fast_residuals.blocks_model`).
             A hand-written model only pays off at scale (it never materialises all N blocks).
         description: one line for the method list.
+        method_defaults: per method family (``"linf"``, ``"l2"``, ``"nlp"``) the options whose default
+            differs from the schema's for that family's methods, e.g. dq's ``{"linf": {"gauge": False}}``
+            (the paper's L∞ problem has no gauge row; the L2 QP keeps the schema default, which its KKT
+            system needs). An option the caller sets always wins.
     """
 
     name: str
@@ -45,10 +49,21 @@ class Formulation:
     options: Schema = ()
     residual_model: Callable[..., ResidualModel] | None = None
     description: str = ""
+    method_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
-    def parse_options(self, values: Mapping[str, Any] | None) -> Mapping[str, Any]:
-        """Build options checked against :attr:`options` (defaults filled in); raises HandEyeError."""
-        return parse_options(self.options, values, f"formulation {self.name!r}")
+    def __post_init__(self) -> None:
+        names = {s.name for s in self.options}
+        for family, over in self.method_defaults.items():
+            unknown = set(over) - names
+            if unknown:
+                raise ValueError(f"formulation {self.name!r}: method_defaults[{family!r}] names undeclared "
+                                 f"options {sorted(unknown)}")
+
+    def parse_options(self, values: Mapping[str, Any] | None, family: str | None = None) -> Mapping[str, Any]:
+        """Build options checked against :attr:`options`, defaults filled in (those of
+        :attr:`method_defaults` for ``family`` where declared); raises HandEyeError."""
+        merged = {**self.method_defaults.get(family, {}), **dict(values or {})}
+        return parse_options(self.options, merged, f"formulation {self.name!r}")
 
     def model(self, motions: Motions, **options: Any) -> ResidualModel:
         """The residual model of ``motions`` (hand-written if declared, else derived from the blocks)."""

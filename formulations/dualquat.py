@@ -6,9 +6,15 @@ Unknown ``x = [q; q'] ∈ R⁸`` (q first, scalar first). Per motion, with paire
     C_i = [[a⃗−b⃗, [a⃗+b⃗]×, 0, 0], [a⃗'−b⃗', [a⃗'+b⃗']×, a⃗−b⃗, [a⃗+b⃗]×]]   (6×8),   d_i = 0.
 
 Row 2, column 1 is ``a⃗' − b⃗'``; the paper's printed eq. 15 has ``a⃗ − b⃗'`` there, a typo (spec §3.1).
-Normalisation [choice, spec §3.4]: ``q̂ᵀ q = 1`` with q̂ the least-squares null vector of the stacked
-rotation rows of these same blocks (the quaternion part of Daniilidis' closed form); optionally
-``q̂ᵀ q' = 0`` (on by default), which removes the structural ray ``q' + βq`` of spec §3.3.
+Normalisation [choice, spec §3.4]: ``q̂ᵀ q = 1`` (option ``normalisation="equality"``, default) or the
+paper's half-space ``q̂ᵀ q ≥ 1`` (``"halfspace"``), with q̂ the least-squares null vector of the stacked
+rotation rows of these same blocks (the quaternion part of Daniilidis' closed form); optionally the gauge
+row ``q̂ᵀ q' = 0`` (option ``gauge``), which removes the structural ray ``q' + βq`` of spec §3.3.
+
+Gauge default per method (:data:`METHOD_DEFAULTS`): ``linf-dq`` solves the paper's problem (19), which has
+no gauge row (``gauge=False``); under noise the row moves the L∞ optimum, it is not a free choice of
+representative. ``l2-dq`` and ``nlp-dq`` keep it (``gauge=True``): the L2 KKT system is singular without it
+(spec §3.3). ``build`` itself defaults to ``gauge=True`` (the blocks of a direct call are unchanged).
 """
 
 from __future__ import annotations
@@ -129,7 +135,8 @@ def translation_of(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
 OPTIONS = (
     OptionSpec("normalisation", "choice", "equality", "q̂ᵀq = 1 (equality) or q̂ᵀq ≥ 1 (halfspace)",
                choices=("equality", "halfspace")),
-    OptionSpec("gauge", "bool", True, "also impose q̂ᵀq' = 0 (removes the structural ray q' + βq)"),
+    OptionSpec("gauge", "bool", True, "also impose q̂ᵀq' = 0 (removes the structural ray q' + βq); on by "
+               "default except for linf-dq, which solves the paper's problem (19) without it"),
     OptionSpec("prior", "vector", None, "the quaternion q̂ of the normalisation (default: derived from the "
                "rotation rows)", size=4, none_ok=True),
 )
@@ -142,6 +149,9 @@ def residual_model(motions: Motions, **options):
     return dq_model(motions, **options)
 
 
+#: linf-dq is the paper's problem (19): no gauge row (module docstring).
+METHOD_DEFAULTS = {"linf": {"gauge": False}}
+
 FORMULATION = Formulation(
     name=NAME, build=build, encode=encode, options=OPTIONS, residual_model=residual_model,
-    description="the paper's OUR2: dual quaternion, x = [q; q'] (8)")
+    description="the paper's OUR2: dual quaternion, x = [q; q'] (8)", method_defaults=METHOD_DEFAULTS)

@@ -34,7 +34,7 @@ DQW = Formulation(
     name="dqw", build=build_weighted, encode=dualquat.encode,
     options=(OptionSpec("weight", "float", WEIGHT, "scale of every block", lo=0.0),
              OptionSpec("gauge", "bool", True, "impose q̂ᵀq' = 0")),
-    description="throwaway: formulation Q re-weighted")
+    description="throwaway: formulation Q re-weighted", method_defaults=dualquat.METHOD_DEFAULTS)
 
 
 @pytest.fixture
