@@ -54,18 +54,53 @@ def perturb(rng: np.random.Generator, R: np.ndarray, t: np.ndarray, sigma_r: flo
     return R @ Rotation.from_rotvec(omega).as_matrix(), t + dt
 
 
-def synthetic_motions(n_motions: int = 10, sigma_r: float = 0.0, sigma_t: float = 0.0, seed: int = 0
-                      ) -> SyntheticMotions:
-    """Paper protocol: draw X and hand motions B_i, set A_i = X B_i X⁻¹, add noise to both sets."""
-    if sigma_r < 0 or sigma_t < 0:
-        raise ValueError("noise levels must be >= 0")
-    rng = np.random.default_rng(seed)
+#: Where the noise is applied [choice]: ``motion`` = on the relative motions A_i, B_i (the paper's
+#: simulation); ``pose`` = on the absolute robot and camera poses the motions are formed from (real data).
+NOISE_MODELS = ("motion", "pose")
+#: Length units the solvers may see the data in [choice]; the data are drawn in metres and converted.
+UNITS = {"m": 1.0, "mm": 1000.0}
+
+
+def _protocol_draws(rng: np.random.Generator, n_motions: int):
     R_X = _random_rotations(rng, 1)[0]
     d = rng.normal(size=3)
     t_X = T_X_NORM * d / np.linalg.norm(d)
     RB = _random_motion_rotations(rng, n_motions)
     tB = rng.normal(scale=T_B_SCALE, size=(n_motions, 3))
+    return R_X, t_X, RB, tB
+
+
+def synthetic_motions(n_motions: int = 10, sigma_r: float = 0.0, sigma_t: float = 0.0, seed: int = 0,
+                      noise: str = "motion") -> SyntheticMotions:
+    """Paper protocol: draw X and hand motions B_i, set A_i = X B_i X⁻¹, add noise to both sets.
+
+    ``noise="pose"``: the same X and B_i (the same draws), chained into absolute poses of an eye-in-hand
+    session (hand_{i+1} = hand_i B_i⁻¹ from a random hand_0; eye_i = X hand_i⁻¹ W for a random target pose
+    W), noise of the same model on every absolute pose, consecutive motions re-formed from the noisy poses
+    (:func:`formulations.motions.motions_from_poses`): motion noise is then about √2 σ and consecutive
+    motions share a pose's noise, as with real recordings.
+    """
+    if sigma_r < 0 or sigma_t < 0:
+        raise ValueError("noise levels must be >= 0")
+    if noise not in NOISE_MODELS:
+        raise ValueError(f"unknown noise model {noise!r} (use {', '.join(NOISE_MODELS)})")
+    rng = np.random.default_rng(seed)
+    R_X, t_X, RB, tB = _protocol_draws(rng, n_motions)
     X = make_transform(R_X, t_X)
+    if noise == "pose":
+        from handeye_bench.formulations.motions import motions_from_poses
+
+        hand = np.empty((n_motions + 1, 4, 4))
+        hand[0] = make_transform(_random_rotations(rng, 1)[0], rng.normal(scale=T_B_SCALE, size=3))
+        Binv = invert_transform(make_transform(RB, tB))
+        for i in range(n_motions):
+            hand[i + 1] = hand[i] @ Binv[i]
+        W = make_transform(_random_rotations(rng, 1)[0], rng.normal(scale=T_B_SCALE, size=3))
+        eye = X @ invert_transform(hand) @ W
+        hR, ht = perturb(rng, hand[:, :3, :3], hand[:, :3, 3], sigma_r, sigma_t)
+        eR, et = perturb(rng, eye[:, :3, :3], eye[:, :3, 3], sigma_r, sigma_t)
+        m = motions_from_poses(make_transform(hR, ht), make_transform(eR, et), "eye-in-hand")
+        return SyntheticMotions(Motions(m.RA, m.tA, m.RB, m.tB), R_X, t_X, seed)
     A = X @ make_transform(RB, tB) @ invert_transform(X)
     RA, tA = A[:, :3, :3], A[:, :3, 3]
     RB, tB = perturb(rng, RB, tB, sigma_r, sigma_t)

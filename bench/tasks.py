@@ -130,7 +130,9 @@ def expand(cfg: Config) -> list[Task]:
 
 def _points(sc) -> list[dict]:
     if sc.kind == "synthetic":
-        return [{"kind": "synthetic", "n_motions": sc.n_motions, "sigma": s, "sigma_t": sc.sigma_t(s)}
+        # the noise model and unit enter the inputs only when not the default (existing task ids stay)
+        extra = {k: v for k, v, d in (("noise", sc.noise, "motion"), ("unit", sc.unit, "m")) if v != d}
+        return [{"kind": "synthetic", "n_motions": sc.n_motions, "sigma": s, "sigma_t": sc.sigma_t(s), **extra}
                 for s in sc.sigmas]
     n_poses, n_motions = _dataset_size(sc.path, sc.format, sc.n_poses)
     if n_motions - sc.fit_motions < 1:
@@ -199,12 +201,15 @@ class _Data:
 
 
 @lru_cache(maxsize=4)
-def _synthetic_arrays(n_motions: int, sigma: float, sigma_t: float, seed: int):
-    from handeye_bench.bench.synthetic import synthetic_motions
+def _synthetic_arrays(n_motions: int, sigma: float, sigma_t: float, seed: int, noise: str = "motion",
+                      unit: str = "m"):
+    """Motions and truth of one synthetic trial; translations (and t_X) in ``unit`` (drawn in metres)."""
+    from handeye_bench.bench.synthetic import UNITS, synthetic_motions
 
-    s = synthetic_motions(n_motions, sigma, sigma_t, seed)
+    s = synthetic_motions(n_motions, sigma, sigma_t, seed, noise)
     m = s.motions
-    return m.RA, m.tA, m.RB, m.tB, s.R_X, s.t_X
+    k = UNITS[unit]
+    return m.RA, m.tA * k, m.RB, m.tB * k, s.R_X, s.t_X * k
 
 
 def make_data(task: Task) -> _Data:
@@ -218,7 +223,8 @@ def make_data(task: Task) -> _Data:
     if p["kind"] == "synthetic":
         from handeye_bench.formulations.motions import Motions
 
-        RA, tA, RB, tB, R_X, t_X = _synthetic_arrays(p["n_motions"], p["sigma"], p["sigma_t"], task.data_seed)
+        RA, tA, RB, tB, R_X, t_X = _synthetic_arrays(p["n_motions"], p["sigma"], p["sigma_t"], task.data_seed,
+                                                     p.get("noise", "motion"), p.get("unit", "m"))
         return _Data(Motions(RA.copy(), tA.copy(), RB.copy(), tB.copy()), None, R_X, t_X)
     from handeye_bench.formulations.motions import motions_from_poses
 

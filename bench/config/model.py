@@ -18,6 +18,8 @@ class Scenario:
     sigma_t_factor: float | None = None
     sigma_t_fixed: float | None = None
     n_motions: int = 10
+    noise: str = "motion"  # where the noise is applied (bench.synthetic.NOISE_MODELS)
+    unit: str = "m"  # the length unit the solvers see (bench.synthetic.UNITS)
     # dataset
     path: str | None = None
     format: str = "auto"

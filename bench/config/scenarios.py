@@ -9,7 +9,7 @@ from .model import Scenario
 from .paths import resolve_data_path
 from .readers import Ctx, boolean, check_keys, choice, integer, number, string
 
-SYNTHETIC_KEYS = {"name", "kind", "sigma", "sigma_t_factor", "sigma_t", "n_motions", "trials"}
+SYNTHETIC_KEYS = {"name", "kind", "sigma", "sigma_t_factor", "sigma_t", "n_motions", "trials", "noise", "unit"}
 DATASET_KEYS = {"name", "kind", "path", "format", "setup", "n_poses", "fit_motions", "trials", "optional"}
 FORMATS = ("auto", "opencv-yaml", "moveit-json", "csv")
 SETUPS = ("eye-in-hand", "eye-to-hand")
@@ -55,7 +55,11 @@ def synthetic(ctx: Ctx, where: str, name: str, s: dict) -> Scenario:
             ctx.fail(f"{where}.sigma_t_factor", f"{factor} < 0")
     n = integer(ctx, f"{where}.n_motions", s.get("n_motions", 10), lo=2)
     trials = integer(ctx, f"{where}.trials", s.get("trials", 1), lo=1)
-    return Scenario(name, "synthetic", trials, tuple(sig), factor, fixed, n)
+    from handeye_bench.bench.synthetic import NOISE_MODELS, UNITS
+
+    noise = choice(ctx, f"{where}.noise", s.get("noise", "motion"), NOISE_MODELS)
+    unit = choice(ctx, f"{where}.unit", s.get("unit", "m"), tuple(UNITS))
+    return Scenario(name, "synthetic", trials, tuple(sig), factor, fixed, n, noise=noise, unit=unit)
 
 
 def dataset(ctx: Ctx, where: str, name: str, s: dict, cpath: Path) -> Scenario | None:

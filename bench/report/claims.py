@@ -24,6 +24,10 @@ Accuracy claims C1–C3:
 4. *Conditional*: when the per-trial table carries a ``condition`` column (a stated modelling condition,
    e.g. the length unit of a sensitivity run) with more than one value, steps 1–3 run per condition; the
    verdict is the common one when all agree, else *conditional*, with each condition's verdict listed.
+5. *Sensitivity study*: C1–C3 are judged on Fig. 2's trials (the default protocol) and again under each
+   condition of the ``sens-*`` studies (length unit, σ_t, where the noise is applied, OUR2's gauge row and
+   normalisation; one smaller sample each, the same trials in every condition). When the conditions'
+   verdicts differ the claim is *conditional* (:func:`with_sensitivity`); else the default verdict stands.
 
 C4 (speed): see :func:`c4`; C5 and C7 compare the real-data summary rows as documented on :func:`c5` and
 :func:`c7`.
@@ -72,7 +76,8 @@ RULES = (
     f"on one metric is reproduced (contradicted) when at least {MAJORITY:.0%} of its σ levels are and none is "
     "the other way, else inconclusive. A claim is *reproduced* when all its inequalities are, *partly* when "
     "some are, *contradicted* when none is and at least one is contradicted, *not reproduced* otherwise; "
-    "*conditional* when the verdict differs between stated modelling conditions. Median ratios (with "
+    "*conditional* when the verdict differs between the conditions of the sensitivity study (the same rule "
+    "per condition; see the Sensitivity section), else the default protocol's verdict stands. Median ratios (with "
     "intervals) and sign tests are shown beside the RMS ratios as robust summaries; they do not decide. "
     "C4: each speed-up (other / ours, median data → X time over paired trials) with its paired bootstrap "
     "interval is *met* when the interval lies at or above the claimed factor, *contradicted* when below 1, "
@@ -236,20 +241,72 @@ def _by_condition(trials: pd.DataFrame, rule) -> Verdict:
                    comps)
 
 
+#: The accuracy claims: statement and claimed inequalities (better, worse).
+ACCURACY_CLAIMS = {
+    "C1": ("OUR2 (dual quaternion) is more accurate than OUR1 (Kronecker)", [(OUR2, OUR1)]),
+    "C2": ("HD is more accurate than OUR1 and OUR2 under Gaussian noise", [(HD, OUR1), (HD, OUR2)]),
+    "C3": ("ZS is the least accurate of OUR1, OUR2, HD, ZS", [(OUR1, ZS), (OUR2, ZS), (HD, ZS)]),
+}
+
+
+def accuracy_claim(claim: str, trials: pd.DataFrame) -> Verdict:
+    """C1, C2 or C3 on a per-trial table (rules 1–4 of the module docstring)."""
+    st, ineq = ACCURACY_CLAIMS[claim]
+    return _by_condition(trials, lambda t: _accuracy_rule(t, claim, st, ineq))
+
+
 def c1(trials: pd.DataFrame) -> Verdict:
     """trials: per-trial fig2 errors (:func:`bench.report.summary.fig2_trials`)."""
-    st = "OUR2 (dual quaternion) is more accurate than OUR1 (Kronecker)"
-    return _by_condition(trials, lambda t: _accuracy_rule(t, "C1", st, [(OUR2, OUR1)]))
+    return accuracy_claim("C1", trials)
 
 
 def c2(trials: pd.DataFrame) -> Verdict:
-    st = "HD is more accurate than OUR1 and OUR2 under Gaussian noise"
-    return _by_condition(trials, lambda t: _accuracy_rule(t, "C2", st, [(HD, OUR1), (HD, OUR2)]))
+    return accuracy_claim("C2", trials)
 
 
 def c3(trials: pd.DataFrame) -> Verdict:
-    st = "ZS is the least accurate of OUR1, OUR2, HD, ZS"
-    return _by_condition(trials, lambda t: _accuracy_rule(t, "C3", st, [(OUR1, ZS), (OUR2, ZS), (HD, ZS)]))
+    return accuracy_claim("C3", trials)
+
+
+# --- the sensitivity study of C1–C3 ----------------------------------------------------------------------
+
+
+def part_outcomes(v: Verdict) -> list[tuple[str, str]]:
+    """(inequality and metric, outcome) of each part of an accuracy verdict, from its comparisons."""
+    out = []
+    st, ineq = ACCURACY_CLAIMS[v.claim]
+    for better, worse in ineq:
+        for metric in METRICS:
+            mine = [c for c in v.comparisons if (c.better, c.worse, c.metric) == (better, worse, metric)]
+            label = f"{_name(better)}<{_name(worse)} {METRICS[metric]}"
+            out.append((label, _part(mine)[0] if mine else NO_DATA))
+    return out
+
+
+def sensitivity(sens: pd.DataFrame) -> dict[str, dict[str, Verdict]]:
+    """Per accuracy claim, its verdict under each condition of the sensitivity table
+    (:func:`bench.report.summary.sensitivity_trials`; column ``condition``)."""
+    if sens is None or sens.empty:
+        return {}
+    return {claim: {c: accuracy_claim(claim, g.drop(columns="condition"))
+                    for c, g in sens.groupby("condition", sort=False)}
+            for claim in ACCURACY_CLAIMS}
+
+
+def with_sensitivity(main: Verdict, per_condition: dict[str, Verdict] | None) -> Verdict:
+    """Rule 5: the default-protocol verdict ``main`` (Fig. 2's trials) stands when the sensitivity
+    conditions (like for like: the same smaller sample under each condition) all give one verdict;
+    when they differ the claim is *conditional*, with each condition's verdict in the evidence."""
+    if not per_condition:
+        return main
+    listing = "; ".join(f"[{c}] {v.verdict}" for c, v in per_condition.items())
+    if len({v.verdict for v in per_condition.values()}) == 1:
+        return Verdict(main.claim, main.statement, main.verdict,
+                       f"{main.evidence}. Sensitivity study: one verdict under every condition ({listing})",
+                       main.comparisons)
+    return Verdict(main.claim, main.statement, CONDITIONAL,
+                   f"verdict changes with the protocol condition (sensitivity table): {listing}. Default protocol "
+                   f"(Fig. 2's trials): {main.verdict} — {main.evidence}", main.comparisons)
 
 
 # --- C4, C5, C7: summary-table rules -----------------------------------------------------------------------

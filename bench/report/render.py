@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 from handeye_bench.bench.store import load_runs, load_tasks
 
-from . import claims, figures, summary
+from . import claims, figures, protocol, sensitivity, summary
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
 from .scaling_store import load_scaling
@@ -39,8 +39,10 @@ def render(store: str | Path, out: str | Path) -> Path:
     real_plain = real[real["select"] == ""] if not real.empty else real
     sel = real[real["method"] == "linf-dq"] if not real.empty else real
     c4 = claims.c4(summary.timing_trials(tasks), summary.timing_trials(tasks, all_solvers=True))
-    ledger = [claims.c1(trials), claims.c2(trials), claims.c3(trials), c4, claims.c5(real_plain),
-              *claims.c6_all(starts), claims.c7(sel)]
+    per_condition = claims.sensitivity(summary.sensitivity_trials(tasks))
+    accuracy = [claims.with_sensitivity(claims.accuracy_claim(c, trials), per_condition.get(c))
+                for c in claims.ACCURACY_CLAIMS]
+    ledger = [*accuracy, c4, claims.c5(real_plain), *claims.c6_all(starts), claims.c7(sel)]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
     n_fail = int((tasks["ok"] != 1).sum())
@@ -50,6 +52,8 @@ def render(store: str | Path, out: str | Path) -> Path:
            "HD = `hd`, ZS = `zs` (see the README).", ""]
 
     md += _ledger_section(ledger)
+    md += protocol.section(tasks)
+    md += sensitivity.section(summary.sensitivity_conditions(tasks), per_condition)
 
     md += _fig2_section(curves, out)
     md += _timing_section(times, summary.timing_table(tasks, all_solvers=True))

@@ -198,3 +198,56 @@ def results_checksum(tasks: pd.DataFrame) -> str:
     for row in df.itertuples(index=False):
         h.update(repr(tuple(row)).encode())
     return h.hexdigest()
+
+
+#: Studies of the sensitivity study of C1–C3 are named ``sens-<condition>``; ``sens-base`` is the default
+#: protocol at the sensitivity sample size, and lends its rows of the methods a condition does not rerun.
+SENS_PREFIX, SENS_BASE = "sens-", "sens-base"
+SENS_METHODS = ("linf-kron", "linf-dq", "hd", "zs")
+
+
+def _sens_studies(tasks: pd.DataFrame) -> list[str]:
+    names = sorted({s for s in tasks["study"].unique() if s.startswith(SENS_PREFIX)})
+    return sorted(names, key=lambda s: s != SENS_BASE)
+
+
+def sensitivity_trials(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Per-trial errors of the ``sens-*`` studies (as :func:`fig2_trials`) with a ``condition`` column (the
+    study name without ``sens-``). A condition that reruns only some of OUR1, OUR2, HD, ZS (e.g. OUR2 with
+    the gauge row) takes the others' rows from ``sens-base`` on the same scenario: the same trials, and
+    methods the condition does not concern."""
+    cols = ["condition", "method", "scenario", "sigma", "trial", "data_seed", "ok", "e_R_fro", "e_t_rel"]
+    out = []
+    base = tasks[tasks["study"] == SENS_BASE]
+    for name in _sens_studies(tasks):
+        df = tasks[(tasks["study"] == name) & tasks["method"].isin(SENS_METHODS)]
+        missing = set(SENS_METHODS) - set(df["method"])
+        if missing and name != SENS_BASE:
+            df = pd.concat([df, base[base["method"].isin(missing) & base["scenario"].isin(df["scenario"])]])
+        df = _default_solver_rows(df).assign(condition=name[len(SENS_PREFIX):])
+        out.append(df[cols])
+    if not out:
+        return pd.DataFrame(columns=cols)
+    df = pd.concat(out, ignore_index=True)
+    df.loc[df["ok"] != 1, ["e_R_fro", "e_t_rel"]] = np.nan
+    return df
+
+
+def sensitivity_conditions(tasks: pd.DataFrame) -> pd.DataFrame:
+    """One row per ``sens-*`` condition, read from its tasks' stored inputs: unit, noise model, σ_t / σ,
+    the σ levels and trials, and the formulation options of the methods it reruns."""
+    rows = []
+    for name in _sens_studies(tasks):
+        df = tasks[tasks["study"] == name]
+        data = [json.loads(i)["data"] for i in df["inputs"]]
+        noisy = [d for d in data if d.get("sigma")]
+        ratio = sorted({round(d["sigma_t"] / d["sigma"], 6) for d in noisy})
+        forms = sorted({f"{m} {f}" for m, f in zip(df["method"], df["formulation"], strict=True) if f not in ("{}",
+                                                                                                          None)})
+        rows.append({"condition": name[len(SENS_PREFIX):], "study": name,
+                     "unit": data[0].get("unit", "m"), "noise": data[0].get("noise", "motion"),
+                     "sigma_t_over_sigma": ", ".join(f"{r:g}" for r in ratio),
+                     "sigmas": ", ".join(f"{s:g}" for s in sorted({d["sigma"] for d in data})),
+                     "trials": int(df["trial"].nunique()), "methods": ", ".join(sorted(df["method"].unique())),
+                     "formulation": "; ".join(forms) or "defaults"})
+    return pd.DataFrame(rows)

@@ -1,0 +1,46 @@
+"""The report's sensitivity section: C1–C3 re-judged under each stated protocol condition (``sens-*``
+studies; :func:`bench.report.summary.sensitivity_trials`), with the table that shows where a verdict flips."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from . import claims
+from .markdown import table
+
+_SHORT = {claims.REPRODUCED: "R", claims.CONTRADICTED: "C", claims.INCONCLUSIVE: "–", claims.NO_DATA: "?"}
+
+
+def verdict_rows(per: dict[str, dict[str, claims.Verdict]]) -> list[tuple]:
+    """One row per condition: the verdict of each accuracy claim with its parts' outcomes."""
+    if not per:
+        return []
+    conditions = list(next(iter(per.values())))
+    rows = []
+    for c in conditions:
+        cells = []
+        for claim in claims.ACCURACY_CLAIMS:
+            v = per[claim][c]
+            parts = " ".join(f"{label}:{_SHORT.get(o, o)}" for label, o in claims.part_outcomes(v))
+            cells.append(f"**{v.verdict}** ({parts})")
+        rows.append((c, *cells))
+    return rows
+
+
+def section(conditions: pd.DataFrame, per: dict[str, dict[str, claims.Verdict]]) -> list[str]:
+    md = ["## Sensitivity of C1–C3 to the protocol", ""]
+    if conditions.empty or not per:
+        return md + ["No `sens-*` studies in this store.", ""]
+    md += ["Each condition changes one stated choice of the default protocol (row `base`) and re-runs OUR1, OUR2, "
+           "HD and ZS on the same trials (same data seeds); the verdict rule is the ledger's, on this smaller "
+           "sample. A claim whose verdict differs between rows is *conditional* in the ledger.", "",
+           table(["condition", "unit", "noise on", "σ_t / σ", "σ levels", "trials", "reruns", "formulation"],
+                 [(r.condition, r.unit, r.noise, r.sigma_t_over_sigma, r.sigmas, r.trials, r.methods,
+                   r.formulation) for r in conditions.itertuples()]), "",
+           "Verdict per condition; in brackets each inequality and metric: R = reproduced, C = contradicted, "
+           "– = inconclusive (rule 2 of the ledger).", "",
+           table(["condition", *claims.ACCURACY_CLAIMS], verdict_rows(per)), ""]
+    flips = [claim for claim, pc in per.items() if len({v.verdict for v in pc.values()}) > 1]
+    md += [("Verdicts that change with the condition: " + ", ".join(flips) + ".") if flips
+           else "No verdict changes across these conditions.", ""]
+    return md

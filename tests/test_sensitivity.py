@@ -1,0 +1,130 @@
+"""The sensitivity study of C1–C3: conditions from the stored inputs, borrowing from sens-base, the
+conditional rule, and the data conditions themselves (length unit, pose-level noise)."""
+
+import json
+
+import numpy as np
+import pytest
+from handeye_bench.bench.config import load_config
+from handeye_bench.bench.methods import estimate
+from handeye_bench.bench.report import claims, sensitivity, summary
+from handeye_bench.bench.synthetic import synthetic_motions
+from handeye_bench.bench.tasks import expand, make_data, seed_of
+
+from tests.test_claims import HD, OUR1, OUR2, ZS, base, stored
+
+SIGMAS = (0.05, 0.1)
+
+
+def sens_rows(study, scales, n=30, seed=0, data=None, formulation="{}"):
+    """Rows of one sens-* study: method → (rotation, translation) error scale; common random numbers per
+    trial (the same base errors for every method and study), each method with its own jitter."""
+    rng = np.random.default_rng(seed)
+    recs = []
+    for sigma in SIGMAS:
+        zR, zt = np.abs(rng.normal(size=(2, n))) + 0.2
+        for m, (r, t) in scales.items():
+            jR, jt = np.exp(0.15 * rng.normal(size=(2, n)))
+            for k in range(n):
+                d = {"kind": "synthetic", "n_motions": 10, "sigma": sigma, "sigma_t": 0.1 * sigma, **(data or {})}
+                recs.append(base(study, m, scenario="sens", kind="synthetic", sigma=sigma, sigma_t=0.1 * sigma,
+                                 n_motions=10, trial=k, data_seed=seed_of("data", seed, 10, k), status="optimal",
+                                 e_R_fro=float(r * sigma * zR[k] * jR[k]), e_t_rel=float(t * sigma * zt[k] * jt[k]),
+                                 formulation=formulation, inputs=json.dumps({"data": d})))
+    return recs
+
+
+GOOD = {OUR1: (1.0, 1.0), OUR2: (0.7, 0.7), HD: (0.5, 0.5), ZS: (2.0, 2.0)}
+
+
+def test_a_condition_that_flips_c1_makes_it_conditional_with_the_flip_table(tmp_path):
+    tasks = stored(tmp_path, sens_rows("sens-base", GOOD)
+                   + sens_rows("sens-mm", {**GOOD, OUR2: (1.5, 1.5)}, data={"unit": "mm"}))
+    per = claims.sensitivity(summary.sensitivity_trials(tasks))
+    assert {c: v.verdict for c, v in per["C1"].items()} == {"base": "reproduced", "mm": "contradicted"}
+    main = claims.accuracy_claim("C1", summary.sensitivity_trials(tasks).query("condition == 'base'"))
+    v = claims.with_sensitivity(main, per["C1"])
+    assert v.verdict == "conditional"
+    assert "[base] reproduced; [mm] contradicted" in v.evidence and "Default protocol" in v.evidence
+    rows = {r[0]: r for r in sensitivity.verdict_rows(per)}
+    assert "**contradicted** (OUR2<OUR1 e_R:C OUR2<OUR1 e_t:C)" == rows["mm"][1]
+    assert rows["base"][2].startswith("**reproduced**")  # C2 holds in both: HD best
+    cond = summary.sensitivity_conditions(tasks).set_index("condition")
+    assert cond.loc["mm", "unit"] == "mm" and cond.loc["base", "unit"] == "m"
+    assert cond.loc["mm", "sigma_t_over_sigma"] == "0.1" and cond.loc["mm", "trials"] == 30
+
+
+def test_one_verdict_under_every_condition_keeps_the_default_verdict(tmp_path):
+    tasks = stored(tmp_path, sens_rows("sens-base", GOOD) + sens_rows("sens-pose-noise", GOOD,
+                                                                          data={"noise": "pose"}))
+    per = claims.sensitivity(summary.sensitivity_trials(tasks))
+    main = claims.Verdict("C2", "st", "partly", "default evidence")
+    v = claims.with_sensitivity(main, per["C2"])
+    assert v.verdict == "partly"  # the default protocol's verdict stands when the conditions agree
+    assert "one verdict under every condition ([base] reproduced; [pose-noise] reproduced)" in v.evidence
+    assert claims.with_sensitivity(main, {}) is main
+
+
+def test_an_our2_only_condition_borrows_the_other_methods_from_sens_base(tmp_path):
+    tasks = stored(tmp_path, sens_rows("sens-base", GOOD)
+                   + sens_rows("sens-gauge", {OUR2: (1.5, 1.5)}, formulation='{"gauge":true}'))
+    sens = summary.sensitivity_trials(tasks)
+    g = sens[sens["condition"] == "gauge"]
+    assert sorted(g["method"].unique()) == sorted([OUR1, OUR2, HD, ZS])
+    b = sens[sens["condition"] == "base"]
+    key = ["method", "sigma", "trial"]
+    merged = g.merge(b, on=key, suffixes=("_g", "_b"))
+    other = merged["method"] != OUR2
+    np.testing.assert_array_equal(merged.loc[other, "e_R_fro_g"], merged.loc[other, "e_R_fro_b"])
+    assert (merged.loc[~other, "e_R_fro_g"] > merged.loc[~other, "e_R_fro_b"]).mean() > 0.75
+    per = claims.sensitivity(sens)
+    assert per["C1"]["gauge"].verdict == "contradicted"
+    cond = summary.sensitivity_conditions(tasks).set_index("condition")
+    assert cond.loc["gauge", "formulation"] == 'linf-dq {"gauge":true}' and cond.loc["gauge", "methods"] == OUR2
+
+
+def test_pose_level_noise_keeps_the_geometry_and_moves_the_noise_onto_poses():
+    clean_m, clean_p = synthetic_motions(8, 0, 0, 7), synthetic_motions(8, 0, 0, 7, noise="pose")
+    np.testing.assert_allclose(clean_p.motions.RA, clean_m.motions.RA, atol=1e-12)
+    np.testing.assert_allclose(clean_p.motions.tB, clean_m.motions.tB, atol=1e-12)
+    noisy = synthetic_motions(8, 0.05, 0.005, 7, noise="pose").motions
+    # noise on the shared pose between motions i and i+1 makes their rotation errors correlated
+    err = np.array([np.linalg.norm(noisy.RB[i] - clean_m.motions.RB[i]) for i in range(8)])
+    assert err.min() > 0
+    with pytest.raises(ValueError, match="unknown noise model"):
+        synthetic_motions(4, 0.1, 0.0, 1, noise="absolute")
+
+
+def test_the_length_unit_changes_our1_but_not_a_closed_form():
+    """Park–Martin (rotation, then least-squares translation) is equivariant under a change of length unit;
+    OUR1's L∞ weighting is not (spec §2.4)."""
+    cfg = load_config("quick")
+    tasks = {t.labels["study"]: t for t in expand(cfg) if t.labels["study"] in ("sens-base", "sens-mm")
+             and t.inputs["trial"] == 3 and t.inputs["data"]["sigma"] == 0.1}
+    m, mm = make_data(tasks["sens-base"]), make_data(tasks["sens-mm"])
+    np.testing.assert_allclose(mm.fit.tA, 1000 * m.fit.tA)
+    np.testing.assert_allclose(mm.t_X, 1000 * m.t_X)
+
+    def rel(data, method):
+        e = estimate(data.fit, method)
+        return np.linalg.norm(e.t - data.t_X) / np.linalg.norm(data.t_X)
+
+    assert rel(m, "park") == pytest.approx(rel(mm, "park"), rel=1e-6)
+    assert abs(rel(m, "linf-kron") - rel(mm, "linf-kron")) > 1e-3 * rel(m, "linf-kron")
+
+
+def test_protocol_rows_are_read_from_the_stored_inputs(tmp_path):
+    from handeye_bench.bench.report import protocol
+
+    recs = []
+    for k, m in enumerate([OUR1, OUR2]):
+        d = {"kind": "synthetic", "n_motions": 12, "sigma": 0.04, "sigma_t": 0.02, "unit": "mm"}
+        recs.append(base("fig2", m, trial=k, formulation='{"gauge":true}' if m == OUR2 else "{}",
+                         inputs=json.dumps({"data": d, "seed": 77, "options": {}})))
+    rows = {r[0]: r[1] for r in protocol.protocol_rows(stored(tmp_path, recs))}
+    assert rows["length unit the solvers see (Fig. 2)"].startswith("mm")
+    assert rows["σ_t (Fig. 2)"].startswith("σ_t = 0.5 · σ")
+    assert "12 motions" in rows["σ levels and trials (Fig. 2)"]
+    assert "config seed 77" in rows["common random numbers"]
+    assert rows["OUR2 normalisation and gauge"].startswith("linf-dq: normalisation = equality, gauge = True")
+    assert "what Table I's time includes" not in rows  # no table1 study stored
