@@ -134,20 +134,25 @@ def _points(sc) -> list[dict]:
         extra = {k: v for k, v, d in (("noise", sc.noise, "motion"), ("unit", sc.unit, "m")) if v != d}
         return [{"kind": "synthetic", "n_motions": sc.n_motions, "sigma": s, "sigma_t": sc.sigma_t(s), **extra}
                 for s in sc.sigmas]
-    n_poses, n_motions = _dataset_size(sc.path, sc.format, sc.n_poses)
+    n_poses, n_motions, total = _dataset_size(sc.path, sc.format, sc.n_poses)
     if n_motions - sc.fit_motions < 1:
         from handeye_bench.formulations.errors import HandEyeError
 
         raise HandEyeError(f"scenario {sc.name!r}: {sc.path} gives {n_motions} consecutive motions; "
                            f"fit_motions = {sc.fit_motions} leaves none to predict")
-    return [{"kind": "dataset", "sha256": sc.sha256, "format": sc.format, "setup": sc.setup,
-             "n_poses": n_poses, "fit_motions": sc.fit_motions}]
+    point = {"kind": "dataset", "sha256": sc.sha256, "format": sc.format, "setup": sc.setup,
+             "n_poses": n_poses, "fit_motions": sc.fit_motions}
+    if not sc.windows:
+        return [point]
+    # every window of n_poses consecutive poses: poses w .. w + n_poses - 1 (the first window is the split)
+    return [{**point, "window": w} for w in range(total - n_poses + 1)]
 
 
-def _dataset_size(path: str, fmt: str, n_poses: int | None) -> tuple[int, int]:
+def _dataset_size(path: str, fmt: str, n_poses: int | None) -> tuple[int, int, int]:
+    """(poses used, their consecutive motions, poses in the file)."""
     ps = _load_poses(path, fmt)
     n = ps.n if n_poses is None else min(n_poses, ps.n)
-    return n, n - 1
+    return n, n - 1, ps.n
 
 
 def _task(cfg: Config, study, sc, point: dict, method: str, family: str, solver: str, profile: str,
@@ -229,8 +234,8 @@ def make_data(task: Task) -> _Data:
     from handeye_bench.formulations.motions import motions_from_poses
 
     ps = _load_poses(task.labels["path"], p["format"])
-    n = p["n_poses"]
-    motions = motions_from_poses(ps.hand[:n], ps.eye[:n], p["setup"], "consecutive")
+    w, n = p.get("window", 0), p["n_poses"]
+    motions = motions_from_poses(ps.hand[w:w + n], ps.eye[w:w + n], p["setup"], "consecutive")
     k = p["fit_motions"]
     return _Data(motions.subset(np.arange(k)), motions.subset(np.arange(k, motions.n)))
 

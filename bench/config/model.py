@@ -27,6 +27,7 @@ class Scenario:
     n_poses: int | None = None
     fit_motions: int = 8
     sha256: str | None = None
+    windows: bool = False  # every window of n_poses consecutive poses (one point each), not only the first
 
     def sigma_t(self, sigma: float) -> float:
         """Translation noise (m) at rotation noise σ: the fixed value, or sigma_t_factor · σ."""

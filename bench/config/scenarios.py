@@ -10,7 +10,8 @@ from .paths import resolve_data_path
 from .readers import Ctx, boolean, check_keys, choice, integer, number, string
 
 SYNTHETIC_KEYS = {"name", "kind", "sigma", "sigma_t_factor", "sigma_t", "n_motions", "trials", "noise", "unit"}
-DATASET_KEYS = {"name", "kind", "path", "format", "setup", "n_poses", "fit_motions", "trials", "optional"}
+DATASET_KEYS = {"name", "kind", "path", "format", "setup", "n_poses", "fit_motions", "trials", "optional",
+                "windows"}
 FORMATS = ("auto", "opencv-yaml", "moveit-json", "csv")
 SETUPS = ("eye-in-hand", "eye-to-hand")
 
@@ -76,12 +77,15 @@ def dataset(ctx: Ctx, where: str, name: str, s: dict, cpath: Path) -> Scenario |
         n_poses = integer(ctx, f"{where}.n_poses", n_poses, lo=3)
     fit = integer(ctx, f"{where}.fit_motions", s.get("fit_motions", 8), lo=2)
     trials = integer(ctx, f"{where}.trials", s.get("trials", 1), lo=1)
+    windows = boolean(ctx, f"{where}.windows", s.get("windows", False))
+    if windows and n_poses is None:
+        ctx.fail(f"{where}.windows", "needs n_poses (the window length in poses)")
     if not p.is_file():
         if optional:
             return None
         ctx.fail(f"{where}.path", f"dataset file not found: {p}")
     data = p.read_bytes()
     return Scenario(name, "dataset", trials, path=str(p.resolve()), format=fmt, setup=setup, n_poses=n_poses,
-                    fit_motions=fit, sha256=hashlib.sha256(data).hexdigest())
+                    fit_motions=fit, sha256=hashlib.sha256(data).hexdigest(), windows=windows)
 
 

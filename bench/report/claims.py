@@ -65,6 +65,9 @@ MAJORITY = 0.8
 WRONG_BASIN_DEG = 90.0
 #: C6: below this poor-start failure rate the claim holds only partly (failures are rare).
 C6_FAIL_FRACTION = 0.1
+#: C6-L∞: a poor prior may make OUR2 at most this much less accurate (RMS ratio of e_R) and still "need no
+#: starting value".
+C6_PRIOR_MARGIN = 1.1
 #: C5: "at least as good" allows this relative slack.
 C5_SLACK = 0.05
 
@@ -83,15 +86,24 @@ RULES = (
     "interval is *met* when the interval lies at or above the claimed factor, *contradicted* when below 1, "
     "else missed or undecided; all met: reproduced, some: partly, none met and one contradicted: "
     "contradicted, else not reproduced; judged on the default backend, every backend's checks listed. "
-    f"C5: per recording (one split), OUR2's mean rotation and translation prediction errors within "
-    f"{C5_SLACK:.0%} of HD's; all recordings: reproduced, some: partly, none: not reproduced. "
+    f"C5: over every window of consecutive poses of each recording (window length and fit/predict split: "
+    "Protocol section), per "
+    f"recording and metric (rotation, translation) the paired bootstrap interval of the RMS ratio OUR2/HD across "
+    f"windows reproduces 'at least as good' when below {1 + C5_SLACK:g}, contradicts it when above; all: "
+    "reproduced, some: partly, none and one contradicted: contradicted, else not reproduced (without windows: "
+    f"the one split, OUR2 within {C5_SLACK:.0%} of HD). "
     "C7: on recordings where Algorithm 1 (support mode) removed motions, reproduced when the max residual and "
     "the mean held-out rotation error both drop everywhere, partly when only the residual drops, else not "
     "reproduced. "
     "C6 (per method HD, ZS): a fit fails when it gives no answer or misses the global optimum of its own cost "
     f"(certified where a certificate is stored, else rotation error > {WRONG_BASIN_DEG:g}°); *not reproduced* "
     "when no poor-start fit fails or an L∞ fit fails, *partly* below "
-    f"{C6_FAIL_FRACTION:.0%} failures, else *reproduced*; the evidence gives exact 95 % intervals.")
+    f"{C6_FAIL_FRACTION:.0%} failures, else *reproduced*; the evidence gives exact 95 % intervals; on real windows "
+    "(no truth) a fit's rotation error is its angle to the lowest-objective fit of the same method and window. "
+    "C6-L∞ (OUR2 with a poor prior q̂, identity or random, against its default prior on the same trials): "
+    f"*reproduced* when no poor-prior fit fails (> {WRONG_BASIN_DEG:g}° or no answer) and the paired RMS ratio "
+    f"of e_R (poor / default) has its interval below {C6_PRIOR_MARGIN:g}, *contradicted* when "
+    f"{C6_FAIL_FRACTION:.0%} or more fail or an interval lies above it, else *partly*.")
 
 
 @dataclass(frozen=True)
@@ -375,15 +387,68 @@ def c4(timing: pd.DataFrame, by_solver: pd.DataFrame | None = None) -> Verdict:
     return Verdict("C4", st, _c4_verdict([o for o, _, _ in checks]), evidence)
 
 
-def c5(real: pd.DataFrame) -> Verdict:
+#: C5 over windows: the two prediction errors judged (column, name, unit).
+C5_METRICS = (("pred_rot_deg_mean", "rotation", "deg"), ("pred_trans_mm_mean", "translation", "mm"))
+
+
+def c5_windows(windows: pd.DataFrame) -> Verdict:
+    """C5 over every window of each recording (:func:`bench.report.summary.windows_table`).
+
+    Per recording and metric (mean rotation and translation prediction error of a window), the paired
+    bootstrap interval of the RMS ratio OUR2/HD across windows (pairs = the same window): *reproduced*
+    ("at least as good") when the interval lies below 1 + :data:`C5_SLACK`, *contradicted* when it lies
+    above it, else not significant. The claim is reproduced when every (recording, metric) is, partly
+    when some are, contradicted when none is and one is contradicted, else not reproduced. Windows overlap
+    (they share poses), so the interval is optimistic; the evidence gives the share of windows where OUR2
+    is at least as good on both metrics."""
+    st = "On real data OUR2 is at least as good as HD"
+    if windows is None or windows.empty or not {OUR2, HD} <= set(windows["method"]):
+        return Verdict("C5", st, NO_DATA, "no real-data windows with both OUR2 and HD")
+    outcomes, parts = [], []
+    for ds, g in windows.groupby("dataset"):
+        wide = g.set_index(["window", "method"])[[c for c, _, _ in C5_METRICS]].unstack("method")
+        if OUR2 not in wide.columns.get_level_values(1) or HD not in wide.columns.get_level_values(1):
+            continue
+        both = np.ones(len(wide), bool)
+        texts = []
+        for col, name, _unit in C5_METRICS:
+            a, b = wide[(col, OUR2)].to_numpy(float), wide[(col, HD)].to_numpy(float)
+            pc = stats.paired_bootstrap(a, b)
+            bound = 1 + C5_SLACK
+            if pc.n < stats.MIN_PAIRS or not np.isfinite(pc.rms.hi):
+                o = NO_DATA
+            else:
+                o = REPRODUCED if pc.rms.hi < bound else CONTRADICTED if pc.rms.lo > bound else NOT_SIGNIFICANT
+            outcomes.append(o)
+            with np.errstate(invalid="ignore"):
+                both &= a <= b * bound
+            texts.append(f"{name} OUR2/HD RMS ratio {pc.rms.text()} (median ratio {pc.median.ratio:.3g}; OUR2 "
+                         f"lower in {pc.a_lower}/{pc.n}): {o}")
+        parts.append(f"{ds} ({len(wide)} windows): " + "; ".join(texts)
+                     + f"; OUR2 within {C5_SLACK:.0%} of HD on both in {int(both.sum())}/{len(wide)} windows")
+    if not outcomes or NO_DATA in outcomes:
+        return Verdict("C5", st, NO_DATA, "; ".join(parts) or "no recording with both OUR2 and HD")
+    if all(o == REPRODUCED for o in outcomes):
+        verdict = REPRODUCED
+    elif REPRODUCED in outcomes:
+        verdict = PARTLY
+    else:
+        verdict = CONTRADICTED if CONTRADICTED in outcomes else NOT_REPRODUCED
+    return Verdict("C5", st, verdict, "; ".join(parts) + f" (claim: interval below {1 + C5_SLACK:g})")
+
+
+def c5(real: pd.DataFrame, windows: pd.DataFrame | None = None) -> Verdict:
     """real: rows per (dataset, method) without selection; columns pred_rot_deg_mean, pred_trans_mm_mean
-    and optionally n_pred (predicted motions).
+    and optionally n_pred (predicted motions). windows: when the store has the ``real-windows`` study
+    (:func:`bench.report.summary.windows_table`) the verdict is :func:`c5_windows`'s, and the one split is
+    listed after it.
 
     Reproduced when on every recording OUR2's mean rotation and translation prediction errors are both within
     :data:`C5_SLACK` of HD's (one fit/predict split per recording), partly on some, not reproduced on none."""
     st = "On real data OUR2 is at least as good as HD"
     if real is None or real.empty:
-        return Verdict("C5", st, NO_DATA, "no dataset rows")
+        return c5_windows(windows) if windows is not None and not windows.empty else \
+            Verdict("C5", st, NO_DATA, "no dataset rows")
     results, parts = [], []
     for ds, g in real.groupby("dataset"):
         g = g.set_index("method")
@@ -400,6 +465,9 @@ def c5(real: pd.DataFrame) -> Verdict:
     if not results:
         return Verdict("C5", st, NO_DATA, "no dataset with both OUR2 and HD")
     verdict = REPRODUCED if all(results) else (PARTLY if any(results) else NOT_REPRODUCED)
+    if windows is not None and not windows.empty:
+        w = c5_windows(windows)
+        return Verdict("C5", st, w.verdict, f"{w.evidence}. The paper's one split: " + "; ".join(parts))
     return Verdict("C5", st, verdict, "; ".join(parts))
 
 
@@ -442,7 +510,8 @@ def c6(starts: pd.DataFrame, method: str) -> Verdict:
     st = f"L∞ methods need no starting value, while {name} from poor starts fails"
     if starts is None or starts.empty:
         return Verdict(claim, st, NO_DATA, "no start-sensitivity rows")
-    linf = starts["method"].str.startswith("linf-")
+    # the L∞ fits with their default prior (a poor prior q̂ is C6-L∞'s question, :func:`c6_prior`)
+    linf = starts["method"].str.startswith("linf-") & (starts["start"].fillna("") == "")
     mine = starts["method"] == method
     poor = mine & starts["start"].isin(["identity", "random"])
     if not linf.any() or not poor.any():
@@ -458,6 +527,9 @@ def c6(starts: pd.DataFrame, method: str) -> Verdict:
     for s, g in starts[mine].groupby("start", sort=True):
         parts.append(f"{name} from {s}: {_rate_text(int(f.loc[g.index, 'failed'].sum()), len(g))} failed")
     parts.append(f"{name} from poor starts (identity, random): {_rate_text(k, n)} failed")
+    if "scenario" in starts and starts.loc[poor, "scenario"].nunique() > 1:
+        parts.append("by scenario: " + ", ".join(
+            f"{sc} {int(f.loc[g.index, 'failed'].sum())}/{len(g)}" for sc, g in starts[poor].groupby("scenario")))
     parts.append("failure criterion used: " + ", ".join(f"{crit_text[c]} for {int(v)} fits"
                                                          for c, v in sorted(crit.items())))
     if linf_k > 0 or k == 0:
@@ -469,9 +541,60 @@ def c6(starts: pd.DataFrame, method: str) -> Verdict:
     return Verdict(claim, st, verdict, "; ".join(parts) + f" (claim needs >= {C6_FAIL_FRACTION:.0%} failures)")
 
 
+def c6_prior(starts: pd.DataFrame) -> Verdict:
+    """C6's L∞ half: OUR2 with a poor prior q̂ (rows whose start is ``prior identity`` / ``prior random``,
+    studies ``start-prior-*``) against its default prior (start "") on the same trials.
+
+    A poor-prior fit fails when it gives no answer or its rotation error exceeds :data:`WRONG_BASIN_DEG`
+    (synthetic: against the truth; real windows: against the default-prior fit). On the synthetic trials
+    with σ > 0 the paired bootstrap RMS ratio of e_R_deg (poor / default) is computed per prior. *Reproduced*
+    (the prior does not matter) when no poor-prior fit fails and every ratio's interval lies below
+    :data:`C6_PRIOR_MARGIN`; *contradicted* when at least :data:`C6_FAIL_FRACTION` fail or an interval lies
+    above it; else *partly*."""
+    claim, st = "C6-L∞", "OUR2 needs no starting value: a poor prior q̂ (identity, random) gives the same answer"
+    if starts is None or starts.empty:
+        return Verdict(claim, st, NO_DATA, "no start-sensitivity rows")
+    dq = starts[starts["method"] == OUR2]
+    poor = dq[dq["start"].fillna("").str.startswith("prior ")]
+    if poor.empty or not (dq["start"].fillna("") == "").any():
+        return Verdict(claim, st, NO_DATA, "need OUR2 rows with a poor prior (start-prior-*) and its default")
+    failed = (poor["ok"] != 1) | (poor["e_R_deg"].astype(float) > WRONG_BASIN_DEG)
+    k, n = int(failed.sum()), len(poor)
+    parts = [f"poor-prior fits failed: {_rate_text(k, n)}"]
+    sides = []
+    synth = dq[(dq["kind"] != "dataset") & (dq["sigma"].fillna(0) > 0)] if "kind" in dq else dq[dq["sigma"] > 0]
+    for prior, g in poor.groupby("start"):
+        pk = int(failed.loc[g.index].sum())
+        text = f"{prior}: {pk}/{len(g)} failed"
+        sub = synth[synth["start"].fillna("").isin(["", prior])]
+        sub = sub.assign(method=np.where(sub["start"] == prior, "poor", "default"))
+        if not sub.empty and {"poor", "default"} <= set(sub["method"]):
+            pc = stats.paired_bootstrap(*(stats.pairs(sub, "poor", "default", "e_R_deg")[c].to_numpy()
+                                          for c in ("poor", "default")))
+            if pc.n >= stats.MIN_PAIRS and np.isfinite(pc.rms.hi):
+                sides.append(1 if pc.rms.lo > C6_PRIOR_MARGIN else -1 if pc.rms.hi < C6_PRIOR_MARGIN else 0)
+            text += f", e_R RMS ratio poor/default {pc.rms.text()} over {pc.n} synthetic trials"
+        real = g[g["kind"] == "dataset"] if "kind" in g else g.iloc[:0]
+        if len(real):
+            text += (f", real windows: median angle to the default-prior fit "
+                     f"{float(real['e_R_deg'].median()):.3g}° (max {float(real['e_R_deg'].max()):.3g}°)")
+        parts.append(text)
+    if k >= C6_FAIL_FRACTION * n or any(s > 0 for s in sides):
+        verdict = CONTRADICTED
+    elif k == 0 and sides and all(s < 0 for s in sides):
+        verdict = REPRODUCED
+    else:
+        verdict = PARTLY
+    return Verdict(claim, st, verdict, "; ".join(parts) + f" (same answer: ratio interval below "
+                                                          f"{C6_PRIOR_MARGIN:g} and no failure)")
+
+
 def c6_all(starts: pd.DataFrame) -> list[Verdict]:
-    """C6 split by method: HD, then ZS."""
-    return [c6(starts, HD), c6(starts, ZS)]
+    """C6 split by method: HD, then ZS, then the L∞ half (OUR2's prior) when the store has it."""
+    out = [c6(starts, HD), c6(starts, ZS)]
+    if starts is not None and not starts.empty and starts["start"].fillna("").str.startswith("prior ").any():
+        out.append(c6_prior(starts))
+    return out
 
 
 # --- C7: Algorithm 1 --------------------------------------------------------------------------------------

@@ -99,6 +99,17 @@ def protocol_rows(tasks: pd.DataFrame) -> list[tuple[str, str, str]]:
         rows.append(("real-data protocol", f"first {_fmt_set(i['data'].get('n_poses') for i in ri)} poses → "
                      f"consecutive motions; fit on the first {_fmt_set(i['data'].get('fit_motions') for i in ri)}, "
                      "predict Â_i = X B_i X⁻¹ for the rest", "config dataset scenarios"))
+    win = tasks[tasks["study"] == "real-windows"]
+    if len(win):
+        wi = _inputs(win)
+        per = win.assign(w=[i["data"].get("window", 0) for i in wi]).groupby("scenario")["w"].nunique()
+        rows.append(("C5 over windows", "every window of " + _fmt_set(i["data"].get("n_poses") for i in wi)
+                     + " consecutive poses (" + ", ".join(f"{k}: {v}" for k, v in per.items()) + " windows), "
+                     "same split per window; windows overlap, so they are not independent samples",
+                     "config scenarios with `windows = true`"))
+    rows.append(("Table II (reconstruction error from images)", "not reproduced: it needs the calibration images "
+                 "and the reconstructed target, and the recordings here hold only robot/camera pose pairs",
+                 "—"))
     return rows
 
 

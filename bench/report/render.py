@@ -42,7 +42,8 @@ def render(store: str | Path, out: str | Path) -> Path:
     per_condition = claims.sensitivity(summary.sensitivity_trials(tasks))
     accuracy = [claims.with_sensitivity(claims.accuracy_claim(c, trials), per_condition.get(c))
                 for c in claims.ACCURACY_CLAIMS]
-    ledger = [*accuracy, c4, claims.c5(real_plain), *claims.c6_all(starts), claims.c7(sel)]
+    c5 = claims.c5(real_plain, summary.windows_table(tasks))
+    ledger = [*accuracy, c4, c5, *claims.c6_all(starts), claims.c7(sel)]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
     n_fail = int((tasks["ok"] != 1).sum())

@@ -184,10 +184,52 @@ def starts_table(tasks: pd.DataFrame) -> pd.DataFrame:
     chosen = ["start" in json.loads(o) if isinstance(o, str) else False for o in df["options"]]
     df["start"] = [s + ("" if c else " (default)") if isinstance(s, str) and s else ""
                    for s, c in zip(df["start"], chosen, strict=True)]
+    # an L∞ method's "start" is its prior q̂: studies start-prior-<kind> run OUR2 with a poor one
+    prior = df["study"].str.startswith(PRIOR_PREFIX).to_numpy()
+    df.loc[prior, "start"] = "prior " + df.loc[prior, "study"].str[len(PRIOR_PREFIX):]
+    if "kind" not in df:
+        df["kind"] = "synthetic"
+    df["window"] = [json.loads(i)["data"].get("window", 0) if isinstance(i, str) else 0
+                    for i in df.get("inputs", pd.Series([None] * len(df), index=df.index))]
+    real = (df["kind"] == "dataset").to_numpy()
+    if real.any():
+        df.loc[real, "e_R_deg"] = _angle_to_reference(df[real])
     # certified_global (a global-optimality certificate per fit) is passed on when the store has it (C6)
-    cols = ["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"] + (
+    cols = ["method", "start", "scenario", "kind", "window", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"] + (
         ["certified_global"] if "certified_global" in df else [])
     return df[cols].reset_index(drop=True)
+
+
+#: Studies ``start-prior-<kind>`` run OUR2 with a poor prior q̂ (identity, random) against its default.
+PRIOR_PREFIX = "start-prior-"
+
+
+def _rotation_of(x: object) -> np.ndarray | None:
+    if not isinstance(x, str):
+        return None
+    return np.array(json.loads(x), dtype=float)[:3, :3]
+
+
+def _angle_to_reference(df: pd.DataFrame) -> np.ndarray:
+    """Real data have no truth: a fit's rotation error (deg) is its angle to a reference fit of the same
+    method on the same window — for HD/ZS the answered fit of lowest objective among all starts (the best
+    optimum found), for L∞ methods the fit with the default prior (start "")."""
+    out = np.full(len(df), np.nan)
+    pos = {k: i for i, k in enumerate(df.index)}
+    for _, g in df.groupby(["method", "scenario", "window"]):
+        ok = g[g["ok"] == 1]
+        if ok.empty:
+            continue
+        linf = str(g["method"].iloc[0]).startswith("linf-")
+        ref = ok[ok["start"] == ""] if linf else ok.loc[[ok["objective"].astype(float).idxmin()]]
+        if ref.empty:
+            continue
+        R0 = _rotation_of(ref["X"].iloc[0])
+        for idx, x in zip(ok.index, ok["X"], strict=True):
+            R = _rotation_of(x)
+            c = np.clip((np.trace(R0.T @ R) - 1) / 2, -1.0, 1.0)
+            out[pos[idx]] = np.degrees(np.arccos(c))
+    return out
 
 
 def results_checksum(tasks: pd.DataFrame) -> str:
@@ -251,3 +293,18 @@ def sensitivity_conditions(tasks: pd.DataFrame) -> pd.DataFrame:
                      "trials": int(df["trial"].nunique()), "methods": ", ".join(sorted(df["method"].unique())),
                      "formulation": "; ".join(forms) or "defaults"})
     return pd.DataFrame(rows)
+
+
+def windows_table(tasks: pd.DataFrame, study_name: str = "real-windows") -> pd.DataFrame:
+    """Per (recording, window, method) of the ``real-windows`` study (every window of ``n_poses``
+    consecutive poses, fit on the first motions, predict the rest): ``window`` (first pose index) from the
+    stored inputs, ``ok`` and the mean prediction errors (deg, mm; NaN without an answer)."""
+    cols = ["dataset", "window", "method", "ok", "n_fit", "n_pred", "pred_rot_deg_mean", "pred_trans_mm_mean"]
+    df = study(tasks, study_name)
+    if df.empty:
+        return pd.DataFrame(columns=cols)
+    df = _default_solver_rows(df).copy()
+    df["dataset"] = df["scenario"]
+    df["window"] = [json.loads(i)["data"].get("window", 0) for i in df["inputs"]]
+    df.loc[df["ok"] != 1, ["pred_rot_deg_mean", "pred_trans_mm_mean"]] = np.nan
+    return df[cols].sort_values(["dataset", "window", "method"]).reset_index(drop=True)
