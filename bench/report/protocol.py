@@ -33,6 +33,13 @@ def _defaults(name: str, family: str, raw: str | None) -> str:
     return ", ".join(f"{k} = {v}" for k, v in opts.items())
 
 
+def _lam_text(fig2: pd.DataFrame) -> str:
+    from handeye_bench.baselines import LAMBDA
+
+    set_ = _fmt_set(json.loads(o).get(LAMBDA.name) for o in fig2["options"] if isinstance(o, str))
+    return f"λ = {set_}" if set_ != "–" else f"λ at its default ({LAMBDA.doc})"
+
+
 def protocol_rows(tasks: pd.DataFrame) -> list[tuple[str, str, str]]:
     """(choice, value in this store, where defined) for the choices the paper leaves open."""
     rows: list[tuple[str, str, str]] = []
@@ -52,9 +59,10 @@ def protocol_rows(tasks: pd.DataFrame) -> list[tuple[str, str, str]]:
          "scenario `noise`, `bench.synthetic.NOISE_MODELS`"),
         ("length unit the solvers see (Fig. 2)", f"{unit} (e_t is relative, unit-free; OUR1's L∞ weighting of "
          "rotation against translation rows depends on the unit, spec §2.4)", "scenario `unit`"),
-        ("λ (translation weighting)", "none: no formulation has a λ option (kron's options: "
-         + ", ".join(s.name for s in formulation("kron").options) + "); the length unit is the only weighting",
-         "`formulations/kron.py` declaration"),
+        ("λ (translation weighting)", f"HD, ZS: {_lam_text(fig2)}; the L∞ formulations have no λ (kron's "
+         "options: " + ", ".join(s.name for s in formulation("kron").options) + "), their weighting of "
+         "rotation against translation rows is the length unit's; studied in the sensitivity study",
+         "`baselines/__init__.py` LAMBDA"),
         ("σ_t (Fig. 2)", f"σ_t = {ratio} · σ (m per rad)", "scenario `sigma_t_factor`"),
         ("σ levels and trials (Fig. 2)", f"σ ∈ {{{_fmt_set(d['sigma'] for d in data)}}} rad; "
          f"{fig2['trial'].nunique() if len(fig2) else 0} trials per level; "

@@ -34,7 +34,7 @@ def section(conditions: pd.DataFrame, per: dict[str, dict[str, claims.Verdict]])
     md += ["Each condition changes one stated choice of the default protocol (row `base`) and re-runs OUR1, OUR2, "
            "HD and ZS on the same trials (same data seeds); the verdict rule is the ledger's, on this smaller "
            "sample. A claim whose verdict differs between rows is *conditional* in the ledger.", "",
-           table(["condition", "unit", "noise on", "σ_t / σ", "σ levels", "trials", "reruns", "formulation"],
+           table(["condition", "unit", "noise on", "σ_t / σ", "σ levels", "trials", "reruns", "options set"],
                  [(r.condition, r.unit, r.noise, r.sigma_t_over_sigma, r.sigmas, r.trials, r.methods,
                    r.formulation) for r in conditions.itertuples()]), "",
            "Verdict per condition; in brackets each inequality and metric: R = reproduced, C = contradicted, "

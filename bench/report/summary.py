@@ -284,8 +284,9 @@ def sensitivity_conditions(tasks: pd.DataFrame) -> pd.DataFrame:
         data = [json.loads(i)["data"] for i in df["inputs"]]
         noisy = [d for d in data if d.get("sigma")]
         ratio = sorted({round(d["sigma_t"] / d["sigma"], 6) for d in noisy})
-        forms = sorted({f"{m} {f}" for m, f in zip(df["method"], df["formulation"], strict=True) if f not in ("{}",
-                                                                                                          None)})
+        # what the condition sets on its methods: formulation options and method options
+        forms = sorted({f"{m} {v}" for m, fo, o in zip(df["method"], df["formulation"], df["options"], strict=True)
+                        for v in (fo, o) if v not in ("{}", None)})
         rows.append({"condition": name[len(SENS_PREFIX):], "study": name,
                      "unit": data[0].get("unit", "m"), "noise": data[0].get("noise", "motion"),
                      "sigma_t_over_sigma": ", ".join(f"{r:g}" for r in ratio),
