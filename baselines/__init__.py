@@ -61,7 +61,7 @@ def registry() -> dict[str, BaselineMethod]:
     """All baseline methods by name: closed forms, hd/zs and nlp-* (CasADi/Ipopt), opencv-* (cv2)."""
     from handeye_bench.formulations import REGISTRY
 
-    from . import casadi_nlp, closed_forms, formulation_nlp, opencv_peer
+    from . import casadi_nlp, closed_forms, formulation_nlp, opencv_peer, ransac
 
     methods: dict[str, BaselineMethod] = {}
     for name in closed_forms.ALGORITHMS:
@@ -78,6 +78,10 @@ def registry() -> dict[str, BaselineMethod]:
         "zs", "nonlinear", "ipopt", casadi_nlp.run_zs, _casadi_available, None,
         "Zhuang-Shiu one-stage nonlinear L2, ZYX Euler angles, from identity",
         NONLINEAR_STARTS, "identity", IPOPT_PARAMS + (LAMBDA,))
+    methods[ransac.NAME] = BaselineMethod(
+        ransac.NAME, "closed-form", "closed-form", ransac.run, _always, None,
+        "RANSAC over Park-Martin minimal sets, inliers by the dual-quaternion residual, Park-Martin re-fit",
+        params=ransac.PARAMS)
     for decl in REGISTRY:
         name = f"nlp-{decl.name}"
         methods[name] = BaselineMethod(

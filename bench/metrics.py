@@ -92,3 +92,12 @@ def paper_e_R(e_R_fro) -> float:
 def paper_e_t(e_t_abs, t_norm: float) -> float:
     """Paper eq. 21 over trials: ``sqrt(mean ‖t_X − t̃_X‖²) / ‖t_X‖`` (‖t_X‖ is 0.1 m in bench.synthetic)."""
     return rms(e_t_abs) / t_norm
+
+
+def screw_gap_deg(motions) -> np.ndarray:
+    """|θ_A − θ_B| per motion (deg): the rotation angles of A_i and B_i agree for every X (screw
+    congruence), so a large gap marks a bad motion without knowing X."""
+    from scipy.spatial.transform import Rotation
+
+    return np.degrees(np.abs(Rotation.from_matrix(motions.RA).magnitude()
+                             - Rotation.from_matrix(motions.RB).magnitude()))

@@ -32,6 +32,7 @@ class SyntheticMotions:
     R_X: np.ndarray
     t_X: np.ndarray
     seed: int
+    outliers: tuple[int, ...] = ()  # indices of the motions made gross outliers (:func:`with_outliers`)
 
 
 def _random_rotations(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -148,3 +149,28 @@ def synthetic_poses(n_poses: int = 11, sigma_r: float = 0.0, sigma_t: float = 0.
     hR, ht = perturb(rng, hand[:, :3, :3], hand[:, :3, 3], sigma_r, sigma_t)
     eR, et = perturb(rng, eye[:, :3, :3], eye[:, :3, 3], sigma_r, sigma_t)
     return SyntheticPoses(make_transform(hR, ht), make_transform(eR, et), X_true, setup, tih, seed)
+
+
+def with_outliers(s: SyntheticMotions, k: int, rot: float, trans: float) -> SyntheticMotions:
+    """``s`` with ``k`` of its camera motions made gross outliers: A_i ← A_i · E_i, E_i a rotation by ``rot``
+    rad about a uniformly random axis and a translation of norm ``trans`` (metres) in a random direction.
+
+    The indices and the E_i come from their own generator, seeded by (seed, "outliers"), so the trial's
+    inlier motions and noise are those of the same trial without outliers (common random numbers)."""
+    n = s.motions.n
+    if not 0 <= k < n - 1:
+        raise ValueError(f"outliers: need 0 <= k < {n - 1} (n motions = {n}), got {k}")
+    if k == 0:
+        return s
+    rng = np.random.default_rng([int(s.seed) & (2**64 - 1), 0x0B7])  # (seed, "outliers")
+    idx = np.sort(rng.choice(n, size=k, replace=False))
+    axes = rng.normal(size=(k, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    dirs = rng.normal(size=(k, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    E = make_transform(Rotation.from_rotvec(axes * rot).as_matrix(), trans * dirs)
+    m = s.motions
+    A = make_transform(m.RA, m.tA)
+    A[idx] = A[idx] @ E
+    return SyntheticMotions(Motions(A[:, :3, :3].copy(), A[:, :3, 3].copy(), m.RB, m.tB), s.R_X, s.t_X, s.seed,
+                            tuple(int(i) for i in idx))

@@ -120,18 +120,22 @@ def expand(cfg: Config) -> list[Task]:
             sc = cfg.scenarios[sname]
             for point in _points(sc):
                 for trial in range(sc.trials):
-                    for mname, family, solver, profile in combos:
-                        t = _task(cfg, study, sc, point, mname, family, solver, profile, trial)
-                        if t.task_id not in seen:
-                            seen.add(t.task_id)
-                            tasks.append(t)
+                    for options in study.option_variants():
+                        for mname, family, solver, profile in combos:
+                            t = _task(cfg, study, sc, point, mname, family, solver, profile, trial, options)
+                            if t.task_id not in seen:
+                                seen.add(t.task_id)
+                                tasks.append(t)
     return tasks
 
 
 def _points(sc) -> list[dict]:
     if sc.kind == "synthetic":
         # the noise model and unit enter the inputs only when not the default (existing task ids stay)
-        extra = {k: v for k, v, d in (("noise", sc.noise, "motion"), ("unit", sc.unit, "m")) if v != d}
+        extra = {k: v for k, v, d in (("noise", sc.noise, "motion"), ("unit", sc.unit, "m"),
+                                      ("outliers", sc.outliers, 0)) if v != d}
+        if sc.outliers:
+            extra.update(outlier_deg=sc.outlier_deg, outlier_m=sc.outlier_m)
         return [{"kind": "synthetic", "n_motions": sc.n_motions, "sigma": s, "sigma_t": sc.sigma_t(s), **extra}
                 for s in sc.sigmas]
     n_poses, n_motions, total = _dataset_size(sc.path, sc.format, sc.n_poses)
@@ -156,17 +160,18 @@ def _dataset_size(path: str, fmt: str, n_poses: int | None) -> tuple[int, int, i
 
 
 def _task(cfg: Config, study, sc, point: dict, method: str, family: str, solver: str, profile: str,
-          trial: int) -> Task:
+          trial: int, options: dict | None = None) -> Task:
+    options = study.options if options is None else options
     inputs = {"v": SCHEMA_VERSION, "seed": cfg.seed, "study": study.name, "scenario": sc.name, "data": point,
               "trial": trial, "method": method, "solver": solver, "profile": profile,
-              "options": study.options, "formulation": study.formulation, "min_kappa": study.min_kappa,
+              "options": options, "formulation": study.formulation, "min_kappa": study.min_kappa,
               "repeats": study.repeats, "time_limit": study.time_limit}
     tid = task_id_of(inputs)
     data_seed = seed_of("data", cfg.seed, point["n_motions"], trial) if point["kind"] == "synthetic" else None
     labels = {"study": study.name, "scenario": sc.name, "family": family,
               "path": sc.path, "dataset": os.path.basename(sc.path) if sc.path else None}
     heavy = solver.startswith(_HEAVY_SOLVER_PREFIXES)
-    key = (method, solver, profile, canonical(study.options), canonical(study.formulation), point["kind"],
+    key = (method, solver, profile, canonical(options), canonical(study.formulation), point["kind"],
            point.get("n_motions", point.get("n_poses")))
     return Task(tid, inputs, labels, data_seed, seed_of("method", tid), study.repeats, study.time_limit,
                 cfg.kill_grace, cfg.warmup, 10.0 if heavy else 1.0, cfg.debug, key)
@@ -203,18 +208,22 @@ class _Data:
     test: Any = None  # Motions (dataset) or None
     R_X: np.ndarray | None = None
     t_X: np.ndarray | None = None
+    outliers: tuple[int, ...] = ()  # indices of injected gross outlier motions (synthetic)
 
 
 @lru_cache(maxsize=4)
 def _synthetic_arrays(n_motions: int, sigma: float, sigma_t: float, seed: int, noise: str = "motion",
-                      unit: str = "m"):
-    """Motions and truth of one synthetic trial; translations (and t_X) in ``unit`` (drawn in metres)."""
-    from handeye_bench.bench.synthetic import UNITS, synthetic_motions
+                      unit: str = "m", outliers: tuple = (0, 0.0, 0.0)):
+    """Motions and truth of one synthetic trial; translations (and t_X) in ``unit`` (drawn in metres);
+    ``outliers`` = (k, deg, m) gross outlier motions. Returns the arrays and the outliers' indices."""
+    from handeye_bench.bench.synthetic import UNITS, synthetic_motions, with_outliers
 
     s = synthetic_motions(n_motions, sigma, sigma_t, seed, noise)
+    k_out, deg, m_out = outliers
+    s = with_outliers(s, int(k_out), math.radians(deg), m_out)
     m = s.motions
     k = UNITS[unit]
-    return m.RA, m.tA * k, m.RB, m.tB * k, s.R_X, s.t_X * k
+    return m.RA, m.tA * k, m.RB, m.tB * k, s.R_X, s.t_X * k, s.outliers
 
 
 def make_data(task: Task) -> _Data:
@@ -228,9 +237,10 @@ def make_data(task: Task) -> _Data:
     if p["kind"] == "synthetic":
         from handeye_bench.formulations.motions import Motions
 
-        RA, tA, RB, tB, R_X, t_X = _synthetic_arrays(p["n_motions"], p["sigma"], p["sigma_t"], task.data_seed,
-                                                     p.get("noise", "motion"), p.get("unit", "m"))
-        return _Data(Motions(RA.copy(), tA.copy(), RB.copy(), tB.copy()), None, R_X, t_X)
+        RA, tA, RB, tB, R_X, t_X, out = _synthetic_arrays(
+            p["n_motions"], p["sigma"], p["sigma_t"], task.data_seed, p.get("noise", "motion"), p.get("unit", "m"),
+            (p.get("outliers", 0), p.get("outlier_deg", 0.0), p.get("outlier_m", 0.0)))
+        return _Data(Motions(RA.copy(), tA.copy(), RB.copy(), tB.copy()), None, R_X, t_X, out)
     from handeye_bench.formulations.motions import motions_from_poses
 
     ps = _load_poses(task.labels["path"], p["format"])
@@ -362,11 +372,15 @@ def _fill_estimate(rec: dict, task: Task, data: _Data, ests: list) -> None:
         detail["upper_bound"] = _jsonable(est.upper_bound)
     if est.removed is not None:
         detail["removed"] = [int(i) for i in est.removed]
+        if data.test is not None:  # real data: the X-independent screw congruence |θ_A − θ_B| per fit motion
+            detail["screw_gap_deg"] = [_f(v) for v in metrics.screw_gap_deg(data.fit)]
     if est.selection_rounds:
         detail["rounds"] = [{"motions": r.n_motions, "delta": r.delta, "removed": list(r.removed)}
                             for r in est.selection_rounds]
     elif est.rounds is not None:
         detail["rounds"] = est.rounds
+    if data.outliers:
+        detail["outliers"] = list(data.outliers)
     if data.R_X is not None:
         rec.update(metrics.truth_errors(est.R, est.t, data.R_X, data.t_X))
         for k in ("e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel"):

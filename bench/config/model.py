@@ -20,6 +20,9 @@ class Scenario:
     n_motions: int = 10
     noise: str = "motion"  # where the noise is applied (bench.synthetic.NOISE_MODELS)
     unit: str = "m"  # the length unit the solvers see (bench.synthetic.UNITS)
+    outliers: int = 0  # gross outlier motions per trial (bench.synthetic.with_outliers)
+    outlier_deg: float = 0.0  # their extra rotation (deg)
+    outlier_m: float = 0.0  # their extra translation (m)
     # dataset
     path: str | None = None
     format: str = "auto"
@@ -49,6 +52,15 @@ class Study:
     formulation: dict[str, Any] = field(default_factory=dict)
     min_kappa: float = 0.05
     skip_unavailable: bool = False
+    #: one method option swept over values: (name, values); each value is its own task (e.g. a threshold)
+    sweep: tuple[str, tuple[float, ...]] | None = None
+
+    def option_variants(self) -> list[dict[str, Any]]:
+        """The study's options, once per swept value (or once)."""
+        if self.sweep is None:
+            return [self.options]
+        name, values = self.sweep
+        return [{**self.options, name: v} for v in values]
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,8 @@ from .model import Scenario
 from .paths import resolve_data_path
 from .readers import Ctx, boolean, check_keys, choice, integer, number, string
 
-SYNTHETIC_KEYS = {"name", "kind", "sigma", "sigma_t_factor", "sigma_t", "n_motions", "trials", "noise", "unit"}
+SYNTHETIC_KEYS = {"name", "kind", "sigma", "sigma_t_factor", "sigma_t", "n_motions", "trials", "noise", "unit",
+                  "outliers", "outlier_deg", "outlier_m"}
 DATASET_KEYS = {"name", "kind", "path", "format", "setup", "n_poses", "fit_motions", "trials", "optional",
                 "windows"}
 FORMATS = ("auto", "opencv-yaml", "moveit-json", "csv")
@@ -60,7 +61,15 @@ def synthetic(ctx: Ctx, where: str, name: str, s: dict) -> Scenario:
 
     noise = choice(ctx, f"{where}.noise", s.get("noise", "motion"), NOISE_MODELS)
     unit = choice(ctx, f"{where}.unit", s.get("unit", "m"), tuple(UNITS))
-    return Scenario(name, "synthetic", trials, tuple(sig), factor, fixed, n, noise=noise, unit=unit)
+    outliers = integer(ctx, f"{where}.outliers", s.get("outliers", 0), lo=0)
+    if outliers >= n - 1:
+        ctx.fail(f"{where}.outliers", f"{outliers} outliers among {n} motions leave fewer than 2 inliers")
+    odeg = number(ctx, f"{where}.outlier_deg", s.get("outlier_deg", 0.0), lo=0.0)
+    om = number(ctx, f"{where}.outlier_m", s.get("outlier_m", 0.0), lo=0.0)
+    if outliers and not (odeg or om):
+        ctx.fail(f"{where}.outliers", "give outlier_deg and/or outlier_m (the outliers' gross error)")
+    return Scenario(name, "synthetic", trials, tuple(sig), factor, fixed, n, noise=noise, unit=unit,
+                    outliers=outliers, outlier_deg=odeg, outlier_m=om)
 
 
 def dataset(ctx: Ctx, where: str, name: str, s: dict, cpath: Path) -> Scenario | None:

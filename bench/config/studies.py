@@ -6,7 +6,7 @@ from .model import Study
 from .readers import Ctx, boolean, check_keys, integer, number, string_list, table
 
 STUDY_KEYS = {"name", "scenarios", "methods", "solvers", "profiles", "repeats", "time_limit", "options",
-              "formulation", "min_kappa", "skip_unavailable"}
+              "formulation", "min_kappa", "skip_unavailable", "sweep"}
 #: Test hooks (see the package docstring); ``debug-sleep`` takes ``options.seconds``.
 DEBUG_METHODS = ("debug-hang", "debug-crash", "debug-raise", "debug-sleep")
 
@@ -78,11 +78,31 @@ def study(ctx: Ctx, where: str, name: str, st: dict, scenarios: dict, repeats: i
     tl = number(ctx, f"{where}.time_limit", st.get("time_limit", time_limit), positive=True)
     opts = table(ctx, f"{where}.options", st.get("options", {}))
     form = table(ctx, f"{where}.formulation", st.get("formulation", {}))
+    sweep = _sweep(ctx, where, st.get("sweep"), opts)
     for m in kept_methods:
-        _check_options(ctx, where, m, opts, form, tl)
+        for variant in ([opts] if sweep is None else [{**opts, sweep[0]: v} for v in sweep[1]]):
+            _check_options(ctx, where, m, variant, form, tl)
     mk = number(ctx, f"{where}.min_kappa", st.get("min_kappa", 0.05), lo=0.0)
     return Study(name, tuple(scen), tuple(kept_methods), solv, tuple(profiles), rep, tl, dict(opts),
-                 dict(form), mk, skip)
+                 dict(form), mk, skip, sweep)
+
+
+def _sweep(ctx: Ctx, where: str, raw, opts: dict) -> tuple[str, tuple[float, ...]] | None:
+    """``sweep = { option = [values] }``: one method option run once per value (numbers)."""
+    if raw is None:
+        return None
+    sw = table(ctx, f"{where}.sweep", raw)
+    if len(sw) != 1:
+        ctx.fail(f"{where}.sweep", "sweep exactly one option: sweep = { name = [values] }")
+    (name, values), = sw.items()
+    if name in opts:
+        ctx.fail(f"{where}.sweep.{name}", "also set in options; sweep it or set it, not both")
+    if not isinstance(values, list) or not values:
+        ctx.fail(f"{where}.sweep.{name}", "give a non-empty list of values")
+    vals = tuple(number(ctx, f"{where}.sweep.{name}[{k}]", v) for k, v in enumerate(values))
+    if len(set(vals)) != len(vals):
+        ctx.fail(f"{where}.sweep.{name}", "duplicate values")
+    return name, vals
 
 
 def _check_options(ctx: Ctx, where: str, method: str, opts: dict, form: dict, time_limit: float) -> None:

@@ -70,6 +70,9 @@ C6_FAIL_FRACTION = 0.1
 C6_PRIOR_MARGIN = 1.1
 #: C5: "at least as good" allows this relative slack.
 C5_SLACK = 0.05
+#: C7 with known outliers: a rule "removes the bad motions" at a threshold when its mean precision and mean
+#: recall of the removed set are both at least this.
+C7_PR = 0.9
 
 RULES = (
     "C1–C3 are judged per noise level σ > 0 and metric (e_R, e_t) on paired trials (same data seed): the "
@@ -92,9 +95,11 @@ RULES = (
     f"windows reproduces 'at least as good' when below {1 + C5_SLACK:g}, contradicts it when above; all: "
     "reproduced, some: partly, none and one contradicted: contradicted, else not reproduced (without windows: "
     f"the one split, OUR2 within {C5_SLACK:.0%} of HD). "
-    "C7: on recordings where Algorithm 1 (support mode) removed motions, reproduced when the max residual and "
-    "the mean held-out rotation error both drop everywhere, partly when only the residual drops, else not "
-    "reproduced. "
+    "C7: with known outliers (synthetic), at each rule's recommended threshold (highest mean F1 of the removed "
+    f"set among thresholds without a refusal), reproduced when the paper's batch rule reaches precision and recall "
+    f">= {C7_PR:g} and lowers the rotation error on both OUR1 and OUR2, partly on one, else not reproduced; without "
+    "that study, on recordings where Algorithm 1 (support mode) removed motions, reproduced when the max residual "
+    "and the mean held-out rotation error both drop everywhere, partly when only the residual drops. "
     "C6 (per method HD, ZS): a fit fails when it gives no answer or misses the global optimum of its own cost "
     f"(certified where a certificate is stored, else rotation error > {WRONG_BASIN_DEG:g}°); *not reproduced* "
     "when no poor-start fit fails or an L∞ fit fails, *partly* below "
@@ -600,7 +605,107 @@ def c6_all(starts: pd.DataFrame) -> list[Verdict]:
 # --- C7: Algorithm 1 --------------------------------------------------------------------------------------
 
 
-def c7(selection: pd.DataFrame) -> Verdict:
+
+def outlier_summary(outliers: pd.DataFrame) -> pd.DataFrame:
+    """Per (method, rule, threshold) over the trials of every outlier scenario: runs, refused (no answer),
+    mean precision, mean recall, mean F1 (a run that removed nothing has F1 0; a refused run counts 0), and
+    the median e_R_deg / e_t_rel after, beside the same method's median without selection (``before``; for
+    RANSAC the plain Park–Martin fit)."""
+    if outliers is None or outliers.empty:
+        return pd.DataFrame()
+    t = outliers.copy()
+    p, r = t["precision"].fillna(0.0), t["recall"].fillna(0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t["f1"] = np.where(p + r > 0, 2 * p * r / (p + r), 0.0)
+    t.loc[t["ok"] != 1, "f1"] = 0.0
+    none = t[t["rule"] == "none"]
+    before = none.groupby("method")[["e_R_deg", "e_t_rel"]].median()
+    sel = t[t["rule"] != "none"]
+    g = sel.groupby(["method", "rule", "threshold"])
+    out = pd.DataFrame({"runs": g.size(), "refused": g["ok"].apply(lambda s: int((s != 1).sum())),
+                        "precision": g["precision"].mean(), "recall": g["recall"].mean(), "f1": g["f1"].mean(),
+                        "e_R_after": g["e_R_deg"].median(), "e_t_after": g["e_t_rel"].median()}).reset_index()
+    ref = out["method"].where(out["rule"] != "ransac", "park")
+    out["e_R_before"] = ref.map(before["e_R_deg"]) if len(before) else np.nan
+    out["e_t_before"] = ref.map(before["e_t_rel"]) if len(before) else np.nan
+    return out
+
+
+def recommend_thresholds(summary_: pd.DataFrame) -> pd.DataFrame:
+    """The recommended threshold per (method, rule), by the written rule: among the swept thresholds at which
+    no run was refused, the one of highest mean F1 of the removed set (ties: the larger threshold, which
+    removes less); none when every threshold had a refusal."""
+    rows = []
+    if summary_ is None or summary_.empty:
+        return pd.DataFrame()
+    for _, g in summary_.groupby(["method", "rule"]):
+        cand = g[g["refused"] == 0]
+        if cand.empty:
+            continue
+        best = cand.sort_values(["f1", "threshold"], ascending=[False, False]).iloc[0]
+        rows.append(best)
+    return pd.DataFrame(rows).reset_index(drop=True)
+
+
+def c7_outliers(outliers: pd.DataFrame) -> tuple[str, str]:
+    """C7's synthetic half: (verdict, evidence). At each (method, rule)'s recommended threshold, the paper's
+    batch rule on OUR1 and on OUR2 "removes the bad motions" when its mean precision and recall are both at
+    least :data:`C7_PR` and its median rotation error after is below before. Both: reproduced; one:
+    partly; neither: not reproduced. The support variant and RANSAC are listed, not deciding."""
+    rec = recommend_thresholds(outlier_summary(outliers))
+    if rec.empty:
+        return NO_DATA, "no outlier study rows (or every threshold refused)"
+    texts, good = [], {}
+    for r in rec.itertuples():
+        ok = bool(r.precision >= C7_PR and r.recall >= C7_PR and r.e_R_after < r.e_R_before)
+        if r.rule == "batch":
+            good[r.method] = ok
+        texts.append(f"{_name(r.method)} {r.rule} at e = {r.threshold:g}: precision {r.precision:.2f}, recall "
+                     f"{r.recall:.2f}, median e_R {r.e_R_before:.3g} → {r.e_R_after:.3g} deg, e_t "
+                     f"{r.e_t_before:.3g} → {r.e_t_after:.3g} ({int(r.runs)} runs)")
+    missing = [m for m in (OUR1, OUR2) if m not in good]
+    if len(missing) == 2:
+        return NOT_REPRODUCED, ("the batch rule was refused at every threshold on OUR1 and OUR2; "
+                                + "; ".join(texts))
+    n_ok = sum(good.values())
+    verdict = REPRODUCED if n_ok == 2 else PARTLY if n_ok == 1 else NOT_REPRODUCED
+    note = f" (no refusal-free threshold for {', '.join(_name(m) for m in missing)})" if missing else ""
+    return verdict, ("known outliers, at the recommended threshold of each rule: " + "; ".join(texts) + note
+                     + f"; reproduced = the batch rule with precision and recall >= {C7_PR:g} and a lower "
+                       "rotation error on OUR1 and OUR2")
+
+
+def screw_gap_text(selection: pd.DataFrame) -> str:
+    """Real data: median |θ_A − θ_B| (deg, X-independent) of the motions Algorithm 1 removed vs kept."""
+    if selection is None or selection.empty or "screw_gap_deg" not in selection:
+        return ""
+    parts = []
+    for r in selection.itertuples():
+        gaps, removed = r.screw_gap_deg, r.removed
+        if not isinstance(gaps, list) or not isinstance(removed, list) or not removed:
+            continue
+        rem = [gaps[i] for i in removed if i < len(gaps)]
+        kept = [g for i, g in enumerate(gaps) if i not in set(removed)]
+        parts.append(f"{r.dataset} {r.select}: |θ_A − θ_B| removed median {np.median(rem):.3g}° vs kept "
+                     f"{np.median(kept):.3g}°" if kept else f"{r.dataset} {r.select}: all removed")
+    return "; ".join(parts)
+
+
+def c7(selection: pd.DataFrame, outliers: pd.DataFrame | None = None) -> Verdict:
+    """C7: with a known-outlier study (:func:`bench.report.summary.outlier_table`) its verdict
+    (:func:`c7_outliers`) decides and the real-data evidence (:func:`c7_real`, with the screw-congruence gap
+    of removed vs kept motions) follows; without one, :func:`c7_real` decides."""
+    real = c7_real(selection)
+    gap = screw_gap_text(selection)
+    real_text = real.evidence + (f"; {gap}" if gap else "")
+    if outliers is None or outliers.empty:
+        return Verdict(real.claim, real.statement, real.verdict, real_text)
+    verdict, text = c7_outliers(outliers)
+    return Verdict(real.claim, real.statement, verdict, f"{text}. Real data ({real.verdict} by the real-data "
+                                                        f"rule): {real_text}")
+
+
+def c7_real(selection: pd.DataFrame) -> Verdict:
     """selection: rows per (dataset, select) for one L∞ method; columns select ('' = none), n_kept, n_fit,
     residual_max, pred_rot_deg_mean, pred_trans_mm_mean, ok, message.
 

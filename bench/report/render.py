@@ -14,6 +14,7 @@ import pandas as pd
 from handeye_bench.bench.store import load_runs, load_tasks
 
 from . import claims, figures, protocol, sensitivity, summary
+from . import outliers as outlier_report
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
 from .scaling_store import load_scaling
@@ -43,7 +44,8 @@ def render(store: str | Path, out: str | Path) -> Path:
     accuracy = [claims.with_sensitivity(claims.accuracy_claim(c, trials), per_condition.get(c))
                 for c in claims.ACCURACY_CLAIMS]
     c5 = claims.c5(real_plain, summary.windows_table(tasks))
-    ledger = [*accuracy, c4, c5, *claims.c6_all(starts), claims.c7(sel)]
+    outliers = summary.outlier_table(tasks)
+    ledger = [*accuracy, c4, c5, *claims.c6_all(starts), claims.c7(sel, outliers)]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
     n_fail = int((tasks["ok"] != 1).sum())
@@ -61,6 +63,7 @@ def render(store: str | Path, out: str | Path) -> Path:
     md += _backend_section(backends, summary.performance_ratios(tasks), out)
     md += _real_section(real, out)
     md += _starts_section(starts)
+    md += outlier_report.section(outliers)
     md += _scaling_section(scaling, out)
     md += _env_section(runs, tasks)
     path = out / "report.md"

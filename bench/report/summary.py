@@ -169,7 +169,11 @@ def real_table(tasks: pd.DataFrame) -> pd.DataFrame:
     df["dataset"] = df["scenario"]
     cols = ["dataset", "method", "select", "ok", "n_fit", "n_pred", "n_kept", "residual_max",
             "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean", "pred_trans_mm_max", "message",
-            "total_s"]
+            "total_s", "removed", "screw_gap_deg"]
+    # Algorithm 1's removed motions and the per-motion screw-congruence gap |θ_A − θ_B| (C7), from detail
+    det = [json.loads(d) if isinstance(d, str) else {} for d in df.get("detail", pd.Series(None, index=df.index))]
+    df["removed"] = [d.get("removed") for d in det]
+    df["screw_gap_deg"] = [d.get("screw_gap_deg") for d in det]
     return df[cols].sort_values(["dataset", "select", "method"]).reset_index(drop=True)
 
 
@@ -309,3 +313,37 @@ def windows_table(tasks: pd.DataFrame, study_name: str = "real-windows") -> pd.D
     df["window"] = [json.loads(i)["data"].get("window", 0) for i in df["inputs"]]
     df.loc[df["ok"] != 1, ["pred_rot_deg_mean", "pred_trans_mm_mean"]] = np.nan
     return df[cols].sort_values(["dataset", "window", "method"]).reset_index(drop=True)
+
+
+#: Studies of the known-outlier experiment (C7) are named ``outliers-<rule>``: none (before), batch,
+#: support (Algorithm 1) and ransac.
+OUTLIER_PREFIX = "outliers-"
+
+
+def outlier_table(tasks: pd.DataFrame) -> pd.DataFrame:
+    """One row per task of the ``outliers-*`` studies: ``rule`` (none, batch, support, ransac), method,
+    ``threshold`` (Algorithm 1's e or RANSAC's inlier threshold; NaN for none), scenario, trial, ok, the
+    injected outliers and the removed motions (from ``detail``), ``precision`` (removed that are outliers /
+    removed; NaN when nothing was removed) and ``recall`` (outliers removed / outliers), e_R_deg, e_t_rel."""
+    cols = ["rule", "method", "threshold", "scenario", "trial", "ok", "n_outliers", "n_removed", "precision",
+            "recall", "e_R_deg", "e_t_rel"]
+    df = tasks[tasks["study"].str.startswith(OUTLIER_PREFIX)]
+    if df.empty:
+        return pd.DataFrame(columns=cols)
+    df = _default_solver_rows(df).copy()
+    df["rule"] = df["study"].str[len(OUTLIER_PREFIX):]
+    opts = [json.loads(o) if isinstance(o, str) else {} for o in df["options"]]
+    df["threshold"] = [o.get("threshold", o.get("inlier_threshold", np.nan)) for o in opts]
+    det = [json.loads(d) if isinstance(d, str) else {} for d in df["detail"]]
+    out = [set(d.get("outliers", [])) for d in det]
+    rem = [set(d.get("removed", [])) for d in det]
+    ok = (df["ok"] == 1).to_numpy()
+    tp = np.array([len(o & r) for o, r in zip(out, rem, strict=True)], dtype=float)
+    n_rem = np.array([len(r) for r in rem], dtype=float)
+    n_out = np.array([len(o) for o in out], dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        df["precision"] = np.where(ok & (n_rem > 0), tp / n_rem, np.nan)
+        df["recall"] = np.where(ok & (n_out > 0), tp / n_out, np.nan)
+    df["n_outliers"], df["n_removed"] = n_out, np.where(ok, n_rem, np.nan)
+    df.loc[~ok, ["e_R_deg", "e_t_rel"]] = np.nan
+    return df[cols].reset_index(drop=True)
