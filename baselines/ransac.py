@@ -3,7 +3,7 @@
 Hypotheses: Park–Martin (:func:`baselines.closed_forms.park`, robot orientation) on minimal sets of
 ``min_set`` motions (2 or 3; two motions with non-parallel axes determine X). Every subset is tried when
 there are at most ``iterations`` of them (deterministic), else ``iterations`` subsets are drawn with
-``numpy.random.default_rng(seed)``. A motion is an inlier of a hypothesis X when its residual in formulation
+``numpy.random.default_rng(sample_seed)``. A motion is an inlier of a hypothesis X when its residual in formulation
 Q's units (``‖C_i x‖ / ‖q‖`` at x = X's unit dual quaternion, :mod:`formulations.dualquat`; the units of
 Algorithm 1's threshold for OUR2) is at most ``inlier_threshold``. The largest consensus set wins (ties: the
 smaller sum of inlier residuals); X is Park–Martin re-fitted on it. ``removed`` = the motions outside it.
@@ -31,7 +31,7 @@ PARAMS = (
                lo=0.0),
     OptionSpec("iterations", "int", 200, "subsets tried (all of them when there are fewer)", lo=1),
     OptionSpec("min_set", "int", 2, "motions per hypothesis (2 or 3)", lo=2),
-    OptionSpec("seed", "int", 0, "seed of the subset draws (64-bit integer)", lo=0),
+    OptionSpec("sample_seed", "int", 0, "seed of the subset draws (64-bit integer)", lo=0),
 )
 
 
@@ -57,7 +57,7 @@ def run(motions: Motions, options: Mapping[str, Any] | None = None) -> Estimate:
     if k > 3 or k >= n:
         return failed(NAME, "closed-form", "error", f"min_set must be 2 or 3 and below the {n} motions, got {k}")
     best: tuple[int, float, np.ndarray] | None = None
-    for idx in _subsets(n, k, int(o["iterations"]), int(o["seed"])):
+    for idx in _subsets(n, k, int(o["iterations"]), int(o["sample_seed"])):
         try:
             R, t = solve_closed_form("park", motions.subset(idx))
         except Exception:  # noqa: BLE001 — a degenerate minimal set is no hypothesis
