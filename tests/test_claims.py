@@ -223,10 +223,22 @@ def test_c4_every_path(tmp_path):
     assert few.verdict == "no data" and "not tested" in few.evidence
 
 
-def test_c4_lists_every_backend_and_judges_the_default(tmp_path):
+def test_c4_judges_every_backend_and_is_conditional_when_they_disagree(tmp_path):
     v = c4_of(tmp_path, 15.0, 30.0, slow_backend=("sedumi", 300.0))  # ours 300x slower on that backend
-    assert v.verdict == "reproduced"
+    assert v.verdict == "conditional"
+    assert "verdict changes with the backend: [clarabel] reproduced, [sedumi] contradicted" in v.evidence
     assert "clarabel: reproduced (ZS/OUR1" in v.evidence and "sedumi: contradicted (ZS/OUR1" in v.evidence
+    same = c4_of(tmp_path, 15.0, 30.0, slow_backend=("ecos", 1.0))
+    assert same.verdict == "reproduced" and "ecos: reproduced" in same.evidence
+
+
+def test_c4_reports_the_cold_start_as_its_own_ratio(tmp_path):
+    tasks = timing_tasks(tmp_path, 15.0, 30.0)
+    cold = pd.DataFrame({"method": [OUR1, OUR2, HD, ZS], "solver": ["clarabel", "clarabel", "ipopt", "ipopt"],
+                         "warmed_tasks": 1, "cold_s": [0.002, 0.002, 0.2, 0.1]})
+    v = claims.c4(summary.timing_trials(tasks), None, cold)
+    assert v.verdict == "reproduced"  # the cold start does not decide
+    assert "HD/OUR1[clarabel] 100x (200 / 2 ms)" in v.evidence and "ZS/OUR2[clarabel] 50x" in v.evidence
 
 
 # --- C5, C7 (real-data rows) -------------------------------------------------------------------------------

@@ -88,7 +88,9 @@ RULES = (
     "C4: each speed-up (other / ours, median data → X time over paired trials) with its paired bootstrap "
     "interval is *met* when the interval lies at or above the claimed factor, *contradicted* when below 1, "
     "else missed or undecided; all met: reproduced, some: partly, none met and one contradicted: "
-    "contradicted, else not reproduced; judged on the default backend, every backend's checks listed. "
+    "contradicted, else not reproduced; per backend of OUR1/OUR2 (SeDuMi beside the modern ones), the claim "
+    "*conditional* when the backends' verdicts differ; pairs pooled over every σ of the timing study, the per-σ "
+    "spread shown; the cold-start ratio (first call: CasADi build, CVXPY compile) is listed, not deciding. "
     f"C5: over every window of consecutive poses of each recording (window length and fit/predict split: "
     "Protocol section), per "
     f"recording and metric (rotation, translation) the paired bootstrap interval of the RMS ratio OUR2/HD across "
@@ -333,8 +335,8 @@ _C4_CHECKS = ((OUR1, ZS, 10.0), (OUR1, HD, 20.0), (OUR2, ZS, 10.0), (OUR2, HD, 2
 
 
 def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> tuple[str, str, str]:
-    """C4: is ``other`` at least ``target`` times slower than ``ours`` (data → X, paired trials)? Returns the
-    outcome, the full evidence and a short form."""
+    """C4: is ``other`` at least ``target`` times slower than ``ours`` (data → X, paired trials over every σ)?
+    Returns the outcome, the full evidence (with the per-σ spread of the ratio) and a short form."""
     w = stats.pairs(timing, other, ours, "total_s")
     tot = stats.paired_bootstrap(w[other].to_numpy(), w[ours].to_numpy())
     ws = stats.pairs(timing, other, ours, "solve_s")
@@ -350,8 +352,12 @@ def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> t
         outcome = "missed"
     else:
         outcome = "undecided"
+    per_sigma = w.dropna().groupby("sigma").apply(lambda g: g[other].median() / g[ours].median())
+    spread = (f"; per σ {_fmt_range(list(per_sigma))}x over {len(per_sigma)} σ levels" if len(per_sigma) > 1
+              else "")
     return (outcome, f"{other}/{ours} data→X = {ci.ratio:.3g}x [95 %: {ci.lo:.3g}, {ci.hi:.3g}] "
-                     f"({sol.median.ratio:.3g}x solve only; target {target:g}x; {tot.n} paired trials): {outcome}",
+                     f"({sol.median.ratio:.3g}x solve only; target {target:g}x; {tot.n} paired trials{spread}): "
+                     f"{outcome}",
             f"{_name(other)}/{_name(ours)} {ci.ratio:.3g}x [{ci.lo:.3g}, {ci.hi:.3g}]")
 
 
@@ -365,31 +371,61 @@ def _c4_verdict(outcomes: list[str]) -> str:
     return CONTRADICTED if CONTRADICTED in outcomes else NOT_REPRODUCED
 
 
-def c4(timing: pd.DataFrame, by_solver: pd.DataFrame | None = None) -> Verdict:
-    """timing: per-trial times of the default backend (:func:`bench.report.summary.timing_trials`);
-    by_solver: optionally the same for every backend (``all_solvers=True``), shown beside the verdict.
+def _cold_text(cold: pd.DataFrame | None, default: str) -> str:
+    """Cold start as its own ratio: the first call of HD/ZS (CasADi builds its NLP) against the first call
+    of OUR1/OUR2 on the default backend and on each CVXPY route (which compiles the problem)."""
+    if cold is None or cold.empty:
+        return ""
+    c = cold.set_index(["method", "solver"])["cold_s"]
+    parts = []
+    for ours, other, _ in _C4_CHECKS:
+        o_rows = [(s, v) for (m, s), v in c.items() if m == ours and (s == default or s.startswith("cvxpy-"))]
+        h = [v for (m, _s), v in c.items() if m == other]
+        for s, v in o_rows:
+            if h and v > 0:
+                parts.append(f"{_name(other)}/{_name(ours)}[{s}] {h[0] / v:.3g}x ({h[0] * 1e3:.3g} / {v * 1e3:.3g} ms)")
+    return ("Cold start (first call in a fresh worker: CasADi NLP build, CVXPY compile, imports excluded; "
+            "not deciding): " + ", ".join(parts)) if parts else ""
 
-    Each speed-up "other / ours" is the ratio of median data → X times over paired trials, with its paired
-    bootstrap 95 % interval: *met* when the interval lies at or above the claimed factor, *contradicted* when
-    it lies below 1 (ours slower), *missed* when below the factor, else undecided. The claim is reproduced when
-    every check is met, partly when some are, contradicted when none is and one is contradicted, no data when
-    none could be tested, else not reproduced. The verdict is the default backend's; the same checks per
-    backend of OUR1/OUR2 (e.g. SeDuMi, the paper's solver) are listed after it and do not decide."""
+
+def c4(timing: pd.DataFrame, by_solver: pd.DataFrame | None = None, cold: pd.DataFrame | None = None) -> Verdict:
+    """timing: per-trial times of the default backend (:func:`bench.report.summary.timing_trials`);
+    by_solver: the same for every backend (``all_solvers=True``); cold: first-call costs
+    (:func:`bench.report.summary.cold_start_table`), reported as their own ratio.
+
+    Each speed-up "other / ours" is the ratio of median data → X times over paired trials of every σ of the
+    timing study, with its paired bootstrap 95 % interval (and the spread of the per-σ ratios): *met* when
+    the interval lies at or above the claimed factor, *contradicted* when it lies below 1 (ours slower),
+    *missed* when below the factor, else undecided. Per backend of OUR1/OUR2: reproduced when every check is
+    met, partly when some are, contradicted when none is and one is contradicted, no data when none could be
+    tested, else not reproduced. The claim's verdict is the common one of every backend (SeDuMi, the paper's
+    solver, beside the modern ones), else *conditional* on the backend."""
     st = "OUR1/OUR2 are >= 10x faster than ZS and >= 20x faster than HD"
     need = [OUR1, OUR2, HD, ZS]
     if timing is None or timing.empty or any(m not in set(timing["method"]) for m in need):
         return Verdict("C4", st, NO_DATA, "missing timings")
     checks = [_time_check(timing, other, ours, target) for ours, other, target in _C4_CHECKS]
-    evidence = "; ".join(text for _, text, _ in checks)
+    default_verdict = _c4_verdict([o for o, _, _ in checks])
+    default = str(timing.loc[timing["method"].isin([OUR1, OUR2]), "solver"].iloc[0])
+    evidence = f"[{default}] " + "; ".join(text for _, text, _ in checks)
+    verdicts = {default: default_verdict}
     if by_solver is not None and not by_solver.empty and set(need) <= set(by_solver["method"]):
         ours_rows = by_solver["method"].isin([OUR1, OUR2])
         lines = []
         for s in sorted(set(by_solver.loc[ours_rows, "solver"])):
             sub = by_solver[~ours_rows | (by_solver["solver"] == s)]
             per = [_time_check(sub, other, ours, target) for ours, other, target in _C4_CHECKS]
-            lines.append(f"{s}: {_c4_verdict([o for o, _, _ in per])} ({', '.join(t for _, _, t in per)})")
-        evidence += ". Per backend of OUR1/OUR2 (listed, not deciding): " + "; ".join(lines)
-    return Verdict("C4", st, _c4_verdict([o for o, _, _ in checks]), evidence)
+            verdicts[s] = _c4_verdict([o for o, _, _ in per])
+            lines.append(f"{s}: {verdicts[s]} ({', '.join(t for _, _, t in per)})")
+        evidence += ". Per backend of OUR1/OUR2: " + "; ".join(lines)
+    cold_text = _cold_text(cold, default)
+    if cold_text:
+        evidence += ". " + cold_text
+    tested = {s: v for s, v in verdicts.items() if v != NO_DATA}
+    if len(set(tested.values())) > 1:
+        listing = ", ".join(f"[{s}] {v}" for s, v in tested.items())
+        return Verdict("C4", st, CONDITIONAL, f"verdict changes with the backend: {listing}. {evidence}")
+    return Verdict("C4", st, default_verdict, evidence)
 
 
 #: C5 over windows: the two prediction errors judged (column, name, unit).

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 from handeye_bench.bench.store import load_runs, load_tasks
 
-from . import claims, figures, protocol, sensitivity, summary
+from . import claims, figures, pareto, protocol, sensitivity, summary
 from . import outliers as outlier_report
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
@@ -39,7 +39,8 @@ def render(store: str | Path, out: str | Path) -> Path:
 
     real_plain = real[real["select"] == ""] if not real.empty else real
     sel = real[real["method"] == "linf-dq"] if not real.empty else real
-    c4 = claims.c4(summary.timing_trials(tasks), summary.timing_trials(tasks, all_solvers=True))
+    c4 = claims.c4(summary.timing_trials(tasks), summary.timing_trials(tasks, all_solvers=True),
+                   summary.cold_start_table(tasks))
     per_condition = claims.sensitivity(summary.sensitivity_trials(tasks))
     accuracy = [claims.with_sensitivity(claims.accuracy_claim(c, trials), per_condition.get(c))
                 for c in claims.ACCURACY_CLAIMS]
@@ -60,6 +61,7 @@ def render(store: str | Path, out: str | Path) -> Path:
 
     md += _fig2_section(curves, out)
     md += _timing_section(times, summary.timing_table(tasks, all_solvers=True))
+    md += pareto.section(tasks, out)
     md += _backend_section(backends, summary.performance_ratios(tasks), out)
     md += _real_section(real, out)
     md += _starts_section(starts)

@@ -347,3 +347,26 @@ def outlier_table(tasks: pd.DataFrame) -> pd.DataFrame:
     df["n_outliers"], df["n_removed"] = n_out, np.where(ok, n_rem, np.nan)
     df.loc[~ok, ["e_R_deg", "e_t_rel"]] = np.nan
     return df[cols].reset_index(drop=True)
+
+
+def cold_start_table(tasks: pd.DataFrame) -> pd.DataFrame:
+    """First-call (cold-start) cost per (method, solver), from the tasks that ran their worker's untimed
+    warm-up call (``warmed`` = 1): ``cold_s`` = median over them of (wall_s − Σ timed call_s) minus the same
+    median over tasks without a warm-up (the per-task overhead of data, metrics and bookkeeping). It holds a
+    CasADi NLP build (HD, ZS) or a CVXPY compile; module imports happen at worker start and are not in it."""
+    cols = ["method", "solver", "warmed_tasks", "cold_s"]
+    df = tasks[tasks["kind"] == "synthetic"] if "kind" in tasks else tasks
+    df = df[(df["ok"] == 1) & df["times"].notna() & df["wall_s"].notna()]
+    if df.empty or "warmed" not in df:
+        return pd.DataFrame(columns=cols)
+    calls = np.array([sum(json.loads(t).get("call_s", [])) for t in df["times"]])
+    df = df.assign(extra=df["wall_s"].to_numpy() - calls)
+    rows = []
+    for (m, s), g in df.groupby(["method", "solver"]):
+        warm, plain = g[g["warmed"] == 1], g[g["warmed"] != 1]
+        if warm.empty:
+            continue
+        base_s = float(plain["extra"].median()) if len(plain) else 0.0
+        rows.append({"method": m, "solver": s, "warmed_tasks": len(warm),
+                     "cold_s": max(float(warm["extra"].median()) - base_s, 0.0)})
+    return pd.DataFrame(rows, columns=cols)
