@@ -26,13 +26,14 @@ def _user_error(est, X_user: np.ndarray) -> float:
 
 def test_registry_lists_every_baseline_with_family_and_solver():
     reg = registry()
-    expected = set(CLOSED) | {"hd", "zs", "nlp-kron", "nlp-dq", "nlp-screw"} | {f"opencv-{n}" for n in CLOSED}
+    expected = (set(CLOSED) | {"hd", "zs", "nlp-kron", "nlp-dq", "nlp-screw", "ransac-park"}
+                | {f"opencv-{n}" for n in CLOSED})
     assert set(reg) == expected
     fam = {n: (b.family, b.solver) for n, b in reg.items()}
     assert fam["tsai"] == ("closed-form", "closed-form")
     assert fam["hd"] == ("nonlinear", "ipopt") and fam["zs"] == ("nonlinear", "ipopt")
     assert fam["nlp-dq"] == ("nlp", "ipopt") and reg["nlp-dq"].formulation == "dq"
-    assert fam["opencv-park"] == ("opencv", "opencv")
+    assert fam["opencv-park"] == ("opencv", "opencv") and fam["ransac-park"] == ("closed-form", "closed-form")
     assert all(m in METHODS for m in reg)
 
 
