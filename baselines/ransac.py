@@ -19,11 +19,13 @@ from typing import Any
 
 import numpy as np
 from handeye_bench.formulations import dualquat
+from handeye_bench.formulations.geometry import dq_from_rt, project_so3
 from handeye_bench.formulations.motions import Motions
 from handeye_bench.formulations.options import OptionSpec
 from handeye_bench.formulations.result import Estimate, failed
+from scipy.spatial.transform import Rotation
 
-from .closed_forms import solve_closed_form
+from .closed_forms import solve_closed_form, translation_ls
 
 NAME = "ransac-park"
 PARAMS = (
@@ -47,6 +49,16 @@ def residuals(motions: Motions, R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return dualquat.build(motions).residuals(dualquat.encode(R, t))
 
 
+def _park_hypothesis(alpha: np.ndarray, beta: np.ndarray, motions: Motions, idx: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Park–Martin in the robot orientation on the motions ``idx`` (what
+    ``solve_closed_form("park", motions.subset(idx))`` computes), from the log maps of every motion
+    computed once: α = log R_B, β = log R_A."""
+    Rz = project_so3(alpha[idx].T @ beta[idx])
+    tz = translation_ls(motions.RB[idx], motions.tB[idx], motions.tA[idx], Rz)
+    return Rz.T, -Rz.T @ tz
+
+
 def run(motions: Motions, options: Mapping[str, Any] | None = None) -> Estimate:
     """Estimate of ``ransac-park`` (module docstring); options: the declared :data:`PARAMS`."""
     o = {s.name: s.default for s in PARAMS} | {k: v for k, v in (options or {}).items()
@@ -56,19 +68,26 @@ def run(motions: Motions, options: Mapping[str, Any] | None = None) -> Estimate:
     n = motions.n
     if k > 3 or k >= n:
         return failed(NAME, "closed-form", "error", f"min_set must be 2 or 3 and below the {n} motions, got {k}")
-    best: tuple[int, float, np.ndarray] | None = None
+    blocks = dualquat.build(motions)  # once: every hypothesis is scored on the same blocks
+    alpha = Rotation.from_matrix(motions.RB).as_rotvec()
+    beta = Rotation.from_matrix(motions.RA).as_rotvec()
+    hyps = []
     for idx in _subsets(n, k, int(o["iterations"]), int(o["sample_seed"])):
         try:
-            R, t = solve_closed_form("park", motions.subset(idx))
-        except Exception:  # noqa: BLE001 — a degenerate minimal set is no hypothesis
+            hyps.append(_park_hypothesis(alpha, beta, motions, idx))
+        except (np.linalg.LinAlgError, ValueError):  # a degenerate minimal set is no hypothesis
             continue
-        if not (np.all(np.isfinite(R)) and np.all(np.isfinite(t))):
-            continue
-        r = residuals(motions, R, t)
+    best: tuple[int, float, np.ndarray] | None = None
+    if hyps:
+        Rs, ts = np.array([h[0] for h in hyps]), np.array([h[1] for h in hyps])
+        finite = np.isfinite(Rs).all(axis=(1, 2)) & np.isfinite(ts).all(axis=1)
+        q, qd = dq_from_rt(Rs[finite], ts[finite])  # unit dual quaternions: scale(x) = 1
+        x = np.concatenate([q, qd], axis=1)
+        r = np.linalg.norm(np.einsum("nij,hj->hni", blocks.C, x) - blocks.d, axis=2)  # (H, N)
         inl = r <= e
-        score = (int(inl.sum()), -float(r[inl].sum()))
-        if best is None or score > best[:2]:
-            best = (*score, inl)
+        counts, sums = inl.sum(axis=1), np.where(inl, r, 0.0).sum(axis=1)
+        h = int(np.lexsort((sums, -counts))[0])  # most inliers, then the smaller residual sum
+        best = (int(counts[h]), -float(sums[h]), inl[h])
     if best is None or best[0] < 2:
         return failed(NAME, "closed-form", "error", f"no hypothesis with 2+ inliers at threshold {e:g}",
                       total_s=time.perf_counter() - t0)
