@@ -87,12 +87,18 @@ def figure(df: pd.DataFrame, path: Path) -> str:
                                                      else ""), (r.time_s * 1e3, getattr(r, col)), fontsize=6)
             ax.set_xscale("log")
             ax.set_yscale("log")
+            ax.xaxis.set_minor_formatter(figures.matplotlib.ticker.NullFormatter())  # they overlap
+            ax.tick_params(labelsize=7)
             ax.set_title(p, fontsize=9)
             ax.set_xlabel("median data → X time (ms)", fontsize=8)
             if j == 0:
                 ax.set_ylabel(name, fontsize=8)
-            ax.grid(True, which="both", alpha=0.3)
-    return figures._save(fig, path)
+            ax.grid(True, which="major", alpha=0.3)
+    # no tight_layout (it costs seconds on this many log axes); fixed margins and the shared fixed metadata
+    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.08, top=0.95, wspace=0.3, hspace=0.35)
+    fig.savefig(path, dpi=110, metadata=figures._META)
+    figures.plt.close(fig)
+    return path.name
 
 
 def section(tasks: pd.DataFrame, out: Path) -> list[str]:
