@@ -128,3 +128,24 @@ def test_protocol_rows_are_read_from_the_stored_inputs(tmp_path):
     assert "config seed 77" in rows["common random numbers"]
     assert rows["OUR2 normalisation and gauge"].startswith("linf-dq: normalisation = equality, gauge = True")
     assert "what Table I's time includes" not in rows  # no table1 study stored
+
+
+@pytest.mark.parametrize(("line", "message"), [
+    ('noise = "absolute"', r"scenario\[0\] 's'\.noise: 'absolute' is not one of motion, pose"),
+    ('unit = "cm"', r"scenario\[0\] 's'\.unit: 'cm' is not one of m, mm"),
+])
+def test_bad_noise_model_or_unit_is_a_one_line_config_error(tmp_path, line, message):
+    from handeye_bench.formulations.errors import HandEyeError
+
+    p = tmp_path / "c.toml"
+    p.write_text(f'[[scenario]]\nname = "s"\nsigma = [0.01]\n{line}\n[[study]]\nname = "x"\nmethods = ["park"]\n')
+    with pytest.raises(HandEyeError, match=message):
+        load_config(p)
+
+
+def test_default_noise_and_unit_leave_the_task_inputs_and_ids_unchanged():
+    cfg = load_config("quick")
+    fig2 = [t for t in expand(cfg) if t.labels["study"] == "fig2"]
+    assert all("noise" not in t.inputs["data"] and "unit" not in t.inputs["data"] for t in fig2)
+    pose = [t for t in expand(cfg) if t.labels["study"] == "sens-pose-noise"]
+    assert pose and all(t.inputs["data"]["noise"] == "pose" for t in pose)
