@@ -6,8 +6,8 @@ carries what the report needs beyond the task table: the ``runs`` table and the 
 embedded Parquet table, so every dtype round-trips) and the results checksum of the full store.
 
 ``compact=True`` keeps only :data:`COMPACT_COLUMNS`: the columns that identify a task and those the report
-reads. It drops the raw per-repeat timing arrays (``times``), the hashed-input JSON (``inputs``, derivable
-from the other columns and the config text in ``runs``), X, per-motion details, timestamps and worker
+reads (the hashed-input JSON ``inputs`` among them: the Protocol section and the real-data windows read
+it). It drops the raw per-repeat timing arrays (``times``), X, per-motion details, timestamps and worker
 names. It keeps the seeds, as exact integers (a trial is regenerated from its ``data_seed``). The committed
 reference ``reports/paper.parquet`` is compact (about 1.5 MB for the paper matrix against 8 MB for every
 column as snappy Parquet).
@@ -36,7 +36,7 @@ COMPACT_COLUMNS = (
     "n_motions", "trial", "dataset", "setup", "n_fit", "n_pred", "select", "start", "strategy", "status", "ok",
     "message", "e_R_fro", "e_R_deg", "e_t_rel", "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean",
     "pred_trans_mm_max", "residual_max", "n_kept", "check_ok", "check", "build_s", "solve_s", "total_s",
-    "time_limit", "data_seed", "method_seed", "options",
+    "time_limit", "data_seed", "method_seed", "options", "inputs",
 )
 INTEGER_COLUMNS = tuple(c for c, (t, _) in TASK_COLUMNS.items() if t.startswith("INTEGER"))
 META_KEY = b"handeye_bench"

@@ -27,7 +27,9 @@ def run(args: argparse.Namespace) -> int:
         raise HandEyeError(f"{store}: results store not found")
     if out.exists() and not out.is_dir():
         raise HandEyeError(f"--out {out}: is a file, not a folder")
-    with Phase("report", 6) as phase:  # a bar on a terminal (the paper store takes several seconds)
+    from handeye_bench.bench.report.render import RENDER_STEPS
+
+    with Phase("report", RENDER_STEPS) as phase:  # a bar on a terminal (the paper store takes several seconds)
         path = render(store, out, step=phase.step)
     print(f"report: {path}")
     return 0

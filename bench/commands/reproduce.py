@@ -88,7 +88,9 @@ def run(args: argparse.Namespace) -> int:
           f"in {s.wall_s:.1f} s -> {store}")
     if not args.no_scaling:
         _scaling(store, SCALING_QUICK if args.quick else SCALING_FULL, args.progress)
-    with Phase("report", 6, args.progress) as phase:
+    from handeye_bench.bench.report.render import RENDER_STEPS
+
+    with Phase("report", RENDER_STEPS, args.progress) as phase:
         path = render(store, out, step=phase.step)
     _export(store, out / f"{cfg.name}.parquet")
     print(f"report: {path} ({time.perf_counter() - t0:.1f} s in all)")

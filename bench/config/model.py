@@ -18,6 +18,11 @@ class Scenario:
     sigma_t_factor: float | None = None
     sigma_t_fixed: float | None = None
     n_motions: int = 10
+    noise: str = "motion"  # where the noise is applied (bench.synthetic.NOISE_MODELS)
+    unit: str = "m"  # the length unit the solvers see (bench.synthetic.UNITS)
+    outliers: int = 0  # gross outlier motions per trial (bench.synthetic.with_outliers)
+    outlier_deg: float = 0.0  # their extra rotation (deg)
+    outlier_m: float = 0.0  # their extra translation (m)
     # dataset
     path: str | None = None
     format: str = "auto"
@@ -25,6 +30,7 @@ class Scenario:
     n_poses: int | None = None
     fit_motions: int = 8
     sha256: str | None = None
+    windows: bool = False  # every window of n_poses consecutive poses (one point each), not only the first
 
     def sigma_t(self, sigma: float) -> float:
         """Translation noise (m) at rotation noise σ: the fixed value, or sigma_t_factor · σ."""
@@ -48,6 +54,15 @@ class Study:
     skip_unavailable: bool = False
     #: record the SDP certificate of every hd/zs/nlp-* task (sdp-* tasks always record theirs)
     certify: bool = False
+    #: one method option swept over values: (name, values); each value is its own task (e.g. a threshold)
+    sweep: tuple[str, tuple[float, ...]] | None = None
+
+    def option_variants(self) -> list[dict[str, Any]]:
+        """The study's options, once per swept value (or once)."""
+        if self.sweep is None:
+            return [self.options]
+        name, values = self.sweep
+        return [{**self.options, name: v} for v in values]
 
 
 @dataclass(frozen=True)

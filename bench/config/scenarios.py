@@ -9,8 +9,10 @@ from .model import Scenario
 from .paths import resolve_data_path
 from .readers import Ctx, boolean, check_keys, choice, integer, number, string
 
-SYNTHETIC_KEYS = {"name", "kind", "sigma", "sigma_t_factor", "sigma_t", "n_motions", "trials"}
-DATASET_KEYS = {"name", "kind", "path", "format", "setup", "n_poses", "fit_motions", "trials", "optional"}
+SYNTHETIC_KEYS = {"name", "kind", "sigma", "sigma_t_factor", "sigma_t", "n_motions", "trials", "noise", "unit",
+                  "outliers", "outlier_deg", "outlier_m"}
+DATASET_KEYS = {"name", "kind", "path", "format", "setup", "n_poses", "fit_motions", "trials", "optional",
+                "windows"}
 FORMATS = ("auto", "opencv-yaml", "moveit-json", "csv")
 SETUPS = ("eye-in-hand", "eye-to-hand")
 
@@ -55,7 +57,19 @@ def synthetic(ctx: Ctx, where: str, name: str, s: dict) -> Scenario:
             ctx.fail(f"{where}.sigma_t_factor", f"{factor} < 0")
     n = integer(ctx, f"{where}.n_motions", s.get("n_motions", 10), lo=2)
     trials = integer(ctx, f"{where}.trials", s.get("trials", 1), lo=1)
-    return Scenario(name, "synthetic", trials, tuple(sig), factor, fixed, n)
+    from handeye_bench.bench.synthetic import NOISE_MODELS, UNITS
+
+    noise = choice(ctx, f"{where}.noise", s.get("noise", "motion"), NOISE_MODELS)
+    unit = choice(ctx, f"{where}.unit", s.get("unit", "m"), tuple(UNITS))
+    outliers = integer(ctx, f"{where}.outliers", s.get("outliers", 0), lo=0)
+    if outliers >= n - 1:
+        ctx.fail(f"{where}.outliers", f"{outliers} outliers among {n} motions leave fewer than 2 inliers")
+    odeg = number(ctx, f"{where}.outlier_deg", s.get("outlier_deg", 0.0), lo=0.0)
+    om = number(ctx, f"{where}.outlier_m", s.get("outlier_m", 0.0), lo=0.0)
+    if outliers and not (odeg or om):
+        ctx.fail(f"{where}.outliers", "give outlier_deg and/or outlier_m (the outliers' gross error)")
+    return Scenario(name, "synthetic", trials, tuple(sig), factor, fixed, n, noise=noise, unit=unit,
+                    outliers=outliers, outlier_deg=odeg, outlier_m=om)
 
 
 def dataset(ctx: Ctx, where: str, name: str, s: dict, cpath: Path) -> Scenario | None:
@@ -72,12 +86,15 @@ def dataset(ctx: Ctx, where: str, name: str, s: dict, cpath: Path) -> Scenario |
         n_poses = integer(ctx, f"{where}.n_poses", n_poses, lo=3)
     fit = integer(ctx, f"{where}.fit_motions", s.get("fit_motions", 8), lo=2)
     trials = integer(ctx, f"{where}.trials", s.get("trials", 1), lo=1)
+    windows = boolean(ctx, f"{where}.windows", s.get("windows", False))
+    if windows and n_poses is None:
+        ctx.fail(f"{where}.windows", "needs n_poses (the window length in poses)")
     if not p.is_file():
         if optional:
             return None
         ctx.fail(f"{where}.path", f"dataset file not found: {p}")
     data = p.read_bytes()
     return Scenario(name, "dataset", trials, path=str(p.resolve()), format=fmt, setup=setup, n_poses=n_poses,
-                    fit_motions=fit, sha256=hashlib.sha256(data).hexdigest())
+                    fit_motions=fit, sha256=hashlib.sha256(data).hexdigest(), windows=windows)
 
 

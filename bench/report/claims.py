@@ -24,6 +24,10 @@ Accuracy claims C1–C3:
 4. *Conditional*: when the per-trial table carries a ``condition`` column (a stated modelling condition,
    e.g. the length unit of a sensitivity run) with more than one value, steps 1–3 run per condition; the
    verdict is the common one when all agree, else *conditional*, with each condition's verdict listed.
+5. *Sensitivity study*: C1–C3 are judged on Fig. 2's trials (the default protocol) and again under each
+   condition of the ``sens-*`` studies (length unit, σ_t, where the noise is applied, OUR2's gauge row and
+   normalisation; one smaller sample each, the same trials in every condition). When the conditions'
+   verdicts differ the claim is *conditional* (:func:`with_sensitivity`); else the default verdict stands.
 
 C4 (speed): see :func:`c4`; C5 and C7 compare the real-data summary rows as documented on :func:`c5` and
 :func:`c7`.
@@ -61,8 +65,14 @@ MAJORITY = 0.8
 WRONG_BASIN_DEG = 90.0
 #: C6: below this poor-start failure rate the claim holds only partly (failures are rare).
 C6_FAIL_FRACTION = 0.1
+#: C6-L∞: a poor prior may make OUR2 at most this much less accurate (RMS ratio of e_R) and still "need no
+#: starting value".
+C6_PRIOR_MARGIN = 1.1
 #: C5: "at least as good" allows this relative slack.
 C5_SLACK = 0.05
+#: C7 with known outliers: a rule "removes the bad motions" at a threshold when its mean precision and mean
+#: recall of the removed set are both at least this.
+C7_PR = 0.9
 
 RULES = (
     "C1–C3 are judged per noise level σ > 0 and metric (e_R, e_t) on paired trials (same data seed): the "
@@ -72,21 +82,35 @@ RULES = (
     f"on one metric is reproduced (contradicted) when at least {MAJORITY:.0%} of its σ levels are and none is "
     "the other way, else inconclusive. A claim is *reproduced* when all its inequalities are, *partly* when "
     "some are, *contradicted* when none is and at least one is contradicted, *not reproduced* otherwise; "
-    "*conditional* when the verdict differs between stated modelling conditions. Median ratios (with "
+    "*conditional* when the verdict differs between the conditions of the sensitivity study (the same rule "
+    "per condition; see the Sensitivity section), else the default protocol's verdict stands. Median ratios (with "
     "intervals) and sign tests are shown beside the RMS ratios as robust summaries; they do not decide. "
     "C4: each speed-up (other / ours, median data → X time over paired trials) with its paired bootstrap "
     "interval is *met* when the interval lies at or above the claimed factor, *contradicted* when below 1, "
     "else missed or undecided; all met: reproduced, some: partly, none met and one contradicted: "
-    "contradicted, else not reproduced; judged on the default backend, every backend's checks listed. "
-    f"C5: per recording (one split), OUR2's mean rotation and translation prediction errors within "
-    f"{C5_SLACK:.0%} of HD's; all recordings: reproduced, some: partly, none: not reproduced. "
-    "C7: on recordings where Algorithm 1 (support mode) removed motions, reproduced when the max residual and "
-    "the mean held-out rotation error both drop everywhere, partly when only the residual drops, else not "
-    "reproduced. "
+    "contradicted, else not reproduced; per backend of OUR1/OUR2 (SeDuMi beside the modern ones), the claim "
+    "*conditional* when the backends' verdicts differ; pairs pooled over every σ of the timing study, the per-σ "
+    "spread shown; the cold-start ratio (first call: CasADi build, CVXPY compile) is listed, not deciding. "
+    f"C5: over every window of consecutive poses of each recording (window length and fit/predict split: "
+    "Protocol section), per "
+    f"recording and metric (rotation, translation) the paired bootstrap interval of the RMS ratio OUR2/HD across "
+    f"windows reproduces 'at least as good' when below {1 + C5_SLACK:g}, contradicts it when above; all: "
+    "reproduced, some: partly, none and one contradicted: contradicted, else not reproduced (without windows: "
+    f"the one split, OUR2 within {C5_SLACK:.0%} of HD). "
+    "C7: with known outliers (synthetic), at each rule's recommended threshold (highest mean F1 of the removed "
+    f"set among thresholds without a refusal), reproduced when the paper's batch rule reaches precision and recall "
+    f">= {C7_PR:g} and lowers the rotation error on both OUR1 and OUR2, partly on one, else not reproduced; without "
+    "that study, on recordings where Algorithm 1 (support mode) removed motions, reproduced when the max residual "
+    "and the mean held-out rotation error both drop everywhere, partly when only the residual drops. "
     "C6 (per method HD, ZS): a fit fails when it gives no answer or misses the global optimum of its own cost "
     f"(certified where a certificate is stored, else rotation error > {WRONG_BASIN_DEG:g}°); *not reproduced* "
     "when no poor-start fit fails or an L∞ fit fails, *partly* below "
-    f"{C6_FAIL_FRACTION:.0%} failures, else *reproduced*; the evidence gives exact 95 % intervals.")
+    f"{C6_FAIL_FRACTION:.0%} failures, else *reproduced*; the evidence gives exact 95 % intervals; on real windows "
+    "(no truth) a fit's rotation error is its angle to the lowest-objective fit of the same method and window. "
+    "C6-L∞ (OUR2 with a poor prior q̂, identity or random, against its default prior on the same trials): "
+    f"*reproduced* when no poor-prior fit fails (> {WRONG_BASIN_DEG:g}° or no answer) and the paired RMS ratio "
+    f"of e_R (poor / default) has its interval below {C6_PRIOR_MARGIN:g}, *contradicted* when "
+    f"{C6_FAIL_FRACTION:.0%} or more fail or an interval lies above it, else *partly*.")
 
 
 @dataclass(frozen=True)
@@ -236,20 +260,72 @@ def _by_condition(trials: pd.DataFrame, rule) -> Verdict:
                    comps)
 
 
+#: The accuracy claims: statement and claimed inequalities (better, worse).
+ACCURACY_CLAIMS = {
+    "C1": ("OUR2 (dual quaternion) is more accurate than OUR1 (Kronecker)", [(OUR2, OUR1)]),
+    "C2": ("HD is more accurate than OUR1 and OUR2 under Gaussian noise", [(HD, OUR1), (HD, OUR2)]),
+    "C3": ("ZS is the least accurate of OUR1, OUR2, HD, ZS", [(OUR1, ZS), (OUR2, ZS), (HD, ZS)]),
+}
+
+
+def accuracy_claim(claim: str, trials: pd.DataFrame) -> Verdict:
+    """C1, C2 or C3 on a per-trial table (rules 1–4 of the module docstring)."""
+    st, ineq = ACCURACY_CLAIMS[claim]
+    return _by_condition(trials, lambda t: _accuracy_rule(t, claim, st, ineq))
+
+
 def c1(trials: pd.DataFrame) -> Verdict:
     """trials: per-trial fig2 errors (:func:`bench.report.summary.fig2_trials`)."""
-    st = "OUR2 (dual quaternion) is more accurate than OUR1 (Kronecker)"
-    return _by_condition(trials, lambda t: _accuracy_rule(t, "C1", st, [(OUR2, OUR1)]))
+    return accuracy_claim("C1", trials)
 
 
 def c2(trials: pd.DataFrame) -> Verdict:
-    st = "HD is more accurate than OUR1 and OUR2 under Gaussian noise"
-    return _by_condition(trials, lambda t: _accuracy_rule(t, "C2", st, [(HD, OUR1), (HD, OUR2)]))
+    return accuracy_claim("C2", trials)
 
 
 def c3(trials: pd.DataFrame) -> Verdict:
-    st = "ZS is the least accurate of OUR1, OUR2, HD, ZS"
-    return _by_condition(trials, lambda t: _accuracy_rule(t, "C3", st, [(OUR1, ZS), (OUR2, ZS), (HD, ZS)]))
+    return accuracy_claim("C3", trials)
+
+
+# --- the sensitivity study of C1–C3 ----------------------------------------------------------------------
+
+
+def part_outcomes(v: Verdict) -> list[tuple[str, str]]:
+    """(inequality and metric, outcome) of each part of an accuracy verdict, from its comparisons."""
+    out = []
+    st, ineq = ACCURACY_CLAIMS[v.claim]
+    for better, worse in ineq:
+        for metric in METRICS:
+            mine = [c for c in v.comparisons if (c.better, c.worse, c.metric) == (better, worse, metric)]
+            label = f"{_name(better)}<{_name(worse)} {METRICS[metric]}"
+            out.append((label, _part(mine)[0] if mine else NO_DATA))
+    return out
+
+
+def sensitivity(sens: pd.DataFrame) -> dict[str, dict[str, Verdict]]:
+    """Per accuracy claim, its verdict under each condition of the sensitivity table
+    (:func:`bench.report.summary.sensitivity_trials`; column ``condition``)."""
+    if sens is None or sens.empty:
+        return {}
+    return {claim: {c: accuracy_claim(claim, g.drop(columns="condition"))
+                    for c, g in sens.groupby("condition", sort=False)}
+            for claim in ACCURACY_CLAIMS}
+
+
+def with_sensitivity(main: Verdict, per_condition: dict[str, Verdict] | None) -> Verdict:
+    """Rule 5: the default-protocol verdict ``main`` (Fig. 2's trials) stands when the sensitivity
+    conditions (like for like: the same smaller sample under each condition) all give one verdict;
+    when they differ the claim is *conditional*, with each condition's verdict in the evidence."""
+    if not per_condition:
+        return main
+    listing = "; ".join(f"[{c}] {v.verdict}" for c, v in per_condition.items())
+    if len({v.verdict for v in per_condition.values()}) == 1:
+        return Verdict(main.claim, main.statement, main.verdict,
+                       f"{main.evidence}. Sensitivity study: one verdict under every condition ({listing})",
+                       main.comparisons)
+    return Verdict(main.claim, main.statement, CONDITIONAL,
+                   f"verdict changes with the protocol condition (sensitivity table): {listing}. Default protocol "
+                   f"(Fig. 2's trials): {main.verdict} — {main.evidence}", main.comparisons)
 
 
 # --- C4, C5, C7: summary-table rules -----------------------------------------------------------------------
@@ -259,8 +335,8 @@ _C4_CHECKS = ((OUR1, ZS, 10.0), (OUR1, HD, 20.0), (OUR2, ZS, 10.0), (OUR2, HD, 2
 
 
 def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> tuple[str, str, str]:
-    """C4: is ``other`` at least ``target`` times slower than ``ours`` (data → X, paired trials)? Returns the
-    outcome, the full evidence and a short form."""
+    """C4: is ``other`` at least ``target`` times slower than ``ours`` (data → X, paired trials over every σ)?
+    Returns the outcome, the full evidence (with the per-σ spread of the ratio) and a short form."""
     w = stats.pairs(timing, other, ours, "total_s")
     tot = stats.paired_bootstrap(w[other].to_numpy(), w[ours].to_numpy())
     ws = stats.pairs(timing, other, ours, "solve_s")
@@ -276,8 +352,12 @@ def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> t
         outcome = "missed"
     else:
         outcome = "undecided"
+    per_sigma = w.dropna().groupby("sigma").apply(lambda g: g[other].median() / g[ours].median())
+    spread = (f"; per σ {_fmt_range(list(per_sigma))}x over {len(per_sigma)} σ levels" if len(per_sigma) > 1
+              else "")
     return (outcome, f"{other}/{ours} data→X = {ci.ratio:.3g}x [95 %: {ci.lo:.3g}, {ci.hi:.3g}] "
-                     f"({sol.median.ratio:.3g}x solve only; target {target:g}x; {tot.n} paired trials): {outcome}",
+                     f"({sol.median.ratio:.3g}x solve only; target {target:g}x; {tot.n} paired trials{spread}): "
+                     f"{outcome}",
             f"{_name(other)}/{_name(ours)} {ci.ratio:.3g}x [{ci.lo:.3g}, {ci.hi:.3g}]")
 
 
@@ -291,42 +371,125 @@ def _c4_verdict(outcomes: list[str]) -> str:
     return CONTRADICTED if CONTRADICTED in outcomes else NOT_REPRODUCED
 
 
-def c4(timing: pd.DataFrame, by_solver: pd.DataFrame | None = None) -> Verdict:
-    """timing: per-trial times of the default backend (:func:`bench.report.summary.timing_trials`);
-    by_solver: optionally the same for every backend (``all_solvers=True``), shown beside the verdict.
+def _cold_text(cold: pd.DataFrame | None, default: str) -> str:
+    """Cold start as its own ratio: the first call of HD/ZS (CasADi builds its NLP) against the first call
+    of OUR1/OUR2 on the default backend and on each CVXPY route (which compiles the problem)."""
+    if cold is None or cold.empty:
+        return ""
+    c = cold.set_index(["method", "solver"])["cold_s"]
+    parts = []
+    for ours, other, _ in _C4_CHECKS:
+        o_rows = [(s, v) for (m, s), v in c.items() if m == ours and (s == default or s.startswith("cvxpy-"))]
+        h = [v for (m, _s), v in c.items() if m == other]
+        for s, v in o_rows:
+            if h and v > 0:
+                parts.append(f"{_name(other)}/{_name(ours)}[{s}] {h[0] / v:.3g}x ({h[0] * 1e3:.3g} / {v * 1e3:.3g} ms)")
+    return ("Cold start (first call in a fresh worker: CasADi NLP build, CVXPY compile, imports excluded; "
+            "not deciding): " + ", ".join(parts)) if parts else ""
 
-    Each speed-up "other / ours" is the ratio of median data → X times over paired trials, with its paired
-    bootstrap 95 % interval: *met* when the interval lies at or above the claimed factor, *contradicted* when
-    it lies below 1 (ours slower), *missed* when below the factor, else undecided. The claim is reproduced when
-    every check is met, partly when some are, contradicted when none is and one is contradicted, no data when
-    none could be tested, else not reproduced. The verdict is the default backend's; the same checks per
-    backend of OUR1/OUR2 (e.g. SeDuMi, the paper's solver) are listed after it and do not decide."""
+
+def c4(timing: pd.DataFrame, by_solver: pd.DataFrame | None = None, cold: pd.DataFrame | None = None) -> Verdict:
+    """timing: per-trial times of the default backend (:func:`bench.report.summary.timing_trials`);
+    by_solver: the same for every backend (``all_solvers=True``); cold: first-call costs
+    (:func:`bench.report.summary.cold_start_table`), reported as their own ratio.
+
+    Each speed-up "other / ours" is the ratio of median data → X times over paired trials of every σ of the
+    timing study, with its paired bootstrap 95 % interval (and the spread of the per-σ ratios): *met* when
+    the interval lies at or above the claimed factor, *contradicted* when it lies below 1 (ours slower),
+    *missed* when below the factor, else undecided. Per backend of OUR1/OUR2: reproduced when every check is
+    met, partly when some are, contradicted when none is and one is contradicted, no data when none could be
+    tested, else not reproduced. The claim's verdict is the common one of every backend (SeDuMi, the paper's
+    solver, beside the modern ones), else *conditional* on the backend."""
     st = "OUR1/OUR2 are >= 10x faster than ZS and >= 20x faster than HD"
     need = [OUR1, OUR2, HD, ZS]
     if timing is None or timing.empty or any(m not in set(timing["method"]) for m in need):
         return Verdict("C4", st, NO_DATA, "missing timings")
     checks = [_time_check(timing, other, ours, target) for ours, other, target in _C4_CHECKS]
-    evidence = "; ".join(text for _, text, _ in checks)
+    default_verdict = _c4_verdict([o for o, _, _ in checks])
+    default = str(timing.loc[timing["method"].isin([OUR1, OUR2]), "solver"].iloc[0])
+    evidence = f"[{default}] " + "; ".join(text for _, text, _ in checks)
+    verdicts = {default: default_verdict}
     if by_solver is not None and not by_solver.empty and set(need) <= set(by_solver["method"]):
         ours_rows = by_solver["method"].isin([OUR1, OUR2])
         lines = []
         for s in sorted(set(by_solver.loc[ours_rows, "solver"])):
             sub = by_solver[~ours_rows | (by_solver["solver"] == s)]
             per = [_time_check(sub, other, ours, target) for ours, other, target in _C4_CHECKS]
-            lines.append(f"{s}: {_c4_verdict([o for o, _, _ in per])} ({', '.join(t for _, _, t in per)})")
-        evidence += ". Per backend of OUR1/OUR2 (listed, not deciding): " + "; ".join(lines)
-    return Verdict("C4", st, _c4_verdict([o for o, _, _ in checks]), evidence)
+            verdicts[s] = _c4_verdict([o for o, _, _ in per])
+            lines.append(f"{s}: {verdicts[s]} ({', '.join(t for _, _, t in per)})")
+        evidence += ". Per backend of OUR1/OUR2: " + "; ".join(lines)
+    cold_text = _cold_text(cold, default)
+    if cold_text:
+        evidence += ". " + cold_text
+    tested = {s: v for s, v in verdicts.items() if v != NO_DATA}
+    if len(set(tested.values())) > 1:
+        listing = ", ".join(f"[{s}] {v}" for s, v in tested.items())
+        return Verdict("C4", st, CONDITIONAL, f"verdict changes with the backend: {listing}. {evidence}")
+    return Verdict("C4", st, default_verdict, evidence)
 
 
-def c5(real: pd.DataFrame) -> Verdict:
+#: C5 over windows: the two prediction errors judged (column, name, unit).
+C5_METRICS = (("pred_rot_deg_mean", "rotation", "deg"), ("pred_trans_mm_mean", "translation", "mm"))
+
+
+def c5_windows(windows: pd.DataFrame) -> Verdict:
+    """C5 over every window of each recording (:func:`bench.report.summary.windows_table`).
+
+    Per recording and metric (mean rotation and translation prediction error of a window), the paired
+    bootstrap interval of the RMS ratio OUR2/HD across windows (pairs = the same window): *reproduced*
+    ("at least as good") when the interval lies below 1 + :data:`C5_SLACK`, *contradicted* when it lies
+    above it, else not significant. The claim is reproduced when every (recording, metric) is, partly
+    when some are, contradicted when none is and one is contradicted, else not reproduced. Windows overlap
+    (they share poses), so the interval is optimistic; the evidence gives the share of windows where OUR2
+    is at least as good on both metrics."""
+    st = "On real data OUR2 is at least as good as HD"
+    if windows is None or windows.empty or not {OUR2, HD} <= set(windows["method"]):
+        return Verdict("C5", st, NO_DATA, "no real-data windows with both OUR2 and HD")
+    outcomes, parts = [], []
+    for ds, g in windows.groupby("dataset"):
+        wide = g.set_index(["window", "method"])[[c for c, _, _ in C5_METRICS]].unstack("method")
+        if OUR2 not in wide.columns.get_level_values(1) or HD not in wide.columns.get_level_values(1):
+            continue
+        both = np.ones(len(wide), bool)
+        texts = []
+        for col, name, _unit in C5_METRICS:
+            a, b = wide[(col, OUR2)].to_numpy(float), wide[(col, HD)].to_numpy(float)
+            pc = stats.paired_bootstrap(a, b)
+            bound = 1 + C5_SLACK
+            if pc.n < stats.MIN_PAIRS or not np.isfinite(pc.rms.hi):
+                o = NO_DATA
+            else:
+                o = REPRODUCED if pc.rms.hi < bound else CONTRADICTED if pc.rms.lo > bound else NOT_SIGNIFICANT
+            outcomes.append(o)
+            with np.errstate(invalid="ignore"):
+                both &= a <= b * bound
+            texts.append(f"{name} OUR2/HD RMS ratio {pc.rms.text()} (median ratio {pc.median.ratio:.3g}; OUR2 "
+                         f"lower in {pc.a_lower}/{pc.n}): {o}")
+        parts.append(f"{ds} ({len(wide)} windows): " + "; ".join(texts)
+                     + f"; OUR2 within {C5_SLACK:.0%} of HD on both in {int(both.sum())}/{len(wide)} windows")
+    if not outcomes or NO_DATA in outcomes:
+        return Verdict("C5", st, NO_DATA, "; ".join(parts) or "no recording with both OUR2 and HD")
+    if all(o == REPRODUCED for o in outcomes):
+        verdict = REPRODUCED
+    elif REPRODUCED in outcomes:
+        verdict = PARTLY
+    else:
+        verdict = CONTRADICTED if CONTRADICTED in outcomes else NOT_REPRODUCED
+    return Verdict("C5", st, verdict, "; ".join(parts) + f" (claim: interval below {1 + C5_SLACK:g})")
+
+
+def c5(real: pd.DataFrame, windows: pd.DataFrame | None = None) -> Verdict:
     """real: rows per (dataset, method) without selection; columns pred_rot_deg_mean, pred_trans_mm_mean
-    and optionally n_pred (predicted motions).
+    and optionally n_pred (predicted motions). windows: when the store has the ``real-windows`` study
+    (:func:`bench.report.summary.windows_table`) the verdict is :func:`c5_windows`'s, and the one split is
+    listed after it.
 
     Reproduced when on every recording OUR2's mean rotation and translation prediction errors are both within
     :data:`C5_SLACK` of HD's (one fit/predict split per recording), partly on some, not reproduced on none."""
     st = "On real data OUR2 is at least as good as HD"
     if real is None or real.empty:
-        return Verdict("C5", st, NO_DATA, "no dataset rows")
+        return c5_windows(windows) if windows is not None and not windows.empty else \
+            Verdict("C5", st, NO_DATA, "no dataset rows")
     results, parts = [], []
     for ds, g in real.groupby("dataset"):
         g = g.set_index("method")
@@ -343,6 +506,9 @@ def c5(real: pd.DataFrame) -> Verdict:
     if not results:
         return Verdict("C5", st, NO_DATA, "no dataset with both OUR2 and HD")
     verdict = REPRODUCED if all(results) else (PARTLY if any(results) else NOT_REPRODUCED)
+    if windows is not None and not windows.empty:
+        w = c5_windows(windows)
+        return Verdict("C5", st, w.verdict, f"{w.evidence}. The paper's one split: " + "; ".join(parts))
     return Verdict("C5", st, verdict, "; ".join(parts))
 
 
@@ -385,7 +551,8 @@ def c6(starts: pd.DataFrame, method: str) -> Verdict:
     st = f"L∞ methods need no starting value, while {name} from poor starts fails"
     if starts is None or starts.empty:
         return Verdict(claim, st, NO_DATA, "no start-sensitivity rows")
-    linf = starts["method"].str.startswith("linf-")
+    # the L∞ fits with their default prior (a poor prior q̂ is C6-L∞'s question, :func:`c6_prior`)
+    linf = starts["method"].str.startswith("linf-") & (starts["start"].fillna("") == "")
     mine = starts["method"] == method
     poor = mine & starts["start"].isin(["identity", "random"])
     if not linf.any() or not poor.any():
@@ -401,6 +568,9 @@ def c6(starts: pd.DataFrame, method: str) -> Verdict:
     for s, g in starts[mine].groupby("start", sort=True):
         parts.append(f"{name} from {s}: {_rate_text(int(f.loc[g.index, 'failed'].sum()), len(g))} failed")
     parts.append(f"{name} from poor starts (identity, random): {_rate_text(k, n)} failed")
+    if "scenario" in starts and starts.loc[poor, "scenario"].nunique() > 1:
+        parts.append("by scenario: " + ", ".join(
+            f"{sc} {int(f.loc[g.index, 'failed'].sum())}/{len(g)}" for sc, g in starts[poor].groupby("scenario")))
     parts.append("failure criterion used: " + ", ".join(f"{crit_text[c]} for {int(v)} fits"
                                                          for c, v in sorted(crit.items())))
     if linf_k > 0 or k == 0:
@@ -412,15 +582,166 @@ def c6(starts: pd.DataFrame, method: str) -> Verdict:
     return Verdict(claim, st, verdict, "; ".join(parts) + f" (claim needs >= {C6_FAIL_FRACTION:.0%} failures)")
 
 
+def c6_prior(starts: pd.DataFrame) -> Verdict:
+    """C6's L∞ half: OUR2 with a poor prior q̂ (rows whose start is ``prior identity`` / ``prior random``,
+    studies ``start-prior-*``) against its default prior (start "") on the same trials.
+
+    A poor-prior fit fails when it gives no answer or its rotation error exceeds :data:`WRONG_BASIN_DEG`
+    (synthetic: against the truth; real windows: against the default-prior fit). On the synthetic trials
+    with σ > 0 the paired bootstrap RMS ratio of e_R_deg (poor / default) is computed per prior. *Reproduced*
+    (the prior does not matter) when no poor-prior fit fails and every ratio's interval lies below
+    :data:`C6_PRIOR_MARGIN`; *contradicted* when at least :data:`C6_FAIL_FRACTION` fail or an interval lies
+    above it; else *partly*."""
+    claim, st = "C6-L∞", "OUR2 needs no starting value: a poor prior q̂ (identity, random) gives the same answer"
+    if starts is None or starts.empty:
+        return Verdict(claim, st, NO_DATA, "no start-sensitivity rows")
+    dq = starts[starts["method"] == OUR2]
+    poor = dq[dq["start"].fillna("").str.startswith("prior ")]
+    if poor.empty or not (dq["start"].fillna("") == "").any():
+        return Verdict(claim, st, NO_DATA, "need OUR2 rows with a poor prior (start-prior-*) and its default")
+    failed = (poor["ok"] != 1) | (poor["e_R_deg"].astype(float) > WRONG_BASIN_DEG)
+    k, n = int(failed.sum()), len(poor)
+    parts = [f"poor-prior fits failed: {_rate_text(k, n)}"]
+    sides = []
+    synth = dq[(dq["kind"] != "dataset") & (dq["sigma"].fillna(0) > 0)] if "kind" in dq else dq[dq["sigma"] > 0]
+    for prior, g in poor.groupby("start"):
+        pk = int(failed.loc[g.index].sum())
+        text = f"{prior}: {pk}/{len(g)} failed"
+        sub = synth[synth["start"].fillna("").isin(["", prior])]
+        sub = sub.assign(method=np.where(sub["start"] == prior, "poor", "default"))
+        if not sub.empty and {"poor", "default"} <= set(sub["method"]):
+            pc = stats.paired_bootstrap(*(stats.pairs(sub, "poor", "default", "e_R_deg")[c].to_numpy()
+                                          for c in ("poor", "default")))
+            if pc.n >= stats.MIN_PAIRS and np.isfinite(pc.rms.hi):
+                sides.append(1 if pc.rms.lo > C6_PRIOR_MARGIN else -1 if pc.rms.hi < C6_PRIOR_MARGIN else 0)
+            text += f", e_R RMS ratio poor/default {pc.rms.text()} over {pc.n} synthetic trials"
+        real = g[g["kind"] == "dataset"] if "kind" in g else g.iloc[:0]
+        if len(real):
+            text += (f", real windows: median angle to the default-prior fit "
+                     f"{float(real['e_R_deg'].median()):.3g}° (max {float(real['e_R_deg'].max()):.3g}°)")
+        parts.append(text)
+    if k >= C6_FAIL_FRACTION * n or any(s > 0 for s in sides):
+        verdict = CONTRADICTED
+    elif k == 0 and sides and all(s < 0 for s in sides):
+        verdict = REPRODUCED
+    else:
+        verdict = PARTLY
+    return Verdict(claim, st, verdict, "; ".join(parts) + f" (same answer: ratio interval below "
+                                                          f"{C6_PRIOR_MARGIN:g} and no failure)")
+
+
 def c6_all(starts: pd.DataFrame) -> list[Verdict]:
-    """C6 split by method: HD, then ZS."""
-    return [c6(starts, HD), c6(starts, ZS)]
+    """C6 split by method: HD, then ZS, then the L∞ half (OUR2's prior) when the store has it."""
+    out = [c6(starts, HD), c6(starts, ZS)]
+    if starts is not None and not starts.empty and starts["start"].fillna("").str.startswith("prior ").any():
+        out.append(c6_prior(starts))
+    return out
 
 
 # --- C7: Algorithm 1 --------------------------------------------------------------------------------------
 
 
-def c7(selection: pd.DataFrame) -> Verdict:
+
+def outlier_summary(outliers: pd.DataFrame) -> pd.DataFrame:
+    """Per (method, rule, threshold) over the trials of every outlier scenario: runs, refused (no answer),
+    mean precision, mean recall, mean F1 (a run that removed nothing has F1 0; a refused run counts 0), and
+    the median e_R_deg / e_t_rel after, beside the same method's median without selection (``before``; for
+    RANSAC the plain Park–Martin fit)."""
+    if outliers is None or outliers.empty:
+        return pd.DataFrame()
+    t = outliers.copy()
+    p, r = t["precision"].fillna(0.0), t["recall"].fillna(0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t["f1"] = np.where(p + r > 0, 2 * p * r / (p + r), 0.0)
+    t.loc[t["ok"] != 1, "f1"] = 0.0
+    none = t[t["rule"] == "none"]
+    before = none.groupby("method")[["e_R_deg", "e_t_rel"]].median()
+    sel = t[t["rule"] != "none"]
+    g = sel.groupby(["method", "rule", "threshold"])
+    out = pd.DataFrame({"runs": g.size(), "refused": g["ok"].apply(lambda s: int((s != 1).sum())),
+                        "precision": g["precision"].mean(), "recall": g["recall"].mean(), "f1": g["f1"].mean(),
+                        "e_R_after": g["e_R_deg"].median(), "e_t_after": g["e_t_rel"].median()}).reset_index()
+    ref = out["method"].where(out["rule"] != "ransac", "park")
+    out["e_R_before"] = ref.map(before["e_R_deg"]) if len(before) else np.nan
+    out["e_t_before"] = ref.map(before["e_t_rel"]) if len(before) else np.nan
+    return out
+
+
+def recommend_thresholds(summary_: pd.DataFrame) -> pd.DataFrame:
+    """The recommended threshold per (method, rule), by the written rule: among the swept thresholds at which
+    no run was refused, the one of highest mean F1 of the removed set (ties: the larger threshold, which
+    removes less); none when every threshold had a refusal."""
+    rows = []
+    if summary_ is None or summary_.empty:
+        return pd.DataFrame()
+    for _, g in summary_.groupby(["method", "rule"]):
+        cand = g[g["refused"] == 0]
+        if cand.empty:
+            continue
+        best = cand.sort_values(["f1", "threshold"], ascending=[False, False]).iloc[0]
+        rows.append(best)
+    return pd.DataFrame(rows).reset_index(drop=True)
+
+
+def c7_outliers(outliers: pd.DataFrame) -> tuple[str, str]:
+    """C7's synthetic half: (verdict, evidence). At each (method, rule)'s recommended threshold, the paper's
+    batch rule on OUR1 and on OUR2 "removes the bad motions" when its mean precision and recall are both at
+    least :data:`C7_PR` and its median rotation error after is below before. Both: reproduced; one:
+    partly; neither: not reproduced. The support variant and RANSAC are listed, not deciding."""
+    rec = recommend_thresholds(outlier_summary(outliers))
+    if rec.empty:
+        return NO_DATA, "no outlier study rows (or every threshold refused)"
+    texts, good = [], {}
+    for r in rec.itertuples():
+        ok = bool(r.precision >= C7_PR and r.recall >= C7_PR and r.e_R_after < r.e_R_before)
+        if r.rule == "batch":
+            good[r.method] = ok
+        texts.append(f"{_name(r.method)} {r.rule} at e = {r.threshold:g}: precision {r.precision:.2f}, recall "
+                     f"{r.recall:.2f}, median e_R {r.e_R_before:.3g} → {r.e_R_after:.3g} deg, e_t "
+                     f"{r.e_t_before:.3g} → {r.e_t_after:.3g} ({int(r.runs)} runs)")
+    missing = [m for m in (OUR1, OUR2) if m not in good]
+    if len(missing) == 2:
+        return NOT_REPRODUCED, ("the batch rule was refused at every threshold on OUR1 and OUR2; "
+                                + "; ".join(texts))
+    n_ok = sum(good.values())
+    verdict = REPRODUCED if n_ok == 2 else PARTLY if n_ok == 1 else NOT_REPRODUCED
+    note = f" (no refusal-free threshold for {', '.join(_name(m) for m in missing)})" if missing else ""
+    return verdict, ("known outliers, at the recommended threshold of each rule: " + "; ".join(texts) + note
+                     + f"; reproduced = the batch rule with precision and recall >= {C7_PR:g} and a lower "
+                       "rotation error on OUR1 and OUR2")
+
+
+def screw_gap_text(selection: pd.DataFrame) -> str:
+    """Real data: median |θ_A − θ_B| (deg, X-independent) of the motions Algorithm 1 removed vs kept."""
+    if selection is None or selection.empty or "screw_gap_deg" not in selection:
+        return ""
+    parts = []
+    for r in selection.itertuples():
+        gaps, removed = r.screw_gap_deg, r.removed
+        if not isinstance(gaps, list) or not isinstance(removed, list) or not removed:
+            continue
+        rem = [gaps[i] for i in removed if i < len(gaps)]
+        kept = [g for i, g in enumerate(gaps) if i not in set(removed)]
+        parts.append(f"{r.dataset} {r.select}: |θ_A − θ_B| removed median {np.median(rem):.3g}° vs kept "
+                     f"{np.median(kept):.3g}°" if kept else f"{r.dataset} {r.select}: all removed")
+    return "; ".join(parts)
+
+
+def c7(selection: pd.DataFrame, outliers: pd.DataFrame | None = None) -> Verdict:
+    """C7: with a known-outlier study (:func:`bench.report.summary.outlier_table`) its verdict
+    (:func:`c7_outliers`) decides and the real-data evidence (:func:`c7_real`, with the screw-congruence gap
+    of removed vs kept motions) follows; without one, :func:`c7_real` decides."""
+    real = c7_real(selection)
+    gap = screw_gap_text(selection)
+    real_text = real.evidence + (f"; {gap}" if gap else "")
+    if outliers is None or outliers.empty:
+        return Verdict(real.claim, real.statement, real.verdict, real_text)
+    verdict, text = c7_outliers(outliers)
+    return Verdict(real.claim, real.statement, verdict, f"{text}. Real data ({real.verdict} by the real-data "
+                                                        f"rule): {real_text}")
+
+
+def c7_real(selection: pd.DataFrame) -> Verdict:
     """selection: rows per (dataset, select) for one L∞ method; columns select ('' = none), n_kept, n_fit,
     residual_max, pred_rot_deg_mean, pred_trans_mm_mean, ok, message.
 

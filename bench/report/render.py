@@ -13,12 +13,17 @@ import numpy as np
 import pandas as pd
 from handeye_bench.bench.parquet import ReportTables, report_tables
 
-from . import claims, figures, summary
+from . import claims, figures, pareto, protocol, sensitivity, summary
+from . import outliers as outlier_report
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
 from .skipped import skipped_rows
 
 FIG2_ORDER = ["linf-kron", "linf-dq", "linf-screw", "hd", "zs"]
+
+
+#: How many times :func:`render` calls its step callback (one progress step per section group).
+RENDER_STEPS = 8
 
 
 def render(store: str | Path, out: str | Path, step=None) -> Path:
@@ -40,9 +45,14 @@ def render(store: str | Path, out: str | Path, step=None) -> Path:
 
     real_plain = real[real["select"] == ""] if not real.empty else real
     sel = real[real["method"] == "linf-dq"] if not real.empty else real
-    c4 = claims.c4(summary.timing_trials(tasks), summary.timing_trials(tasks, all_solvers=True))
-    ledger = [claims.c1(trials), claims.c2(trials), claims.c3(trials), c4, claims.c5(real_plain),
-              *claims.c6_all(starts), claims.c7(sel)]
+    c4 = claims.c4(summary.timing_trials(tasks), summary.timing_trials(tasks, all_solvers=True),
+                   summary.cold_start_table(tasks))
+    per_condition = claims.sensitivity(summary.sensitivity_trials(tasks))
+    accuracy = [claims.with_sensitivity(claims.accuracy_claim(c, trials), per_condition.get(c))
+                for c in claims.ACCURACY_CLAIMS]
+    c5 = claims.c5(real_plain, summary.windows_table(tasks))
+    outliers = summary.outlier_table(tasks)
+    ledger = [*accuracy, c4, c5, *claims.c6_all(starts), claims.c7(sel, outliers)]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
     n_fail = int((tasks["ok"] != 1).sum())
@@ -52,16 +62,22 @@ def render(store: str | Path, out: str | Path, step=None) -> Path:
            "HD = `hd`, ZS = `zs` (see the README).", ""]
 
     md += _ledger_section(ledger)
+    md += protocol.section(tasks)
+    md += sensitivity.section(summary.sensitivity_conditions(tasks), per_condition)
 
     step("Fig. 2")
     md += _fig2_section(curves, out)
     step("Table I")
     md += _timing_section(times, summary.timing_table(tasks, all_solvers=True))
+    step("accuracy versus time")
+    md += pareto.section(tasks, out)
     step("backend comparison")
     md += _backend_section(backends, summary.performance_ratios(tasks), out)
     step("real data")
     md += _real_section(real, out)
     md += _starts_section(starts)
+    step("outliers")
+    md += outlier_report.section(outliers)
     step("scaling")
     md += _scaling_section(scaling, out)
     md += _skipped_section(runs, scaling)

@@ -173,7 +173,11 @@ def real_table(tasks: pd.DataFrame) -> pd.DataFrame:
     df["dataset"] = df["scenario"]
     cols = ["dataset", "method", "select", "ok", "n_fit", "n_pred", "n_kept", "residual_max",
             "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean", "pred_trans_mm_max", "message",
-            "total_s"]
+            "total_s", "removed", "screw_gap_deg"]
+    # Algorithm 1's removed motions and the per-motion screw-congruence gap |θ_A − θ_B| (C7), from detail
+    det = [json.loads(d) if isinstance(d, str) else {} for d in df.get("detail", pd.Series(None, index=df.index))]
+    df["removed"] = [d.get("removed") for d in det]
+    df["screw_gap_deg"] = [d.get("screw_gap_deg") for d in det]
     return df[cols].sort_values(["dataset", "select", "method"]).reset_index(drop=True)
 
 
@@ -188,13 +192,55 @@ def starts_table(tasks: pd.DataFrame) -> pd.DataFrame:
     chosen = ["start" in json.loads(o) if isinstance(o, str) else False for o in df["options"]]
     df["start"] = [s + ("" if c else " (default)") if isinstance(s, str) and s else ""
                    for s, c in zip(df["start"], chosen, strict=True)]
+    # an L∞ method's "start" is its prior q̂: studies start-prior-<kind> run OUR2 with a poor one
+    prior = df["study"].str.startswith(PRIOR_PREFIX).to_numpy()
+    df.loc[prior, "start"] = "prior " + df.loc[prior, "study"].str[len(PRIOR_PREFIX):]
+    if "kind" not in df:
+        df["kind"] = "synthetic"
+    df["window"] = [json.loads(i)["data"].get("window", 0) if isinstance(i, str) else 0
+                    for i in df.get("inputs", pd.Series([None] * len(df), index=df.index))]
+    real = (df["kind"] == "dataset").to_numpy()
+    if real.any():
+        df.loc[real, "e_R_deg"] = _angle_to_reference(df[real])
     # certified_global (a global-optimality certificate per fit) is passed on when the store has it (C6):
     # the store's cert_global (1/0, NULL where the fit was not certified: a study without certify = true)
     if "certified_global" not in df and "cert_global" in df and df["cert_global"].notna().any():
         df["certified_global"] = df["cert_global"].map(lambda v: None if pd.isna(v) else bool(v)).astype(object)
-    cols = ["method", "start", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"] + (
+    cols = ["method", "start", "scenario", "kind", "window", "sigma", "trial", "ok", "e_R_deg", "e_t_rel"] + (
         ["certified_global"] if "certified_global" in df else [])
     return df[cols].reset_index(drop=True)
+
+
+#: Studies ``start-prior-<kind>`` run OUR2 with a poor prior q̂ (identity, random) against its default.
+PRIOR_PREFIX = "start-prior-"
+
+
+def _rotation_of(x: object) -> np.ndarray | None:
+    if not isinstance(x, str):
+        return None
+    return np.array(json.loads(x), dtype=float)[:3, :3]
+
+
+def _angle_to_reference(df: pd.DataFrame) -> np.ndarray:
+    """Real data have no truth: a fit's rotation error (deg) is its angle to a reference fit of the same
+    method on the same window — for HD/ZS the answered fit of lowest objective among all starts (the best
+    optimum found), for L∞ methods the fit with the default prior (start "")."""
+    out = np.full(len(df), np.nan)
+    pos = {k: i for i, k in enumerate(df.index)}
+    for _, g in df.groupby(["method", "scenario", "window"]):
+        ok = g[g["ok"] == 1]
+        if ok.empty:
+            continue
+        linf = str(g["method"].iloc[0]).startswith("linf-")
+        ref = ok[ok["start"] == ""] if linf else ok.loc[[ok["objective"].astype(float).idxmin()]]
+        if ref.empty:
+            continue
+        R0 = _rotation_of(ref["X"].iloc[0])
+        for idx, x in zip(ok.index, ok["X"], strict=True):
+            R = _rotation_of(x)
+            c = np.clip((np.trace(R0.T @ R) - 1) / 2, -1.0, 1.0)
+            out[pos[idx]] = np.degrees(np.arccos(c))
+    return out
 
 
 def results_checksum(tasks: pd.DataFrame) -> str:
@@ -205,3 +251,129 @@ def results_checksum(tasks: pd.DataFrame) -> str:
     for row in df.itertuples(index=False):
         h.update(repr(tuple(row)).encode())
     return h.hexdigest()
+
+
+#: Studies of the sensitivity study of C1–C3 are named ``sens-<condition>``; ``sens-base`` is the default
+#: protocol at the sensitivity sample size, and lends its rows of the methods a condition does not rerun.
+SENS_PREFIX, SENS_BASE = "sens-", "sens-base"
+SENS_METHODS = ("linf-kron", "linf-dq", "hd", "zs")
+
+
+def _sens_studies(tasks: pd.DataFrame) -> list[str]:
+    names = sorted({s for s in tasks["study"].unique() if s.startswith(SENS_PREFIX)})
+    return sorted(names, key=lambda s: s != SENS_BASE)
+
+
+def sensitivity_trials(tasks: pd.DataFrame) -> pd.DataFrame:
+    """Per-trial errors of the ``sens-*`` studies (as :func:`fig2_trials`) with a ``condition`` column (the
+    study name without ``sens-``). A condition that reruns only some of OUR1, OUR2, HD, ZS (e.g. OUR2 with
+    the gauge row) takes the others' rows from ``sens-base`` on the same scenario: the same trials, and
+    methods the condition does not concern."""
+    cols = ["condition", "method", "scenario", "sigma", "trial", "data_seed", "ok", "e_R_fro", "e_t_rel"]
+    out = []
+    base = tasks[tasks["study"] == SENS_BASE]
+    for name in _sens_studies(tasks):
+        df = tasks[(tasks["study"] == name) & tasks["method"].isin(SENS_METHODS)]
+        missing = set(SENS_METHODS) - set(df["method"])
+        if missing and name != SENS_BASE:
+            df = pd.concat([df, base[base["method"].isin(missing) & base["scenario"].isin(df["scenario"])]])
+        df = _default_solver_rows(df).assign(condition=name[len(SENS_PREFIX):])
+        out.append(df[cols])
+    if not out:
+        return pd.DataFrame(columns=cols)
+    df = pd.concat(out, ignore_index=True)
+    df.loc[df["ok"] != 1, ["e_R_fro", "e_t_rel"]] = np.nan
+    return df
+
+
+def sensitivity_conditions(tasks: pd.DataFrame) -> pd.DataFrame:
+    """One row per ``sens-*`` condition, read from its tasks' stored inputs: unit, noise model, σ_t / σ,
+    the σ levels and trials, and the formulation options of the methods it reruns."""
+    rows = []
+    for name in _sens_studies(tasks):
+        df = tasks[tasks["study"] == name]
+        data = [json.loads(i)["data"] for i in df["inputs"]]
+        noisy = [d for d in data if d.get("sigma")]
+        ratio = sorted({round(d["sigma_t"] / d["sigma"], 6) for d in noisy})
+        # what the condition sets on its methods: formulation options and method options
+        forms = sorted({f"{m} {v}" for m, fo, o in zip(df["method"], df["formulation"], df["options"], strict=True)
+                        for v in (fo, o) if v not in ("{}", None)})
+        rows.append({"condition": name[len(SENS_PREFIX):], "study": name,
+                     "unit": data[0].get("unit", "m"), "noise": data[0].get("noise", "motion"),
+                     "sigma_t_over_sigma": ", ".join(f"{r:g}" for r in ratio),
+                     "sigmas": ", ".join(f"{s:g}" for s in sorted({d["sigma"] for d in data})),
+                     "trials": int(df["trial"].nunique()), "methods": ", ".join(sorted(df["method"].unique())),
+                     "formulation": "; ".join(forms) or "defaults"})
+    return pd.DataFrame(rows)
+
+
+def windows_table(tasks: pd.DataFrame, study_name: str = "real-windows") -> pd.DataFrame:
+    """Per (recording, window, method) of the ``real-windows`` study (every window of ``n_poses``
+    consecutive poses, fit on the first motions, predict the rest): ``window`` (first pose index) from the
+    stored inputs, ``ok`` and the mean prediction errors (deg, mm; NaN without an answer)."""
+    cols = ["dataset", "window", "method", "ok", "n_fit", "n_pred", "pred_rot_deg_mean", "pred_trans_mm_mean"]
+    df = study(tasks, study_name)
+    if df.empty:
+        return pd.DataFrame(columns=cols)
+    df = _default_solver_rows(df).copy()
+    df["dataset"] = df["scenario"]
+    df["window"] = [json.loads(i)["data"].get("window", 0) for i in df["inputs"]]
+    df.loc[df["ok"] != 1, ["pred_rot_deg_mean", "pred_trans_mm_mean"]] = np.nan
+    return df[cols].sort_values(["dataset", "window", "method"]).reset_index(drop=True)
+
+
+#: Studies of the known-outlier experiment (C7) are named ``outliers-<rule>``: none (before), batch,
+#: support (Algorithm 1) and ransac.
+OUTLIER_PREFIX = "outliers-"
+
+
+def outlier_table(tasks: pd.DataFrame) -> pd.DataFrame:
+    """One row per task of the ``outliers-*`` studies: ``rule`` (none, batch, support, ransac), method,
+    ``threshold`` (Algorithm 1's e or RANSAC's inlier threshold; NaN for none), scenario, trial, ok, the
+    injected outliers and the removed motions (from ``detail``), ``precision`` (removed that are outliers /
+    removed; NaN when nothing was removed) and ``recall`` (outliers removed / outliers), e_R_deg, e_t_rel."""
+    cols = ["rule", "method", "threshold", "scenario", "trial", "ok", "n_outliers", "n_removed", "precision",
+            "recall", "e_R_deg", "e_t_rel"]
+    df = tasks[tasks["study"].str.startswith(OUTLIER_PREFIX)]
+    if df.empty:
+        return pd.DataFrame(columns=cols)
+    df = _default_solver_rows(df).copy()
+    df["rule"] = df["study"].str[len(OUTLIER_PREFIX):]
+    opts = [json.loads(o) if isinstance(o, str) else {} for o in df["options"]]
+    df["threshold"] = [o.get("threshold", o.get("inlier_threshold", np.nan)) for o in opts]
+    det = [json.loads(d) if isinstance(d, str) else {} for d in df["detail"]]
+    out = [set(d.get("outliers", [])) for d in det]
+    rem = [set(d.get("removed", [])) for d in det]
+    ok = (df["ok"] == 1).to_numpy()
+    tp = np.array([len(o & r) for o, r in zip(out, rem, strict=True)], dtype=float)
+    n_rem = np.array([len(r) for r in rem], dtype=float)
+    n_out = np.array([len(o) for o in out], dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        df["precision"] = np.where(ok & (n_rem > 0), tp / n_rem, np.nan)
+        df["recall"] = np.where(ok & (n_out > 0), tp / n_out, np.nan)
+    df["n_outliers"], df["n_removed"] = n_out, np.where(ok, n_rem, np.nan)
+    df.loc[~ok, ["e_R_deg", "e_t_rel"]] = np.nan
+    return df[cols].reset_index(drop=True)
+
+
+def cold_start_table(tasks: pd.DataFrame) -> pd.DataFrame:
+    """First-call (cold-start) cost per (method, solver), from the tasks that ran their worker's untimed
+    warm-up call (``warmed`` = 1): ``cold_s`` = median over them of (wall_s − Σ timed call_s) minus the same
+    median over tasks without a warm-up (the per-task overhead of data, metrics and bookkeeping). It holds a
+    CasADi NLP build (HD, ZS) or a CVXPY compile; module imports happen at worker start and are not in it."""
+    cols = ["method", "solver", "warmed_tasks", "cold_s"]
+    df = tasks[tasks["kind"] == "synthetic"] if "kind" in tasks else tasks
+    df = df[(df["ok"] == 1) & df["times"].notna() & df["wall_s"].notna()]
+    if df.empty or "warmed" not in df:
+        return pd.DataFrame(columns=cols)
+    calls = np.array([sum(json.loads(t).get("call_s", [])) for t in df["times"]])
+    df = df.assign(extra=df["wall_s"].to_numpy() - calls)
+    rows = []
+    for (m, s), g in df.groupby(["method", "solver"]):
+        warm, plain = g[g["warmed"] == 1], g[g["warmed"] != 1]
+        if warm.empty:
+            continue
+        base_s = float(plain["extra"].median()) if len(plain) else 0.0
+        rows.append({"method": m, "solver": s, "warmed_tasks": len(warm),
+                     "cold_s": max(float(warm["extra"].median()) - base_s, 0.0)})
+    return pd.DataFrame(rows, columns=cols)
