@@ -155,7 +155,8 @@ def test_parquet_is_typed_zstd_and_compact_drops_bulk(store, tmp_path):
     assert str(schema.field("trial").type) == "int64" and str(schema.field("n_kept").type) == "int64"
     assert str(schema.field("e_R_fro").type) == "double" and "string" in str(schema.field("method").type)
     assert pq.read_schema(compact).names == list(COMPACT_COLUMNS)
-    assert "times" not in pq.read_schema(compact).names and "inputs" not in pq.read_schema(compact).names
+    names = pq.read_schema(compact).names  # bulk dropped; the inputs kept (the Protocol section reads them)
+    assert "times" not in names and "X" not in names and "worker" not in names and "inputs" in names
     back = read_parquet(full)
     pd.testing.assert_frame_equal(back.tasks, load_tasks(store))  # the dtypes of the store come back
     assert back.checksum is not None and len(back.runs) == len(load_runs(store))

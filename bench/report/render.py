@@ -75,7 +75,7 @@ def render(store: str | Path, out: str | Path, step=None) -> Path:
     md += _backend_section(backends, summary.performance_ratios(tasks), out)
     step("real data")
     md += _real_section(real, out)
-    md += _starts_section(starts)
+    md += _starts_section(starts, summary.certified_counts(tasks))
     step("outliers")
     md += outlier_report.section(outliers)
     step("scaling")
@@ -217,7 +217,7 @@ def _i(v: object) -> str:
     return "–" if v is None or (isinstance(v, float) and np.isnan(v)) else str(int(v))
 
 
-def _starts_section(starts: pd.DataFrame) -> list[str]:
+def _starts_section(starts: pd.DataFrame, certified: pd.DataFrame) -> list[str]:
     md = ["## 5. Starting values", ""]
     if starts.empty:
         return md + ["No `starts` study in this store.", ""]
@@ -234,7 +234,20 @@ def _starts_section(starts: pd.DataFrame) -> list[str]:
            f"{claims.WRONG_BASIN_DEG:g}°).", "",
            table(["method", "start", "trials", "no answer", "median e_R (deg)", "max e_R (deg)",
                   f"trials > {claims.WRONG_BASIN_DEG:g} deg"], rows, digits=3), ""]
-    return md
+    return md + _certified_section(certified)
+
+
+def _certified_section(counts: pd.DataFrame) -> list[str]:
+    """The fits of studies with ``certify = true``: certified global optima and certified local minima."""
+    if counts.empty:
+        return ["No study of this run recorded SDP certificates (`certify = true`).", ""]
+    rows = [(r.study, r.method, r.start or "(default)", r.sigma, int(r.certified), int(r["global"]), int(r.local))
+            for _, r in counts.iterrows()]
+    return ["**SDP certificates** (spec §11; the rule is in `bench/certify.py`): per study, method, start and σ, "
+            "the fits certified globally optimal for their own cost, and those whose gap to the relaxation's "
+            "lower bound proves a local minimum. C6 uses them where they exist.", "",
+            table(["study", "method", "start", "σ (rad)", "certified fits", "global optimum", "local minimum"],
+                  rows, digits=3), ""]
 
 
 def _same_trials(a: pd.DataFrame, b: pd.DataFrame) -> bool:
