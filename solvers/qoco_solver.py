@@ -13,18 +13,19 @@ of P (about 0.1 ms at N = 10, a third of the solve); on the QOCO versions this w
 the CSC arrays directly, with the row split's index structure cached per shape (:mod:`solvers.row_split`);
 other versions go through ``qoco.QOCO.setup`` / ``solve``.
 
-Reuse (``Settings.reuse``, on by default, LP and SOCP): QOCO can take new matrix values and vectors on a
-fixed structure (``update_matrix_data`` / ``update_vector_data``). With its default ``ruiz_iters = 0`` it
-keeps no data-dependent scaling between solves and starts every solve from its own initial point, so a
-solver object updated to new data returns the same bits (answer, duals, iterations) as a fresh one
-(tested over random orders in ``tests/test_backends.py``). No solver is reused with Ruiz equilibration
-on (option ``ruiz_iters > 0``: the first data's scaling would persist and the answers move), nor for
-problems with a P (the L2 QPs: an updated solver's iteration count could differ from a fresh one's, same
-answer, different record). Each thread keeps its last few solvers (:data:`CACHE`, size in
-:mod:`solvers.cache`), keyed by sparsity structure, dimensions and options, through
-:func:`solvers.cache.borrow`: a failed solve or an exception drops its solver, and problems above
-:data:`solvers.declaration.MAX_NNZ` non-zeros are not kept. A reused solve runs no setup, so it reports
-``setup_s = 0``.
+No solver reuse (``Settings.reuse`` is ignored here, :data:`REUSE`): QOCO can take new matrix values and
+vectors on a fixed structure (``update_matrix_data`` / ``update_vector_data``), but an updated solver does
+not always return the bits of a fresh one, even with ``ruiz_iters = 0`` (no data-dependent scaling): some
+solves leave state in the solver that the next solve starts from. Measured on QOCO 0.3.2 over the 28
+camodocal windows of the ``real`` test set (linf-kron, profile ``high``): solving window Q and then window
+P on the updated solver differed from a fresh solve of P in 51 of 702 ordered pairs (x by up to 4.1e-6, the
+objective by up to 1.7e-10, the iteration count by up to 8), and re-solving the *same* window on its own
+updated solver differed in 3 of 28; every difference came after one of three windows (20, 25, 27), whose
+solve leaves a state the Python interface does not expose (the same sweep at ``default`` and ``low``, and
+for linf-dq at every profile, found no difference: the state is rare, but not predictable), so no rule on the inputs can tell a safe update from an
+unsafe one. QPs differed too (an updated solver reported 1 iteration where a fresh one reported 0).
+Every solve therefore builds its solver (about 45 µs more per solve at N = 10 than an update); the
+results do not depend on the order of the problems (tested in ``tests/test_reuse.py``).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ import scipy.sparse as sp
 from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
-from .cache import BoundedCache, borrow, memo
+from .cache import memo
 from .declaration import Backend, OptionNames, ReusePolicy
 from .internals import validated
 from .profiles import native_options
@@ -46,11 +47,10 @@ from .row_split import split_plan
 NAME = "qoco"
 #: QOCO: abstol/reltol bound the residuals and the gap (its defaults 1e-7); no time limit.
 OPTIONS = OptionNames(("abstol",), ("reltol",), None, ("max_iters",))
-#: Ruiz equilibration (ruiz_iters > 0) would keep the first data's scaling across updates and move the
-#: answer (by up to 4e-5 in x, measured); QPs are not reused: an updated QOCO solver reported 1 iteration
-#: where a fresh one reported 0 on 42 of 96 L2 problems at ``high`` (same x and duals, another record).
-REUSE = ReusePolicy(frozenset({"LP", "SOCP"}), lambda opts: not opts.get("ruiz_iters"),
-                    "bit-identical to a fresh solve on LPs and SOCPs without Ruiz equilibration")
+#: Never reused: an updated solver's answer depends on what it solved before (module docstring).
+REUSE = ReusePolicy(why="not bit-identical: an updated QOCO 0.3.2 solver differed from a fresh one on 51 of 702 "
+                        "ordered pairs of camodocal windows (linf-kron, high; x by up to 4.1e-6, iterations by "
+                        "up to 8), on LPs/SOCPs without Ruiz equilibration too, and on L2 QPs (iterations)")
 #: QOCO versions whose extension (``QOCO().ext``) the fast path was validated on (the pin in pyproject).
 FAST_RANGE = ("0.3.2", "0.4")
 
@@ -81,15 +81,6 @@ def _csc(ext, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: 
     return ext.CSC(SimpleNamespace(shape=shape, nnz=len(data), data=data, indices=indices, indptr=indptr))
 
 
-#: Solvers kept per thread for reuse (one per sparsity structure × options).
-CACHE: BoundedCache[tuple, tuple] = BoundedCache("solvers", per_thread=True)
-
-
-def clear_cache() -> None:
-    """Drop this thread's cached QOCO solvers."""
-    CACHE.clear()
-
-
 def _settings(ext, opts: dict[str, object], verbose: bool):
     st = ext.QOCOSettings()
     ext.set_default_settings(st)
@@ -102,8 +93,8 @@ def _settings(ext, opts: dict[str, object], verbose: bool):
 
 
 class _Public:
-    """The public ``qoco.QOCO`` object behind the two calls the fast path makes on the extension's solver
-    (``solve``, ``solution``, updates), for QOCO versions the fast path was not validated on."""
+    """The public ``qoco.QOCO`` object behind the two things the fast path uses of the extension's solver
+    (``solve()``, ``solution``), for QOCO versions the fast path was not validated on."""
 
     def __init__(self, n, m, k, Pu, c, Am, b, Gm, h, nonneg, q, opts, verbose) -> None:
         import qoco
@@ -118,12 +109,6 @@ class _Public:
         res = self.q.solve()  # the status comes back as its name: map it to the extension's code
         self.solution = SimpleNamespace(**{**vars(res), "status": self.q.solvecodes.index(res.status)})
 
-    def update_matrix_data(self, P, A, G) -> None:
-        self.q.update_matrix_data(P, A, G)
-
-    def update_vector_data(self, c, b, h) -> None:
-        self.q.update_vector_data(c, b, h)
-
 
 def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -> Solution:
     """``fast`` None: the extension fast path where :func:`fast_path` says so; True/False force one path."""
@@ -136,55 +121,35 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
     c, b = problem.c, problem.b
     opts, notes = native_options(NAME, OPTIONS, settings)
     Pu = sp.triu(problem.P, format="csc") if problem.P is not None else None
-    key = REUSE.key(problem, settings, opts, Pu)
-    if key is not None:
-        key = (*key, fast)
-    vectors = c.tobytes() + b.tobytes()
-    with borrow(CACHE, key) as loan:
-        if loan.reused:  # the hot path: the kept solver takes the new values
-            solver, ((order, n_top), last) = loan.solver, loan.keep_state
-            vals = A.data.take(order)
-            solver.update_matrix_data(None if Pu is None else Pu.data.astype(float), vals[:n_top] if k else None,
-                                      vals[n_top:] if m else None)
-            if vectors != last:  # c and b are often the same from one problem to the next (L∞: always)
-                solver.update_vector_data(c.copy(), b[:k].copy() if k else None, b[k:].copy() if m else None)
+    plan, (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
+    vals = A.data.take(plan[0])
+    q = np.asarray(problem.cones.soc, dtype=np.int32)
+    if fast:
+        st = _settings(ext, opts, settings.verbose)
+        if Pu is not None:
+            P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
         else:
-            plan, (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
-            vals = A.data.take(plan[0])
-            q = np.asarray(problem.cones.soc, dtype=np.int32)
-            if fast:
-                st = _settings(ext, opts, settings.verbose)
-                if Pu is not None:
-                    P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32),
-                             (n, n))
-                else:
-                    P = ext.CSC(None)
-                Am = _csc(ext, vals[:plan[1]], Ai, Ap, (k, n)) if k else ext.CSC(None)
-                Gm = _csc(ext, vals[plan[1]:], Gi, Gp, (m, n)) if m else ext.CSC(None)
-                solver = ext.QOCOSolver(n, m, k, P, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
-                                        int(problem.cones.nonneg), len(q), q, st)
-            else:
-                Am = sp.csc_matrix((vals[:plan[1]], Ai, Ap), shape=(k, n)) if k else None
-                Gm = sp.csc_matrix((vals[plan[1]:], Gi, Gp), shape=(m, n)) if m else None
-                solver = _Public(n, m, k, Pu, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
-                                 int(problem.cones.nonneg), q, opts, settings.verbose)
-            loan.solver = solver
-        loan.keep_state = (plan if not loan.reused else loan.keep_state[0], vectors)
-        solver.solve()
-        wall = time.perf_counter() - t0
-        res = solver.solution
-        # copy out before the solver is reused or freed: the solution's arrays view memory the solver owns
-        x = np.array(res.x, dtype=float)
-        y = np.concatenate((res.y[:k], res.z)).astype(float, copy=False)
-        s = np.concatenate((np.zeros(k), res.s))
-        code = int(res.status)
-        raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
-        status = _STATUS.get(raw, "error")
-        loan.status = status
-        out = Solution(NAME, status, raw, x, float(res.obj) + problem.offset, int(res.iters),
-                       0.0 if loan.reused else float(res.setup_time_sec), float(res.solve_time_sec), wall,
-                       y=y, s=s, message="; ".join(notes + (["reused solver"] if loan.reused else [])))
-    return out
+            P = ext.CSC(None)
+        Am = _csc(ext, vals[:plan[1]], Ai, Ap, (k, n)) if k else ext.CSC(None)
+        Gm = _csc(ext, vals[plan[1]:], Gi, Gp, (m, n)) if m else ext.CSC(None)
+        solver = ext.QOCOSolver(n, m, k, P, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
+                                int(problem.cones.nonneg), len(q), q, st)
+    else:
+        Am = sp.csc_matrix((vals[:plan[1]], Ai, Ap), shape=(k, n)) if k else None
+        Gm = sp.csc_matrix((vals[plan[1]:], Gi, Gp), shape=(m, n)) if m else None
+        solver = _Public(n, m, k, Pu, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
+                         int(problem.cones.nonneg), q, opts, settings.verbose)
+    solver.solve()
+    wall = time.perf_counter() - t0
+    res = solver.solution
+    # copy out before the solver is freed: the solution's arrays view memory the solver owns
+    x = np.array(res.x, dtype=float)
+    y = np.concatenate((res.y[:k], res.z)).astype(float, copy=False)
+    s = np.concatenate((np.zeros(k), res.s))
+    code = int(res.status)
+    raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
+    return Solution(NAME, _STATUS.get(raw, "error"), raw, x, float(res.obj) + problem.offset, int(res.iters),
+                    float(res.setup_time_sec), float(res.solve_time_sec), wall, y=y, s=s, message="; ".join(notes))
 
 
 BACKEND = Backend(

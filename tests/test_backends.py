@@ -418,56 +418,21 @@ def test_native_backends_are_bit_reproducible_across_processes() -> None:
 # ------------------------------------------------------------------------------------------- solver reuse
 
 
-@pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
-@pytest.mark.parametrize("form", FORMS)
-def test_qoco_reuse_gives_the_bits_of_a_fresh_solve(form: str) -> None:
-    """A QOCO solver updated to new data on the same structure returns exactly what a fresh solver does
-    (answer, duals, iterations), in any order of the data (SOCPs at four noise levels and three profiles),
-    and really is reused; the L2 QPs are never reused (their iteration counts differed when they were)."""
-    from handeye_bench.solvers import qoco_solver
-
-    socps = [linf_socp(formulation(form).build(synthetic_motions(10, s, s, seed=seed).motions))
-             for s in (0.0, 0.001, 0.01, 0.1) for seed in range(3)]
-    qps = [l2_qp(formulation(form).build(synthetic_motions(10, s, 0.1 * s, seed=seed).motions))
-           for s in (0.01, 0.05) for seed in range(3)]
-    items = socps + qps
-    rng = np.random.default_rng(7)
-    for profile in ("default", "high", "low"):
-        fresh = [solvers.solve(d.conic, "qoco", Settings(profile, reuse=False)) for d in items]
-        qoco_solver.clear_cache()
-        reused = 0
-        for i in [*rng.permutation(len(items)), *rng.permutation(len(items))]:
-            sol = solvers.solve(items[i].conic, "qoco", Settings(profile))
-            reused += "reused solver" in sol.message
-            assert ("reused solver" in sol.message) <= (i < len(socps)), i  # QPs: never
-            assert sol.verified, (i, sol.check)
-            assert np.array_equal(sol.z, fresh[i].z), (i, np.abs(sol.z - fresh[i].z).max())
-            assert np.array_equal(sol.y, fresh[i].y), i
-            assert sol.iterations == fresh[i].iterations, (i, sol.iterations, fresh[i].iterations)
-        assert reused >= 2 * len(socps) - 1  # one fresh solver for the SOCP structure, then updates
-
-
-@pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
-def test_qoco_reuse_keys_on_options_and_drops_failures() -> None:
-    from handeye_bench.solvers import qoco_solver
+def test_clarabel_reuse_keys_on_options_and_drops_failures() -> None:
+    """A kept solver serves only the same options; a failed solve is not kept (QOCO, which used to be the
+    reusing backend here, never reuses: tests/test_reuse.py)."""
+    from handeye_bench.solvers import clarabel_solver
 
     data = socp("dq", 0)
-    qoco_solver.clear_cache()
-    solvers.solve(data.conic, "qoco", Settings("high"))
-    assert "reused" not in solvers.solve(data.conic, "qoco", Settings("low")).message  # other options: new solver
-    assert "reused" in solvers.solve(data.conic, "qoco", Settings("high")).message
-    capped = solvers.solve(data.conic, "qoco", Settings("high", max_iter=1))
+    off = {"equilibrate_enable": False}
+    clarabel_solver.CACHE.clear()
+    solvers.solve(data.conic, "clarabel", Settings("high", options=off))
+    assert "reused" not in solvers.solve(data.conic, "clarabel", Settings("low", options=off)).message
+    assert "reused" in solvers.solve(data.conic, "clarabel", Settings("high", options=off)).message
+    capped = solvers.solve(data.conic, "clarabel", Settings("high", max_iter=1, options=off))
     assert capped.status == "max_iter"
-    again = solvers.solve(data.conic, "qoco", Settings("high", max_iter=1))
+    again = solvers.solve(data.conic, "clarabel", Settings("high", max_iter=1, options=off))
     assert "reused" not in again.message  # a failed solve is not kept
-    # Ruiz equilibration keeps the first data's scaling through an update (answers moved by 1e-5 when it
-    # was reused): never reused, so the bits stay those of a fresh solve
-    ruiz = Settings(options={"ruiz_iters": 5})
-    for seed in (0, 1, 0):
-        sol = solvers.solve(socp("kron", seed).conic, "qoco", ruiz)
-        assert "reused" not in sol.message
-        assert np.array_equal(sol.z, solvers.solve(socp("kron", seed).conic, "qoco", Settings(options=ruiz.options,
-                                                                                         reuse=False)).z)
 
 
 def test_clarabel_reuses_only_without_equilibration() -> None:
@@ -492,13 +457,13 @@ def test_clarabel_reuses_only_without_equilibration() -> None:
     assert reused >= 2 * len(items) - 3  # one fresh solver per structure (dq, kron, QP)
 
 
-@pytest.mark.skipif("qoco" not in AVAILABLE, reason="qoco is not installed")
 def test_large_problems_are_not_kept(monkeypatch) -> None:
-    from handeye_bench.solvers import declaration, qoco_solver
+    from handeye_bench.solvers import clarabel_solver, declaration
 
     data = socp("dq", 1)
     monkeypatch.setattr(declaration, "MAX_NNZ", data.conic.A.nnz - 1)
-    qoco_solver.clear_cache()
+    clarabel_solver.CACHE.clear()
+    off = Settings(options={"equilibrate_enable": False})
     for _ in range(2):
-        assert "reused" not in solvers.solve(data.conic, "qoco", Settings()).message
-    assert len(qoco_solver.CACHE) == 0
+        assert "reused" not in solvers.solve(data.conic, "clarabel", off).message
+    assert len(clarabel_solver.CACHE) == 0

@@ -50,12 +50,6 @@ def test_qoco_fast_path_equals_public_api(profile: str) -> None:
     fresh = Settings(profile, reuse=False)
     for p in items:
         same_bits(qoco_solver.solve(p, fresh, fast=True), qoco_solver.solve(p, fresh, fast=False))
-    # and through reuse: both paths keep and update their own solver objects, in the same order
-    qoco_solver.clear_cache()
-    for p in items + items[::-1]:
-        a, b = qoco_solver.solve(p, Settings(profile), fast=True), qoco_solver.solve(p, Settings(profile), fast=False)
-        same_bits(a, b)
-        assert ("reused" in a.message) == ("reused" in b.message)
 
 
 def test_scipy_template_equals_public_constructor(monkeypatch) -> None:

@@ -34,9 +34,8 @@ scenarios = ["s"]
 methods = ["linf-kron", "linf-dq", "l2-dq", "daniilidis"]
 solvers = ["clarabel", "qoco"]
 """
-# QOCO reuses its solver across trials of one shape (solvers/qoco_solver.py): the resumed two-worker run
-# sees the trials in another order and split than the one-worker reference, and must still match it bit
-# for bit.
+# The resumed two-worker run sees the trials in another order and split than the one-worker reference, and
+# must still match it bit for bit (no backend's solver reuse may make a result depend on the order).
 N_MATRIX = 3 * 120 * (3 * 2 + 1)
 
 HOOKS = """
