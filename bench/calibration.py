@@ -11,7 +11,7 @@ gives a Calibration with ``ok`` False and the reason in ``message``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -20,12 +20,15 @@ from handeye_bench.bench.datasets import load_poses as load_pose_file
 from handeye_bench.bench.methods import estimate, get_method, user_residuals
 from handeye_bench.bench.options import MethodOptions, parse
 from handeye_bench.bench.options import min_kappa as check_min_kappa
+from handeye_bench.formulations import REGISTRY as FORMULATIONS
 from handeye_bench.formulations import formulation as formulation_of
 from handeye_bench.formulations.errors import HandEyeError
 from handeye_bench.formulations.geometry import invert_transform, make_transform
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
 from handeye_bench.formulations.result import Estimate
 from scipy.spatial.transform import Rotation
+
+from handeye_bench import solvers
 
 SETUPS = ("eye-in-hand", "eye-to-hand")
 PAIRS = ("consecutive", "all")
@@ -150,6 +153,8 @@ class Request:
     setup: str = "eye-in-hand"
     pairs: str = "consecutive"
     min_kappa: float = DEFAULT_MIN_KAPPA
+    #: Set by :func:`request` only: the options are parse's output, so :func:`run` need not validate again.
+    parsed: bool = field(default=False, repr=False, compare=False)
 
 
 def request(*, setup: str = "eye-in-hand", method: str = "linf-dq", solver: str | None = None,
@@ -160,15 +165,46 @@ def request(*, setup: str = "eye-in-hand", method: str = "linf-dq", solver: str 
         raise HandEyeError(f"setup (--setup): unknown setup {setup!r}: use 'eye-in-hand' or 'eye-to-hand'")
     if pairs not in PAIRS:
         raise HandEyeError(f"pairs (--pairs): unknown pairing {pairs!r}: use 'consecutive' or 'all'")
+    args = (setup, method, solver, profile, check, pairs, min_kappa)
+    try:  # the same arguments give the same validated Request: parse them once (~12 µs a call)
+        key = (tuple((type(a), a) for a in args), tuple((k, type(v), v) for k, v in sorted(options.items())),
+               _registries())
+        hash(key)
+    except TypeError:  # an unhashable option value (e.g. an array prior): parse afresh
+        return _request(setup, method, solver, profile, check, pairs, min_kappa, options)
+    cached = _REQUESTS.get(key)
+    if cached is None:
+        cached = _request(setup, method, solver, profile, check, pairs, min_kappa, options)
+        if len(_REQUESTS) >= _REQUESTS_MAX:
+            _REQUESTS.pop(next(iter(_REQUESTS)))
+        _REQUESTS[key] = cached
+    return cached
+
+
+def _request(setup: str, method: str, solver: str | None, profile: str, check: bool, pairs: str,
+             min_kappa: float, options: dict[str, Any]) -> Request:
     kappa_min = check_min_kappa(min_kappa)
-    return Request(method, options_for(method, solver, profile, check, **options), setup, pairs, kappa_min)
+    return Request(method, options_for(method, solver, profile, check, **options), setup, pairs, kappa_min,
+                   parsed=True)
+
+
+def _registries() -> tuple:
+    """What a parsed request depends on besides its arguments: the registered formulations and backends
+    (either may change at run time)."""
+    return tuple(map(id, FORMULATIONS)), tuple(map(id, solvers.BACKENDS))
+
+
+#: Parsed requests by their arguments (with their types, so that 1 is not taken for True) and the
+#: registries; oldest dropped first beyond the bound. A bad request raises and is never stored.
+_REQUESTS: dict[tuple, Request] = {}
+_REQUESTS_MAX = 64
 
 
 def run(req: Request, hand: Any, eye: Any) -> Calibration:
     """Calibrate the poses ``hand``, ``eye`` under a validated :class:`Request`."""
     hand, eye = check_poses(hand, eye)
     motions = motions_from_poses(hand, eye, req.setup, req.pairs)
-    est = estimate(motions, req.method, req.options, min_kappa=req.min_kappa)
+    est = estimate(motions, req.method, req.options, min_kappa=req.min_kappa, validated=req.parsed)
     X_user = invert_transform(est.X)  # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
     target = None
     if req.setup == "eye-to-hand" and est.ok:

@@ -168,13 +168,16 @@ def get_method(name: str) -> Method:
 
 
 def estimate(motions: Motions, method: str, opts: MethodOptions | None = None,
-             min_kappa: float = DEFAULT_MIN_KAPPA) -> Estimate:
+             min_kappa: float = DEFAULT_MIN_KAPPA, validated: bool = False) -> Estimate:
     """Run one method after refusing degenerate data (spec §9) and options that do not apply to it
-    (:func:`bench.options.validate`). Raises HandEyeError on bad input."""
+    (:func:`bench.options.validate`). Raises HandEyeError on bad input. ``validated``: ``opts`` are what
+    :func:`bench.options.parse` / ``validate`` returned for this method already (validation is
+    idempotent, so it is not run again: ~7 µs of a ~0.7 ms calibration)."""
     m = get_method(method)
     if not m.available():
         raise HandEyeError(f"method {method!r} is not available here (missing optional dependency)")
-    opts = validate(m, opts or MethodOptions())
+    if not (validated and opts is not None):
+        opts = validate(m, opts or MethodOptions())
     motions.check(min_kappa=min_kappa)
     return m.run(motions, opts)
 

@@ -9,6 +9,7 @@ Every function is vectorised over a leading batch axis; none loops per motion.
 from __future__ import annotations
 
 import numpy as np
+import scipy
 from scipy.spatial.transform import Rotation
 
 __all__ = [
@@ -83,11 +84,33 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
         for lo in range(0, len(flat), CHUNK):
             q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
         return q.reshape(*shape, 4)
-    q = Rotation.from_matrix(flat, assume_valid=True).as_quat()[:, _WXYZ]
+    q = _from_valid_matrix(flat)[:, _WXYZ]
     if len(flat) and not _rotation_error(flat) <= _VALID_ROTATION_TOL:  # (NaN also takes scipy's path)
         q = Rotation.from_matrix(flat).as_quat()[:, _WXYZ]
     return canonical_quat(q).reshape(*shape, 4)
 
+
+def _from_valid_matrix(flat: np.ndarray) -> np.ndarray:
+    """scipy's ``Rotation.from_matrix(flat, assume_valid=True).as_quat()`` (scalar last) of a float (N, 3, 3)
+    stack. On the scipy versions of :data:`FAST_QUAT_RANGE` this calls the Cython kernel that the public
+    call dispatches NumPy float64 stacks to, skipping the array-API dispatch and the Rotation object
+    (~15 µs at N = 20, a quarter of the dual quaternions of 10 motions); the same bits (the same
+    function on the same array; tests/test_internals.py), and the public call on any other version."""
+    if FAST_QUAT:
+        return np.asarray(_rotation_cy.from_matrix(np.ascontiguousarray(flat), assume_valid=True))
+    return Rotation.from_matrix(flat, assume_valid=True).as_quat()
+
+
+#: scipy versions whose ``spatial.transform._rotation_cy.from_matrix`` is what the public
+#: ``Rotation.from_matrix`` runs for NumPy float64 stacks (validated bit for bit; others: public call).
+FAST_QUAT_RANGE = ((1, 17), (1, 18))
+_SCIPY = tuple(int(p) for p in scipy.__version__.split(".")[:2])
+FAST_QUAT = FAST_QUAT_RANGE[0] <= _SCIPY < FAST_QUAT_RANGE[1]
+if FAST_QUAT:
+    try:
+        from scipy.spatial.transform import _rotation_cy
+    except ImportError:  # a build without the Cython backend: the public call
+        FAST_QUAT = False
 
 #: Largest deviation of R Rᵀ from I for a matrix to count as a rotation in :func:`quat_from_matrix`.
 _VALID_ROTATION_TOL = 1e-9

@@ -1,5 +1,5 @@
 """The private fast paths (ECOS's ``_ecos.csolve``, QOCO's extension, linf_socp's shallow-copied scipy
-template) give exactly the bits of the public APIs they stand in for: z, y, s and iterations, on several
+template, quat_from_matrix's call of scipy's Cython rotation kernel) give exactly the bits of the public APIs they stand in for: z, y, s and iterations, on several
 problems (LP, SOCP, QP; the three formulations; noisy and noise-free)."""
 
 from __future__ import annotations
@@ -65,3 +65,39 @@ def test_scipy_template_equals_public_constructor(monkeypatch) -> None:
             assert x.dtype == y.dtype and np.array_equal(x, y)
         assert fast.structure == public.structure and fast.A.shape == public.A.shape
         same_bits(solvers.solve(fast, "clarabel"), solvers.solve(public, "clarabel"))
+
+
+def test_scipy_quaternion_kernel_equals_public_rotation(monkeypatch) -> None:
+    """quat_from_matrix's direct call of scipy's Cython kernel gives the public Rotation's bits: random,
+    slightly non-orthogonal (still on the assume_valid path), reflected, non-contiguous, empty and NaN
+    stacks, and through quat_from_matrix both ways."""
+    from handeye_bench.formulations import geometry
+    from scipy.spatial.transform import Rotation
+
+    assert geometry.FAST_QUAT  # the installed scipy is one it was validated on
+    rng = np.random.default_rng(11)
+    for n in (0, 1, 2, 20, 500):
+        R = Rotation.random(max(n, 1), random_state=rng).as_matrix()[:n]
+        nan = R.copy()
+        if n:
+            nan[0, 1, 2] = np.nan
+        for M in (R, R + 1e-11 * rng.normal(size=R.shape), R[:, ::-1], np.swapaxes(R, 1, 2), nan):
+            fast = geometry._from_valid_matrix(M)
+            public = Rotation.from_matrix(M.reshape(-1, 3, 3), assume_valid=True).as_quat()
+            assert fast.shape == public.shape and np.array_equal(fast, public, equal_nan=True), n
+            q_fast = outcome(geometry.quat_from_matrix, M)
+            monkeypatch.setattr(geometry, "FAST_QUAT", False)
+            q_public = outcome(geometry.quat_from_matrix, M)
+            monkeypatch.setattr(geometry, "FAST_QUAT", True)
+            if isinstance(q_public, str):  # a reflection: scipy's full path refuses it, on both paths
+                assert q_fast == q_public
+            else:
+                assert np.array_equal(q_fast, q_public, equal_nan=True), n
+
+
+def outcome(f, *args):
+    """f(*args), or the text of the ValueError it raised."""
+    try:
+        return f(*args)
+    except ValueError as exc:
+        return str(exc)
