@@ -14,18 +14,18 @@ the CSC arrays directly, with the row split's index structure cached per shape (
 other versions go through ``qoco.QOCO.setup`` / ``solve``.
 
 No solver reuse (``Settings.reuse`` is ignored here, :data:`REUSE`): QOCO can take new matrix values and
-vectors on a fixed structure (``update_matrix_data`` / ``update_vector_data``), but an updated solver does
-not always return the bits of a fresh one, even with ``ruiz_iters = 0`` (no data-dependent scaling): some
-solves leave state in the solver that the next solve starts from. Measured on QOCO 0.3.2 over the 28
-camodocal windows of the ``real`` test set (linf-kron, profile ``high``): solving window Q and then window
-P on the updated solver differed from a fresh solve of P in 51 of 702 ordered pairs (x by up to 4.1e-6, the
-objective by up to 1.7e-10, the iteration count by up to 8), and re-solving the *same* window on its own
-updated solver differed in 3 of 28; every difference came after one of three windows (20, 25, 27), whose
-solve leaves a state the Python interface does not expose (the same sweep at ``default`` and ``low``, and
-for linf-dq at every profile, found no difference: the state is rare, but not predictable), so no rule on the inputs can tell a safe update from an
-unsafe one. QPs differed too (an updated solver reported 1 iteration where a fresh one reported 0).
-Every solve therefore builds its solver (about 45 µs more per solve at N = 10 than an update); the
-results do not depend on the order of the problems (tested in ``tests/test_reuse.py``).
+vectors on a fixed structure (``update_matrix_data`` / ``update_vector_data``), but an updated solver does not
+always return the bits of a fresh one, even with ``ruiz_iters = 0`` (no data-dependent scaling): some solves
+leave state in the solver that the next solve starts from. Measured on QOCO 0.3.2 over the 28 camodocal
+windows of the ``real`` test set (linf-kron, profile ``high``): solving window Q and then window P on the
+updated solver differed from a fresh solve of P in 51 of 702 ordered pairs (x by up to 4.1e-6, the objective
+by up to 1.7e-10, the iteration count by up to 8), and re-solving the *same* window on its own updated solver
+differed in 3 of 28; every difference came after one of three windows (20, 25, 27), whose solve leaves a state
+the Python interface does not expose (the same sweep at ``default`` and ``low``, and for linf-dq at every
+profile, found no difference: the state is rare, but not predictable), so no rule on the inputs can tell a
+safe update from an unsafe one. QPs differed too (an updated solver reported 1 iteration where a fresh one
+reported 0). Every solve therefore builds its solver (about 45 µs more per solve at N = 10 than an update);
+the results do not depend on the order of the problems (tested in ``tests/test_reuse.py``).
 """
 
 from __future__ import annotations

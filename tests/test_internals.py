@@ -1,6 +1,8 @@
-"""The private fast paths (ECOS's ``_ecos.csolve``, QOCO's extension, linf_socp's shallow-copied scipy
-template, quat_from_matrix's call of scipy's Cython rotation kernel) give exactly the bits of the public APIs they stand in for: z, y, s and iterations, on several
-problems (LP, SOCP, QP; the three formulations; noisy and noise-free)."""
+"""The private fast paths (ECOS's ``_ecos.csolve``, QOCO's extension, linf_socp's shallow-copied scipy template,
+quat_from_matrix's call of scipy's Cython rotation kernel) give exactly the bits of the public APIs they stand
+in for: z, y, s and iterations, on several problems (LP, SOCP, QP; the three formulations; noisy and noise-
+free).
+"""
 
 from __future__ import annotations
 
