@@ -103,3 +103,32 @@ def outcome(f, *args):
         return f(*args)
     except ValueError as exc:
         return str(exc)
+
+
+def test_check_matvec_kernels_equal_public_operators(monkeypatch) -> None:
+    """The independent check's direct calls of scipy's mat-vec kernels give the bits of ``A @ z`` and
+    ``A.T @ y`` (random CSC matrices with int32 and int64 indices, the problems above, non-contiguous
+    vectors on the public path), and the whole check is the same either way."""
+    import scipy.sparse as sp
+    from handeye_bench.solvers import verify
+
+    assert verify.FAST_MATVEC  # the installed scipy is one it was validated on
+    rng = np.random.default_rng(5)
+    mats = [sp.random(m, n, density=d, format="csc", random_state=rng) for m, n, d in
+            ((72, 9, 0.4), (300, 13, 0.2), (5, 1, 1.0), (40, 40, 0.05), (0, 3, 0.0))]
+    wide = mats[1].copy()
+    wide.indices, wide.indptr = wide.indices.astype(np.int64), wide.indptr.astype(np.int64)
+    mats += [wide] + [p.A for p in problems(with_qp=True)]
+    for A in mats:
+        z, y = rng.normal(size=A.shape[1]) * 1e3, rng.normal(size=2 * A.shape[0])[::2]
+        assert np.array_equal(verify.matvec(A, z), A @ z)
+        assert np.array_equal(verify.rmatvec(A, y), A.T @ y)  # y non-contiguous: the public operator
+        y = np.ascontiguousarray(y)
+        assert np.array_equal(verify.rmatvec(A, y), A.T @ y)
+    for p in problems(with_qp=True):
+        sol = solvers.solve(p, "clarabel", check=False)
+        fast = verify.check(p, sol.z, sol.y, Settings())
+        monkeypatch.setattr(verify, "FAST_MATVEC", False)
+        public = verify.check(p, sol.z, sol.y, Settings())
+        monkeypatch.setattr(verify, "FAST_MATVEC", True)
+        assert fast == public
