@@ -19,7 +19,7 @@ import numpy as np
 
 from .blocks import Blocks, LinearRows, quaternion_scale
 from .declaration import Formulation
-from .geometry import hamilton, matrix_from_unit_quat, qconj
+from .geometry import eigh, hamilton, matrix_from_unit_quat, qconj
 from .motions import Motions
 from .options import OptionSpec
 
@@ -58,7 +58,7 @@ def rotation_prior(C: np.ndarray) -> np.ndarray:
     """Unit q̂ minimising Σ‖C_i[:3, :4] q‖²: the null vector of the stacked rotation rows (w ≥ 0)."""
     Cr = C[:, :3, :4].reshape(-1, 4)
     G = Cr.T @ Cr
-    q = np.linalg.eigh(G)[1][:, 0]
+    q = eigh(G)[1][:, 0]
     return q if q[0] >= 0 else -q
 
 

@@ -112,6 +112,41 @@ if FAST_QUAT:
     except ImportError:  # a build without the Cython backend: the public call
         FAST_QUAT = False
 
+#: NumPy versions on which :func:`eigvalsh` / :func:`eigh` call the LAPACK gufuncs that ``np.linalg.eigvalsh``
+#: / ``eigh`` run for float64 input directly (validated bit for bit, tests/test_internals.py); others, and
+#: any other dtype, take the public functions.
+FAST_EIG_RANGE = ((2, 0), (2, 5))
+_NUMPY = tuple(int(p) for p in np.__version__.split(".")[:2])
+FAST_EIG = FAST_EIG_RANGE[0] <= _NUMPY < FAST_EIG_RANGE[1]
+if FAST_EIG:
+    try:
+        from numpy.linalg import _umath_linalg
+    except ImportError:
+        FAST_EIG = False
+
+
+def eigvalsh(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.eigvalsh(a)`` (lower triangle) of a float64 (..., k, k) stack, without the public
+    wrapper's type checks and error-state context (~5 µs of ~7 on a 3×3 matrix); a result that is not
+    finite (no convergence, NaN input) is recomputed by the public function, which raises as it always did
+    (after a RuntimeWarning of the direct call: such input never gets here from validated motions)."""
+    if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
+        w = _umath_linalg.eigvalsh_lo(a, signature="d->d")
+        if np.isfinite(w).all():
+            return w
+    return np.linalg.eigvalsh(a)
+
+
+def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.linalg.eigh(a)`` (lower triangle) as (eigenvalues, eigenvectors), as :func:`eigvalsh` does."""
+    if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
+        w, v = _umath_linalg.eigh_lo(a, signature="d->dd")
+        if np.isfinite(w).all() and np.isfinite(v).all():
+            return w, v
+    w, v = np.linalg.eigh(a)
+    return w, v
+
+
 #: Largest deviation of R Rᵀ from I for a matrix to count as a rotation in :func:`quat_from_matrix`.
 _VALID_ROTATION_TOL = 1e-9
 _EYE3 = np.eye(3)

@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import DegenerateMotionError, HandEyeError, warn_user
-from .geometry import dq_from_rt, invert_transform, make_transform, project_so3, rotation_angle
+from .geometry import dq_from_rt, eigvalsh, invert_transform, make_transform, project_so3, rotation_angle
 
 Setup = Literal["eye-in-hand", "eye-to-hand"]
 Pairs = Literal["consecutive", "all"]
@@ -126,7 +126,7 @@ class Motions:
         if self.n > 1024:
             return float(min(kappa_t(self.RA), kappa_t(self.RB)))
         M = (_EYE3 - np.stack([self.RA, self.RB])).reshape(2, -1, 3)
-        lam = np.clip(np.linalg.eigvalsh(np.swapaxes(M, 1, 2) @ M), 0.0, None)  # both Gram matrices at once
+        lam = np.clip(eigvalsh(np.swapaxes(M, 1, 2) @ M), 0.0, None)  # both Gram matrices at once
         k = np.sqrt(lam[:, 0] / np.where(lam[:, -1] > 0, lam[:, -1], np.inf))
         return float(k.min())
 

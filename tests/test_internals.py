@@ -132,3 +132,31 @@ def test_check_matvec_kernels_equal_public_operators(monkeypatch) -> None:
         public = verify.check(p, sol.z, sol.y, Settings())
         monkeypatch.setattr(verify, "FAST_MATVEC", True)
         assert fast == public
+
+
+def test_eigen_gufuncs_equal_public_linalg() -> None:
+    """geometry.eigvalsh / eigh (direct LAPACK gufunc calls) give np.linalg's bits on symmetric stacks of
+    the sizes used (3×3 Gram matrices of κ_t, the 4×4 one of the dq rotation prior) and larger ones,
+    and fall back to np.linalg (same outcome, here its error) where the result is not finite."""
+    from handeye_bench.formulations import geometry
+
+    assert geometry.FAST_EIG  # the installed numpy is one it was validated on
+    rng = np.random.default_rng(9)
+    for shape in ((3, 3), (2, 3, 3), (4, 4), (7, 5, 5), (1, 1)):
+        M = rng.normal(size=shape)
+        G = M @ np.swapaxes(M, -1, -2) * 10.0 ** rng.integers(-8, 8)
+        assert np.array_equal(geometry.eigvalsh(G), np.linalg.eigvalsh(G))
+        w, v = geometry.eigh(G)
+        pw, pv = np.linalg.eigh(G)
+        assert np.array_equal(w, pw) and np.array_equal(v, pv)
+    bad = np.full((3, 3), np.nan)
+    for fast, public in ((geometry.eigvalsh, np.linalg.eigvalsh), (geometry.eigh, np.linalg.eigh)):
+        assert outcome_any(fast, bad) == outcome_any(public, bad)
+
+
+def outcome_any(f, *args):
+    """f(*args) as comparable text, or the type and text of the exception it raised."""
+    try:
+        return repr(f(*args))
+    except Exception as exc:  # noqa: BLE001 — the comparison is the point
+        return f"{type(exc).__name__}: {exc}"
