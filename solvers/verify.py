@@ -168,6 +168,11 @@ def _soc_residual(blk: np.ndarray) -> float:
         with np.errstate(invalid="ignore"):
             return _norm_inf(_soc_distance(blk))
     polar = nxs <= -ts
+    if not polar.any():  # the usual case (a near-optimal slack is never polar): the same values, fewer calls
+        ratio = a / nxs  # outside ⇒ ‖x̄‖ > t, and not polar ⇒ ‖x̄‖ > −t: ‖x̄‖ > 0
+        r0 = np.abs(ts - a).max()
+        r1 = np.abs(xs * (1.0 - ratio)[:, None]).max(initial=0.0)
+        return float(np.maximum(r0, r1))
     # outside and not polar ⇒ ‖x̄‖ > |t| ≥ 0: the division is safe there; polar rows divide by 1 and are
     # discarded (scale 0), as _soc_distance's guarded divide leaves them
     ratio = a / np.where(polar, 1.0, nxs)

@@ -115,6 +115,9 @@ def test_cone_residual_equals_the_norm_of_cone_distance() -> None:
         if trial % 3 == 0:  # mostly satisfied cones, as in a good answer
             v[5:] = np.abs(v[5:]) * 0.1
             v[[5, 9, 13, 16, 17, 22]] = 10.0
+        if trial % 5 == 1:  # on the boundary up to rounding (an optimal L∞ slack): outside rows, none polar
+            for lo, k in ((5, 4), (9, 4), (13, 4), (17, 3), (21, 5), (26, 5)):
+                v[lo] = np.linalg.norm(v[lo + 1:lo + k]) * (1.0 + rng.choice([-1, 1]) * 1e-15)
         if trial % 7 == 0:
             v[rng.integers(cones.rows)] = rng.choice([np.inf, -np.inf, np.nan, -0.0])
         for dual in (False, True):
