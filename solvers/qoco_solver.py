@@ -24,8 +24,9 @@ differed in 3 of 28; every difference came after one of three windows (20, 25, 2
 the Python interface does not expose (the same sweep at ``default`` and ``low``, and for linf-dq at every
 profile, found no difference: the state is rare, but not predictable), so no rule on the inputs can tell a
 safe update from an unsafe one. QPs differed too (an updated solver reported 1 iteration where a fresh one
-reported 0). Every solve therefore builds its solver (about 45 µs more per solve at N = 10 than an update);
-the results do not depend on the order of the problems (tested in ``tests/test_reuse.py``).
+reported 0, on 42 of 96 L2 problems at ``high``; LPs were not measured apart, and are not reused either).
+Every solve therefore builds its solver (about 45 µs more per solve at N = 10 than an update); the results do
+not depend on the order of the problems (tested in ``tests/test_reuse.py``).
 """
 
 from __future__ import annotations
@@ -50,7 +51,8 @@ OPTIONS = OptionNames(("abstol",), ("reltol",), None, ("max_iters",))
 #: Never reused: an updated solver's answer depends on what it solved before (module docstring).
 REUSE = ReusePolicy(why="not bit-identical: an updated QOCO 0.3.2 solver differed from a fresh one on 51 of 702 "
                         "ordered pairs of camodocal windows (linf-kron, high; x by up to 4.1e-6, iterations by "
-                        "up to 8), on LPs/SOCPs without Ruiz equilibration too, and on L2 QPs (iterations)")
+                        "up to 8) without Ruiz equilibration; on L2 QPs an updated solver reported 1 iteration where a "
+                        "fresh one reported 0 (42 of 96 problems at high)")
 #: QOCO versions whose extension (``QOCO().ext``) the fast path was validated on (the pin in pyproject).
 FAST_RANGE = ("0.3.2", "0.4")
 
