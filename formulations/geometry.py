@@ -9,6 +9,7 @@ Every function is vectorised over a leading batch axis; none loops per motion.
 from __future__ import annotations
 
 import numpy as np
+import scipy
 from scipy.spatial.transform import Rotation
 
 __all__ = [
@@ -83,10 +84,67 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
         for lo in range(0, len(flat), CHUNK):
             q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
         return q.reshape(*shape, 4)
-    q = Rotation.from_matrix(flat, assume_valid=True).as_quat()[:, _WXYZ]
+    q = _from_valid_matrix(flat)[:, _WXYZ]
     if len(flat) and not _rotation_error(flat) <= _VALID_ROTATION_TOL:  # (NaN also takes scipy's path)
         q = Rotation.from_matrix(flat).as_quat()[:, _WXYZ]
     return canonical_quat(q).reshape(*shape, 4)
+
+
+def _from_valid_matrix(flat: np.ndarray) -> np.ndarray:
+    """scipy's ``Rotation.from_matrix(flat, assume_valid=True).as_quat()`` (scalar last) of a float (N, 3, 3)
+    stack. On the scipy versions of :data:`FAST_QUAT_RANGE` this calls the Cython kernel that the public
+    call dispatches NumPy float64 stacks to, skipping the array-API dispatch and the Rotation object
+    (~15 µs at N = 20, a quarter of the dual quaternions of 10 motions); the same bits (the same
+    function on the same array; tests/test_internals.py), and the public call on any other version."""
+    if FAST_QUAT:
+        return np.asarray(_rotation_cy.from_matrix(np.ascontiguousarray(flat), assume_valid=True))
+    return Rotation.from_matrix(flat, assume_valid=True).as_quat()
+
+
+#: scipy versions whose ``spatial.transform._rotation_cy.from_matrix`` is what the public
+#: ``Rotation.from_matrix`` runs for NumPy float64 stacks (validated bit for bit; others: public call).
+FAST_QUAT_RANGE = ((1, 17), (1, 18))
+_SCIPY = tuple(int(p) for p in scipy.__version__.split(".")[:2])
+FAST_QUAT = FAST_QUAT_RANGE[0] <= _SCIPY < FAST_QUAT_RANGE[1]
+if FAST_QUAT:
+    try:
+        from scipy.spatial.transform import _rotation_cy
+    except ImportError:  # a build without the Cython backend: the public call
+        FAST_QUAT = False
+
+#: NumPy versions on which :func:`eigvalsh` / :func:`eigh` call the LAPACK gufuncs that ``np.linalg.eigvalsh``
+#: / ``eigh`` run for float64 input directly (validated bit for bit, tests/test_internals.py); others, and
+#: any other dtype, take the public functions.
+FAST_EIG_RANGE = ((2, 0), (2, 5))
+_NUMPY = tuple(int(p) for p in np.__version__.split(".")[:2])
+FAST_EIG = FAST_EIG_RANGE[0] <= _NUMPY < FAST_EIG_RANGE[1]
+if FAST_EIG:
+    try:
+        from numpy.linalg import _umath_linalg
+    except ImportError:
+        FAST_EIG = False
+
+
+def eigvalsh(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.eigvalsh(a)`` (lower triangle) of a float64 (..., k, k) stack, without the public
+    wrapper's type checks and error-state context (~5 µs of ~7 on a 3×3 matrix); a result that is not
+    finite (no convergence, NaN input) is recomputed by the public function, which raises as it always did
+    (after a RuntimeWarning of the direct call: such input never gets here from validated motions)."""
+    if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
+        w = _umath_linalg.eigvalsh_lo(a, signature="d->d")
+        if np.isfinite(w).all():
+            return w
+    return np.linalg.eigvalsh(a)
+
+
+def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.linalg.eigh(a)`` (lower triangle) as (eigenvalues, eigenvectors), as :func:`eigvalsh` does."""
+    if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
+        w, v = _umath_linalg.eigh_lo(a, signature="d->dd")
+        if np.isfinite(w).all() and np.isfinite(v).all():
+            return w, v
+    w, v = np.linalg.eigh(a)
+    return w, v
 
 
 #: Largest deviation of R Rᵀ from I for a matrix to count as a rotation in :func:`quat_from_matrix`.
