@@ -80,6 +80,8 @@ def expand(ts: TestSet) -> list:
         for method in prob.methods or ts.methods:
             m = METHODS[method]
             for run in ts.backends:
+                if run.max_motions is not None and prob.n_motions > run.max_motions:
+                    continue
                 for solver in run.solvers:
                     if m.problem_class not in solvers.backend(solver).problem_classes:
                         continue

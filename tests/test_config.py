@@ -77,12 +77,27 @@ def test_solver_cross_product_only_for_conic_methods(tmp_path):
     assert {c for c in combos if c[0] == "tsai"} == {("tsai", "closed-form", "default")}
 
 
+def test_solver_glob_expands_to_every_cvxpy_route(tmp_path):
+    """``cvxpy-*`` in a study's solvers: every CVXPY route the registry lists (the installed ones run)."""
+    from handeye_bench import solvers
+
+    text = GOOD.replace('methods = ["linf-kron", "linf-dq"]',
+                        'methods = ["linf-dq"]\nsolvers = ["clarabel", "cvxpy-*"]\nskip_unavailable = true')
+    cfg = cfg_of(text, tmp_path)
+    routes = [n for n in solvers.registry() if n.startswith("cvxpy-") and solvers.is_available(n)]
+    assert len(routes) >= 3 and cfg.studies[0].solvers == ("clarabel", *routes)
+    ran = {t.inputs["solver"] for t in expand(cfg)}
+    # routes that take no SOCP (cvxpy-osqp, ...) are in the study but get no linf-dq task
+    assert ran == {"clarabel"} | {r for r in routes if "SOCP" in solvers.backend(r).problem_classes}
+
+
 BAD = [
     ("[bogus]\nx = 1\n" + GOOD, "unknown key 'bogus'"),
     (GOOD.replace("seed = 7", "seed = 7\nworkerz = 2"), "run.workerz: unknown key"),
     (GOOD.replace('"linf-dq"]', '"linf-nope"]'), "study[0] 'a'.methods: unknown method 'linf-nope'"),
     (GOOD.replace('name = "a"', 'name = "a"\nsolvers = ["gurobo"]'), "unknown solver 'gurobo'"),
     (GOOD.replace('name = "a"', 'name = "a"\nprofiles = ["fast"]'), "unknown profile 'fast'"),
+    (GOOD.replace('name = "a"', 'name = "a"\nsolvers = ["gur*"]'), "pattern 'gur*' matches no solver"),
     (GOOD.replace("sigma = [0.0, 0.05]", "sigma = [0.0, -0.05]"),
      "scenario[0] 's'.sigma[1]: noise level -0.05 < 0"),
     (GOOD.replace("trials = 3", "trials = 0"), "scenario[0] 's'.trials: must be >= 1"),

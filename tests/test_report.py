@@ -187,3 +187,40 @@ def test_report_out_existing_file_is_one_line(store, tmp_path, capsys):
     assert cli.main(["report", str(store), "--out", str(f)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "is a file, not a folder" in err and str(f) in err
+
+
+WRAPPED = CONFIG.split("[[study]]")[0] + """
+[[study]]
+name = "backends"
+methods = ["linf-dq", "l2-dq"]
+solvers = ["clarabel"]
+
+[[study]]
+name = "backends-wrapped"
+methods = ["linf-dq", "l2-dq"]
+solvers = ["cvxpy-clarabel", "cvxpy-osqp"]
+skip_unavailable = true
+"""
+
+
+def test_wrapped_backends_reach_the_backend_comparison(tmp_path):
+    """The ``backends-wrapped`` study (SeDuMi, CVXPY routes) gets its own table in section 3, with
+    success, sgm normalised to the best of both studies, residuals and gap."""
+    from handeye_bench.bench.report import summary
+    from handeye_bench.bench.store import load_tasks
+
+    cfg_path = tmp_path / "w.toml"
+    cfg_path.write_text(WRAPPED)
+    store = tmp_path / "w.sqlite"
+    run_matrix(load_config(cfg_path), store, workers=1, progress=False)
+    bt = summary.backend_table(load_tasks(store))
+    assert set(bt["study"]) == {"backends", "backends-wrapped"}
+    wrapped = bt[bt["study"] == "backends-wrapped"]
+    assert {(r.method, r.solver) for r in wrapped.itertuples()} == {
+        ("linf-dq", "cvxpy-clarabel"), ("l2-dq", "cvxpy-clarabel"), ("l2-dq", "cvxpy-osqp")}
+    assert (bt.groupby(["method", "profile"])["sgm_ratio"].min() == 1.0).all()
+    assert wrapped["median_dual_residual"].notna().all() and wrapped["median_gap"].notna().all()
+    text = (render(store, tmp_path / "out")).read_text()
+    section = text.split("## 3. Backend comparison")[1].split("## 4.")[0]
+    wrapped_part = section.split("**Wrapped backends**")[1]
+    assert "| l2-dq | default | cvxpy-osqp | 6 |" in wrapped_part and "median dual residual" in wrapped_part

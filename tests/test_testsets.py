@@ -121,6 +121,31 @@ motions = "all-pairs"
     assert not any(t.inputs["solver"] == "ecos" and t.inputs["method"] == "l2-dq" for t in tasks)
 
 
+def test_heavy_backends_only_up_to_max_motions(tmp_path) -> None:
+    """A backend run with ``max_motions`` runs on the problems up to that N only; ``cvxpy-*`` expands to
+    every CVXPY route (those taking no SOCP get no linf-dq run)."""
+    from handeye_bench import solvers
+
+    ts = load(_toml(tmp_path, HEAD + """
+[[backends]]
+solvers = ["cvxpy-*"]
+max_motions = 20
+[[group]]
+name = "small"
+n_motions = 10
+[[group]]
+name = "big"
+n_motions = 40
+"""))
+    routes = {n for n in solvers.registry() if n.startswith("cvxpy-") and solvers.is_available(n)}
+    assert set(ts.backends[1].solvers) == routes and ts.backends[1].max_motions == 20
+    by_group: dict[str, set[str]] = {}
+    for t in expand(ts):
+        by_group.setdefault(t.inputs["scenario"], set()).add(t.inputs["solver"])
+    assert by_group["big"] == {"clarabel", "ecos", "osqp"}
+    assert by_group["small"] - {"clarabel", "ecos", "osqp"} == routes - {"cvxpy-scipy"}  # scipy: LP only
+
+
 def test_absent_recording_is_skipped_with_a_note(tmp_path) -> None:
     ts = load(_toml(tmp_path, HEAD + """
 [[group]]

@@ -60,10 +60,7 @@ def study(ctx: Ctx, where: str, name: str, st: dict, scenarios: dict, repeats: i
         if not solv:
             ctx.fail(f"{where}.solvers", "empty list")
         kept = []
-        for s in solv:
-            if not solver_pkg.is_registered(s):
-                known = ", ".join(_solver_registry())
-                ctx.fail(f"{where}.solvers", f"unknown solver {s!r} (known: {known})")
+        for s in solver_names(ctx, f"{where}.solvers", solv):
             if not solver_pkg.is_available(s):
                 _skip_or_fail(ctx, f"{where}.solvers", skip, skipped, f"study {name!r}: solver {s!r} not installed",
                               f"solver {s!r} is not installed")
@@ -101,6 +98,28 @@ def _check_options(ctx: Ctx, where: str, method: str, opts: dict, form: dict, ti
         from_study(method, opts, form, time_limit=time_limit)
     except HandEyeError as exc:
         ctx.fail(where, str(exc))
+
+
+def solver_names(ctx: Ctx, where: str, patterns: list[str]) -> list[str]:
+    """Backend names for ``patterns``, in first-listed order without repeats: a plain name must be
+    registered (HandEyeError naming the known ones otherwise); a glob (``cvxpy-*``: every CVXPY route the
+    registry lists) expands over the registry. Availability is the caller's business (skip or refuse)."""
+    import fnmatch
+
+    from handeye_bench import solvers as solver_pkg
+
+    out: list[str] = []
+    for pattern in patterns:
+        if any(ch in pattern for ch in "*?["):
+            hits = fnmatch.filter(list(_solver_registry()), pattern)
+            if not hits:
+                ctx.fail(where, f"pattern {pattern!r} matches no solver (known: {', '.join(_solver_registry())})")
+        elif not solver_pkg.is_registered(pattern):
+            ctx.fail(where, f"unknown solver {pattern!r} (known: {', '.join(_solver_registry())})")
+        else:
+            hits = [pattern]
+        out += [h for h in hits if h not in out]
+    return out
 
 
 def _solver_registry() -> dict:

@@ -166,17 +166,33 @@ def _backend_section(bt: pd.DataFrame, ratios: pd.DataFrame, out: Path) -> list[
     md = ["## 3. Backend comparison", ""]
     if bt.empty:
         return md + ["No `backends` study in this store.", ""]
+    native = bt[bt["study"] == "backends"]
+    wrapped = bt[bt["study"] != "backends"]
     md += ["Success = an answer whose independently recomputed residuals (`solvers/verify.py`) are within "
            "the profile's tolerance ×10. Shifted geometric mean of wall time (shift 10 ms; failures charged "
-           "the time limit), normalised to the best backend of the same formulation and profile.", "",
-           table(["method", "profile", "solver", "runs", "success", "sgm (ms)", "sgm / best",
-                  "median primal residual", "median ‖ΔR‖_F"],
-                 [(r.method, r.profile, r.solver, int(r.runs), r.success_rate, r.sgm_s * 1e3, r.sgm_ratio,
-                   r.median_primal_residual, r.median_e_R_fro) for r in bt.itertuples()], digits=3), ""]
+           "the time limit), normalised to the best backend of the same formulation and profile (over the "
+           "native and the wrapped backends).", ""]
+    if not native.empty:
+        md += [table(["method", "profile", "solver", "runs", "success", "sgm (ms)", "sgm / best",
+                      "median primal residual", "median ‖ΔR‖_F"],
+                     [(r.method, r.profile, r.solver, int(r.runs), r.success_rate, r.sgm_s * 1e3, r.sgm_ratio,
+                       r.median_primal_residual, r.median_e_R_fro) for r in native.itertuples()], digits=3), ""]
+    if not wrapped.empty:
+        md += ["**Wrapped backends** (study `backends-wrapped`: SeDuMi and every installed CVXPY route, same "
+               "problems, default profile). CVXPY's compilation is part of the wall time; residuals and gap "
+               "are the independent check's (data units); failed runs are counted by status (`check` = an "
+               "answer the check rejected).", "",
+               table(["method", "profile", "solver", "runs", "success", "sgm (ms)", "sgm / best",
+                      "median primal residual", "median dual residual", "median gap", "median ‖ΔR‖_F",
+                      "failures"],
+                     [(r.method, r.profile, r.solver, int(r.runs), r.success_rate, r.sgm_s * 1e3, r.sgm_ratio,
+                       r.median_primal_residual, r.median_dual_residual, r.median_gap, r.median_e_R_fro,
+                       r.failures or "–") for r in wrapped.itertuples()], digits=3), ""]
     if not ratios.empty:
         md += [f"![performance profile]({figures.performance_profile(ratios, out / 'performance_profile.png')})",
                ""]
-    md += [f"![accuracy vs time]({figures.accuracy_vs_time(bt, out / 'accuracy_vs_time.png')})", ""]
+    picture = figures.accuracy_vs_time(native if not native.empty else bt, out / "accuracy_vs_time.png")
+    md += [f"![accuracy vs time]({picture})", ""]
     return md
 
 

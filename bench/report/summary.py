@@ -118,27 +118,43 @@ def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
     })
 
 
-def backend_table(tasks: pd.DataFrame) -> pd.DataFrame:
-    """Per (formulation method, profile, solver): success rate, shifted geometric mean of wall time
-    (failures charged the time limit) normalised to the best, median independent primal residual."""
-    df = study(tasks, "backends")
+#: The backend comparison's studies: the native backends at every profile, and the wrapped ones (SeDuMi,
+#: every CVXPY route) at the default profile, on the same problems.
+BACKEND_STUDIES = ("backends", "backends-wrapped")
+
+
+def backend_table(tasks: pd.DataFrame, studies: tuple[str, ...] = BACKEND_STUDIES) -> pd.DataFrame:
+    """Per (study, formulation method, profile, solver) of the backend studies: success rate, shifted
+    geometric mean of wall time (failures charged the time limit) normalised to the best backend of the
+    same method and profile over all the studies, median independent primal and dual residual and duality
+    gap (data units, :mod:`solvers.verify`) and the failure statuses counted by kind."""
+    df = tasks[tasks["study"].isin(studies)]
     if df.empty:
         return pd.DataFrame()
     success = (df["ok"] == 1) & (df["check_ok"].fillna(1) == 1)
     t = np.where(success, df["total_s"], df["time_limit"])
-    df = df.assign(success=success, t_charged=t, primal=[_check_field(c, "primal_res") for c in df["check"]])
+    df = df.assign(success=success, t_charged=t, primal=[_check_field(c, "primal_res") for c in df["check"]],
+                   dual=[_check_field(c, "dual_res") for c in df["check"]],
+                   gap=[_check_field(c, "gap") for c in df["check"]],
+                   failure=np.where(success, "", np.where(df["ok"] == 1, "check", df["status"].astype(str))))
     rows = []
-    for (method, profile, solver), g in df.groupby(["method", "profile", "solver"]):
+    for (name, method, profile, solver), g in df.groupby(["study", "method", "profile", "solver"]):
         sgm = float(np.exp(np.mean(np.log(g["t_charged"] + SGM_SHIFT_S))) - SGM_SHIFT_S)
-        rows.append({"method": method, "profile": profile, "solver": solver, "runs": len(g),
+        kinds = g.loc[~g["success"], "failure"].value_counts()
+        rows.append({"study": name, "method": method, "profile": profile, "solver": solver, "runs": len(g),
                      "success_rate": float(g["success"].mean()), "sgm_s": sgm,
                      "median_total_s": float(g["total_s"].median()),
-                     "median_primal_residual": float(np.nanmedian(g["primal"])) if g["primal"].notna().any()
-                     else np.nan,
-                     "median_e_R_fro": float(g["e_R_fro"].median())})
+                     "median_primal_residual": _median(g["primal"]), "median_dual_residual": _median(g["dual"]),
+                     "median_gap": _median(g["gap"]),
+                     "median_e_R_fro": float(g["e_R_fro"].median()),
+                     "failures": ", ".join(f"{k}: {n}" for k, n in kinds.items())})
     out = pd.DataFrame(rows)
     out["sgm_ratio"] = out["sgm_s"] / out.groupby(["method", "profile"])["sgm_s"].transform("min")
-    return out.sort_values(["method", "profile", "sgm_ratio"]).reset_index(drop=True)
+    return out.sort_values(["study", "method", "profile", "sgm_ratio"]).reset_index(drop=True)
+
+
+def _median(v: pd.Series) -> float:
+    return float(np.nanmedian(v)) if v.notna().any() else np.nan
 
 
 def performance_ratios(tasks: pd.DataFrame) -> pd.DataFrame:

@@ -16,8 +16,9 @@ File layout (every key is listed; anything else is an error)::
     methods = ["linf-kron", ...]   # conic methods; each runs on every backend that takes its class
 
     [[backends]]                   # one or more: solvers × profiles
-    solvers = ["clarabel", "cvxpy-*"]   # "cvxpy-*" = every installed CVXPY route; missing ones skipped
+    solvers = ["clarabel", "cvxpy-*"]   # "cvxpy-*" = every CVXPY route; missing ones skipped with a note
     profiles = ["default", "high", "low"]
+    max_motions = 100              # optional: only on the problems with N <= 100 motions
 
     [[group]]                      # one or more problem groups
     name = "fig2"
@@ -44,7 +45,6 @@ A dataset group whose file is absent is skipped with a note (the recordings are 
 from __future__ import annotations
 
 import dataclasses
-import fnmatch
 import hashlib
 import tomllib
 from dataclasses import dataclass
@@ -56,7 +56,7 @@ from handeye_bench.formulations.errors import HandEyeError
 
 FOLDER = Path(__file__).resolve().parent
 TOP_KEYS = {"name", "version", "description", "seed", "time_limit", "methods", "backends", "group"}
-BACKEND_KEYS = {"solvers", "profiles"}
+BACKEND_KEYS = {"solvers", "profiles", "max_motions"}
 GROUP_KEYS = {
     "synthetic": {"name", "kind", "methods", "n_motions", "sigma", "sigma_t_factor", "trials", "outlier_share",
                   "outlier_rad", "outlier_t"},
@@ -78,8 +78,12 @@ def names() -> list[str]:
 
 @dataclass(frozen=True)
 class BackendRun:
+    """Solvers × profiles of a test set; ``max_motions``: only on its problems with N ≤ this (the heavy
+    backends, SeDuMi's Python port and the CVXPY routes, whose per-solve cost grows fastest with N)."""
+
     solvers: tuple[str, ...]
     profiles: tuple[str, ...]
+    max_motions: int | None = None
 
 
 @dataclass(frozen=True)
@@ -211,6 +215,7 @@ def _methods(ctx, methods: list[str]) -> list[str]:
 
 
 def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
+    from handeye_bench.bench.config.studies import solver_names
     from handeye_bench.solvers.base import PROFILES
 
     from handeye_bench import solvers
@@ -218,22 +223,20 @@ def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
     R.check_keys(ctx, where, b, BACKEND_KEYS)
     if "solvers" not in b:
         ctx.fail(f"{where}.solvers", "missing")
-    registry = list(solvers.registry())
     chosen: list[str] = []
-    for pattern in R.string_list(ctx, f"{where}.solvers", b["solvers"]):
-        hits = fnmatch.filter(registry, pattern) if any(ch in pattern for ch in "*?[") else [pattern]
-        if pattern not in registry and not any(ch in pattern for ch in "*?["):
-            ctx.fail(f"{where}.solvers", f"unknown solver {pattern!r} (known: {', '.join(registry)})")
-        for s in hits:
-            if not solvers.is_available(s):
-                notes.append(f"solver {s!r} not installed: skipped")
-            elif s not in chosen:
-                chosen.append(s)
+    for s in solver_names(ctx, f"{where}.solvers", R.string_list(ctx, f"{where}.solvers", b["solvers"])):
+        if not solvers.is_available(s):
+            notes.append(f"solver {s!r} not installed: skipped")
+        else:
+            chosen.append(s)
     profiles = R.string_list(ctx, f"{where}.profiles", b.get("profiles", ["default"]))
     for p in profiles:
         if p not in PROFILES:
             ctx.fail(f"{where}.profiles", f"unknown profile {p!r} (known: {', '.join(PROFILES)})")
-    return BackendRun(tuple(chosen), tuple(profiles))
+    cap = b.get("max_motions")
+    if cap is not None:
+        cap = R.integer(ctx, f"{where}.max_motions", cap, lo=3)
+    return BackendRun(tuple(chosen), tuple(profiles), cap)
 
 
 def _group(ctx, where: str, gname: str, g: dict, seed: int, path: Path, notes: list[str]) -> list[Problem]:
