@@ -116,26 +116,26 @@ class _TestSetConfig(Config):
 
 
 def run_test_set(name: str, store: str | Path, workers: int = 2, progress: bool | None = None,
-                 command: str | None = None, rerun_failed: bool = False):
-    """Run test set ``name`` (or ``all``: every built-in one, in one run of the pool) into ``store``
-    (resumable: stored tasks are skipped); returns the runner's RunSummary. Notes of the test set
-    (skipped solvers, absent recordings) go to stderr."""
+                 command: str | None = None, rerun_failed: bool = False, sizing: str | None = None):
+    """Run test set ``name`` (or ``all``: every built-in one, in one run of the pool) into ``store``,
+    whole or at ``sizing`` (:data:`bench.testsets.SIZINGS`; resumable: stored tasks are skipped); returns
+    the runner's RunSummary. Notes of the test set (skipped solvers, absent recordings, the sizing) go to
+    stderr and into the run record (the report's Skipped section reads them)."""
     import hashlib
 
     from handeye_bench.bench.runner import run
     from handeye_bench.bench.testsets import names
 
-    sets = [load(n) for n in names()] if name == ALL else [load(name)]
-    for ts in sets:
-        for note in ts.notes:
-            print(f"handeye-bench: note: test set {ts.name}: {note}", file=sys.stderr)
+    sets = [load(n, sizing) for n in names()] if name == ALL else [load(name, sizing)]
+    notes = tuple(f"test set {ts.name}: {note}" for ts in sets for note in ts.notes)
+    for note in notes:
+        print(f"handeye-bench: note: {note}", file=sys.stderr)
     first = sets[0]
     digest = hashlib.sha256("".join(ts.hash for ts in sets).encode()).hexdigest()
-    label = ALL if name == ALL else first.name
+    label = (ALL if name == ALL else first.name) + (f"@{sizing}" if sizing else "")
     cfg = _TestSetConfig(f"testset-{label}", first.seed, max(ts.time_limit for ts in sets), 2.0, 1, True, {}, (),
                          False, first.path if len(sets) == 1 else str(Path(first.path).parent),
-                         "\n".join(ts.text for ts in sets), tuple(n for ts in sets for n in ts.notes),
-                         testset_hash=digest)
+                         "\n".join(ts.text for ts in sets), notes, testset_hash=digest)
     tasks = [t for ts in sets for t in expand(ts)]
     if not tasks:  # e.g. `real` on a machine without the recordings
         why = "; ".join(n for ts in sets for n in ts.notes) or "no problems"
@@ -161,14 +161,15 @@ def run_command(args) -> int:
 
 
 def reproduce_test_set(name: str, out: str | Path, workers: int = 2, progress: bool | None = None,
-                       command: str | None = None) -> Path:
-    """Run test set ``name`` into ``out/testset-NAME.sqlite`` and write its results page; returns it."""
+                       command: str | None = None, sizing: str | None = None) -> Path:
+    """Run test set ``name`` (whole or at ``sizing``) into ``out/testset-NAME.sqlite`` and write its results
+    page; returns it."""
     from handeye_bench.bench.backend_bench_page import write_pages
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     store = out / f"testset-{name if name == ALL else load(name).name}.sqlite"
-    s = run_test_set(name, store, workers, progress, command)
+    s = run_test_set(name, store, workers, progress, command, sizing=sizing)
     print(f"test set {name}: {s.n_tasks} tasks, {s.n_skipped} already stored, {s.n_done} run "
           f"({s.n_failed} failed) in {s.wall_s:.1f} s -> {store}")
     return write_pages(store, out)[0]

@@ -12,6 +12,7 @@ profiles, reference solutions, recommendations, failures by kind, CPU info.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -62,14 +63,8 @@ def _ordered(values, order) -> list:
 def write_page(name: str, df: pd.DataFrame, runs: pd.DataFrame, out: Path) -> Path:
     from handeye_bench import __version__
 
-    run = runs[runs["config_name"].isin([f"testset-{name}", "testset-all"])]
-    ts = None
-    for where in [name, *(p for p in run["config_path"].dropna()[::-1] if str(p).endswith(".toml"))]:
-        try:
-            ts = load(where)  # built-in by name, else the file the run read
-            break
-        except HandEyeError:
-            continue
+    run = runs[runs["config_name"].str.fullmatch(rf"testset-({re.escape(name)}|all)(@\w+)?")]
+    ts = find_test_set(name, run)
     if ts is not None:
         description, version, notes = ts.description, ts.version, list(ts.notes)
     else:  # a store from another version: the page still renders from the rows
@@ -81,6 +76,7 @@ def write_page(name: str, df: pd.DataFrame, runs: pd.DataFrame, out: Path) -> Pa
              "| | |", "|:--|:--|",
              f"| Number of problems | {df['pid'].nunique()} |",
              f"| Runs (problem × method × backend × profile) | {len(df)} |",
+             f"| Sizing | {_sizing(df, ts)} |",
              f"| Test set version | {version} |",
              f"| Benchmark version | handeye-bench {__version__} |",
              f"| Date | {run['finished_at'].iloc[-1] if len(run) else '?'} |",
@@ -121,6 +117,26 @@ def write_page(name: str, df: pd.DataFrame, runs: pd.DataFrame, out: Path) -> Pa
     path = out / f"testset-{name}.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path
+
+
+def find_test_set(name: str, runs: pd.DataFrame):
+    """The whole test set ``name`` as this version has it: built in by name, else the TOML file a run of
+    ``runs`` read; None when neither loads (a store from another version)."""
+    for where in [name, *(p for p in runs["config_path"].dropna()[::-1] if str(p).endswith(".toml"))]:
+        try:
+            return load(where)
+        except HandEyeError:
+            continue
+    return None
+
+
+def _sizing(df: pd.DataFrame, ts) -> str:
+    """Whole set or a sized subset (``[sizing.*]`` of the file), from the problems in the store."""
+    if ts is None:
+        return "?"
+    n = df["pid"].nunique()
+    whole = len(ts.problems)
+    return "whole set" if n >= whole else f"subset: {n} of the whole set's {whole} problems (a `[sizing]` run)"
 
 
 def _problems(df: pd.DataFrame) -> pd.DataFrame:

@@ -183,3 +183,49 @@ def test_reference_file_covers_the_built_in_sets(name: str) -> None:
     doc = json.loads(bb.REFERENCE_FILE.read_text())
     assert name in doc["success"] and doc["generated_by"].startswith("python -m handeye_bench.bench.backend_bench")
     assert all(0.0 <= v <= 1.0 for v in doc["success"][name].values())
+
+
+MATRIX = """
+[run]
+name = "m"
+seed = 3
+[[scenario]]
+name = "timing"
+sigma = [0.05]
+n_motions = 10
+trials = 2
+[[study]]
+name = "backends"
+methods = ["linf-dq"]
+solvers = ["clarabel", "ecos"]
+"""
+
+
+def test_sized_test_sets_reach_the_report(tmp_path) -> None:
+    """What ``reproduce`` does after the matrix: a sized run of the test sets, their pages beside the
+    report, and section 3 linking them with the recommendations; an absent group joins Skipped."""
+    from handeye_bench.bench.config import load_config
+    from handeye_bench.bench.report import render
+    from handeye_bench.bench.runner import run as run_matrix
+
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY + '[[group]]\nname = "gone"\nkind = "dataset"\npath = "absent.csv"\n'
+                    '[sizing.quick]\ngroups = ["g", "gone"]\nper_group = 1\nprofiles = ["default"]\n')
+    out = tmp_path / "out"
+    ts_store = out / "testsets-quick.sqlite"
+    s = bb.run_test_set(str(path), ts_store, workers=1, progress=False, sizing="quick")
+    assert s.n_tasks == 1 * (2 + 2)  # one problem; SOCP: clarabel, ecos; QP: clarabel, osqp; default only
+    page = write_pages(ts_store, out)[0]
+    assert "| Sizing | subset: 1 of the whole set's 2 problems" in page.read_text()
+    cfg = tmp_path / "m.toml"
+    cfg.write_text(MATRIX)
+    store = out / "m.sqlite"
+    run_matrix(load_config(cfg), store, workers=1, progress=False)
+    text = render(store, out, testsets=ts_store).read_text()
+    section = text.split("### Test sets of the backend benchmark")[1].split("## 4.")[0]
+    assert "[`tiny`](testset-tiny.md) | 1 | 2 | 4 |" in section and "[testsets.md](testsets.md)" in section
+    assert "| SOCP | N < 50 | default |" in section and "| QP | N < 50 | default |" in section
+    skipped = text.split("## 7. Skipped")[1].split("## 8.")[0]
+    assert "group 'gone': dataset file absent" in skipped
+    # without the test-set store the report is the matrix's alone
+    assert "### Test sets" not in render(store, tmp_path / "plain").read_text()

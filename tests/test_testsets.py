@@ -146,6 +146,36 @@ n_motions = 40
     assert by_group["small"] - {"clarabel", "ecos", "osqp"} == routes - {"cvxpy-scipy"}  # scipy: LP only
 
 
+@pytest.mark.parametrize("name", BUILT_IN)
+def test_sizings_are_subsets_with_the_same_task_ids(name: str) -> None:
+    """Each built-in set's ``main`` and ``quick`` sizings: fewer problems, every task one of the whole
+    set's (same ids, so a sized run resumes into the whole one), quick no larger than main."""
+    whole = {t.task_id for t in expand(load(name))}
+    sized = {z: expand(load(name, z)) for z in ("main", "quick")}
+    for z, tasks in sized.items():
+        ids = {t.task_id for t in tasks}
+        assert ids and ids < whole, z
+        assert load(name, z).sizing == z
+    assert len(sized["quick"]) < len(sized["main"])
+    assert {t.inputs["profile"] for t in sized["quick"]} == {"default"}
+
+
+def test_sizing_picks_evenly_and_bad_sizings_are_refused(tmp_path) -> None:
+    body = HEAD + '\n[[group]]\nname = "g"\nn_motions = 10\nsigma = [0.0, 0.01, 0.02, 0.03, 0.04]\n'
+    ts = load(_toml(tmp_path, body + '[sizing.quick]\nper_group = 3\nprofiles = ["high"]\n'), "quick")
+    assert [p.spec["sigma"] for p in ts.problems] == [0.0, 0.02, 0.04]  # first, middle, last
+    assert {b.profiles for b in ts.backends} == {("high",)}
+    assert len(load(str(tmp_path / "tiny.toml"), "main").problems) == 5  # no [sizing.main]: the whole set
+    for extra, match in (('[sizing.fast]\nper_group = 1\n', r"sizing\.fast: unknown sizing"),
+                         ('[sizing.quick]\ngroups = ["h"]\n', r"sizing\.quick\.groups: unknown group 'h'"),
+                         ('[sizing.quick]\nprofiles = ["low"]\n', "profile 'low' is not run by the test set"),
+                         ('[sizing.quick]\ntrials = 1\n', r"sizing\.quick\.trials: unknown key")):
+        with pytest.raises(HandEyeError, match=match):
+            load(_toml(tmp_path, body + extra))  # validated even when the whole set is loaded
+    with pytest.raises(HandEyeError, match="unknown test-set sizing 'huge'"):
+        load("small", "huge")
+
+
 def test_absent_recording_is_skipped_with_a_note(tmp_path) -> None:
     ts = load(_toml(tmp_path, HEAD + """
 [[group]]

@@ -2,7 +2,10 @@
 
 Runs the built-in paper matrix (``bench/configs/paper.toml``, or ``quick.toml`` with ``--quick``) into
 ``DIR/<config>.sqlite`` on 2 worker processes, adds the scaling study of ``linf-dq`` to the same store,
-renders ``DIR/report.md`` with its figures, and exports the report's columns of the task table to
+runs every test set of the backend benchmark at its ``main`` sizing (``quick`` with ``--quick``; see
+:mod:`bench.testsets`) into ``DIR/testsets-<sizing>.sqlite`` with one results page per test set
+(``DIR/testset-NAME.md``, ``DIR/testsets.md``), renders ``DIR/report.md`` with its figures (linking the
+pages), and exports the report's columns of the task table to
 ``DIR/<config>.parquet`` (when pyarrow is installed; ``handeye-bench report DIR/<config>.parquet`` renders
 the same report from it alone). Re-running resumes: stored tasks are not run again.
 
@@ -39,6 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write into DIR even when it is a non-empty folder that reproduce did not write")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling study")
+    p.add_argument("--no-test-sets", action="store_true",
+                   help="skip the backend benchmark's test sets (their sized subsets run by default)")
     p.add_argument("--test-set", default=None, metavar="NAME",
                    help="run only this test set of the backend benchmark (bench/testsets) into "
                         "DIR/testset-NAME.sqlite and write its results page DIR/testset-NAME.md")
@@ -75,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
         from handeye_bench.bench.backend_bench import reproduce_test_set
 
         page = reproduce_test_set(args.test_set, out, args.workers, args.progress,
-                                  shlex.join(["handeye-bench", *sys.argv[1:]]))
+                                  shlex.join(["handeye-bench", *sys.argv[1:]]),
+                                  sizing="quick" if args.quick else None)
         print(f"results page: {page} ({time.perf_counter() - t0:.1f} s in all)")
         return 0
     cfg = load_config("quick" if args.quick else "paper")
@@ -88,11 +94,32 @@ def run(args: argparse.Namespace) -> int:
           f"in {s.wall_s:.1f} s -> {store}")
     if not args.no_scaling:
         _scaling(store, SCALING_QUICK if args.quick else SCALING_FULL, args.progress)
+    testsets = None
+    if not args.no_test_sets:
+        testsets = _test_sets(out, "quick" if args.quick else "main", args.workers, args.progress)
     with Phase("report", 6, args.progress) as phase:
-        path = render(store, out, step=phase.step)
+        path = render(store, out, step=phase.step, testsets=testsets)
     _export(store, out / f"{cfg.name}.parquet")
     print(f"report: {path} ({time.perf_counter() - t0:.1f} s in all)")
     return 0
+
+
+def _test_sets(out: Path, sizing: str, workers: int, progress: bool | None) -> Path:
+    """Every built-in test set at ``sizing`` (``main`` or ``quick``, each file's ``[sizing.*]`` table) into
+    ``out/testsets-SIZING.sqlite``, and their results pages ``out/testset-NAME.md`` + ``out/testsets.md``
+    (recommendations); returns the store (the report links the pages and shows the recommendations)."""
+    from handeye_bench.bench.backend_bench import ALL, run_test_set
+    from handeye_bench.bench.backend_bench_page import write_pages
+    from handeye_bench.bench.progress import Phase
+
+    store = out / f"testsets-{sizing}.sqlite"
+    s = run_test_set(ALL, store, workers, progress, shlex.join(["handeye-bench", *sys.argv[1:]]), sizing=sizing)
+    print(f"test sets ({sizing} sizing): {s.n_tasks} tasks, {s.n_skipped} already stored, {s.n_done} run "
+          f"({s.n_failed} failed) in {s.wall_s:.1f} s -> {store}")
+    with Phase("test-set pages", 1, progress) as phase:
+        phase.step("results pages")
+        write_pages(store, out)
+    return store
 
 
 def _export(store: Path, parquet: Path) -> None:

@@ -21,9 +21,12 @@ from .skipped import skipped_rows
 FIG2_ORDER = ["linf-kron", "linf-dq", "linf-screw", "hd", "zs"]
 
 
-def render(store: str | Path, out: str | Path, step=None) -> Path:
+def render(store: str | Path, out: str | Path, step=None, testsets: str | Path | None = None) -> Path:
     """Write ``out/report.md`` and its figures for ``store`` (a results store, or a Parquet export of one);
-    returns the Markdown path. ``step(name)``, if given, is called before each section (progress)."""
+    returns the Markdown path. ``step(name)``, if given, is called before each section (progress).
+    ``testsets``: a store of backend-benchmark test sets whose pages were written into ``out``
+    (``reproduce`` does both): section 3 links the pages and shows the recommendations computed from it,
+    and its skipped solvers and groups join the Skipped section."""
     store, out = Path(store), Path(out)
     step = step or (lambda name: None)
     step("reading the store")
@@ -59,12 +62,18 @@ def render(store: str | Path, out: str | Path, step=None) -> Path:
     md += _timing_section(times, summary.timing_table(tasks, all_solvers=True))
     step("backend comparison")
     md += _backend_section(backends, summary.performance_ratios(tasks), out)
+    ts_runs = None
+    if testsets is not None:
+        from handeye_bench.bench.store import load_runs
+
+        md += _testsets_section(Path(testsets))
+        ts_runs = load_runs(testsets)
     step("real data")
     md += _real_section(real, out)
     md += _starts_section(starts)
     step("scaling")
     md += _scaling_section(scaling, out)
-    md += _skipped_section(runs, scaling)
+    md += _skipped_section(runs if ts_runs is None else pd.concat([runs, ts_runs], ignore_index=True), scaling)
     md += _env_section(data)
     path = out / "report.md"
     path.write_text("\n".join(md) + "\n", encoding="utf-8")
@@ -193,6 +202,38 @@ def _backend_section(bt: pd.DataFrame, ratios: pd.DataFrame, out: Path) -> list[
                ""]
     picture = figures.accuracy_vs_time(native if not native.empty else bt, out / "accuracy_vs_time.png")
     md += [f"![accuracy vs time]({picture})", ""]
+    return md
+
+
+def _testsets_section(store: Path) -> list[str]:
+    """Section 3's part on the test sets: links to their pages (written beside report.md), the problems
+    run of each whole set, and the recommendations table, all from the test-set store."""
+    from handeye_bench.bench.backend_bench import recommendations, rows
+    from handeye_bench.bench.backend_bench_page import find_test_set
+    from handeye_bench.bench.store import load_runs, load_tasks
+
+    df = rows(load_tasks(store))
+    md = ["### Test sets of the backend benchmark", ""]
+    if df.empty:
+        return md + [f"No test-set results in `{store.name}`.", ""]
+    runs = load_runs(store)
+    items = []
+    for name, g in df.groupby("testset"):
+        ts = find_test_set(name, runs[runs["config_name"].str.startswith("testset-")])
+        whole = "–" if ts is None else len(ts.problems)  # "–": a store from another version
+        items.append((f"[`{name}`](testset-{name}.md)", g["pid"].nunique(), whole, len(g),
+                      float(g["success"].mean())))
+    rec = recommendations(df)
+    md += [f"The sized test sets (each file's `[sizing]` table; `handeye-bench reproduce --test-set NAME` runs "
+           f"a whole one) from `{store.name}`; every results page is beside this report, with the "
+           "recommendations over all of them in [testsets.md](testsets.md).", "",
+           table(["test set", "problems run", "problems in the whole set", "runs", "success (all backends)"],
+                 items, digits=3), "",
+           "Recommended backend per problem class × size × profile (rule: highest success rate, then lowest "
+           "wall-time sgm, then name):", "",
+           table(["class", "size", "profile", "backend", "success", "sgm wall (ms)", "runner-up"],
+                 [(r.class_, r.size, r.profile, r.backend, r.success, r.sgm_wall_ms, r.runner_up)
+                  for r in rec.rename(columns={"class": "class_"}).itertuples()], digits=3), ""]
     return md
 
 

@@ -39,7 +39,14 @@ File layout (every key is listed; anything else is an error)::
     motions = "windows"            # dataset: windows (every run of `window` consecutive poses) | all-pairs
     window = 15
 
+    [sizing.quick]                 # optional: the subset run inside `reproduce --quick` (and `main`:
+    groups = ["fig2"]              #   inside `reproduce`); groups kept (default: all),
+    per_group = 2                  #   at most this many problems per group, evenly spaced in file order,
+    profiles = ["default"]         #   profiles kept (default: all). No table: the whole set.
+
 A dataset group whose file is absent is skipped with a note (the recordings are not on every machine).
+A sized test set's problems are a subset of the whole set's, with the same task ids (a store that holds
+the sized run resumes into the whole one).
 """
 
 from __future__ import annotations
@@ -55,7 +62,10 @@ from handeye_bench.bench.config import readers as R
 from handeye_bench.formulations.errors import HandEyeError
 
 FOLDER = Path(__file__).resolve().parent
-TOP_KEYS = {"name", "version", "description", "seed", "time_limit", "methods", "backends", "group"}
+TOP_KEYS = {"name", "version", "description", "seed", "time_limit", "methods", "backends", "group", "sizing"}
+#: Sizings of a test set: ``quick`` (inside ``reproduce --quick``) and ``main`` (inside ``reproduce``).
+SIZINGS = ("quick", "main")
+SIZING_KEYS = {"groups", "per_group", "profiles"}
 BACKEND_KEYS = {"solvers", "profiles", "max_motions"}
 GROUP_KEYS = {
     "synthetic": {"name", "kind", "methods", "n_motions", "sigma", "sigma_t_factor", "trials", "outlier_share",
@@ -115,6 +125,7 @@ class TestSet:
     path: str
     text: str
     notes: tuple[str, ...] = ()
+    sizing: str | None = None  # None: the whole set; else one of SIZINGS
 
     @property
     def hash(self) -> str:
@@ -143,8 +154,9 @@ def resolve(name: str) -> Path:
     raise HandEyeError(f"unknown test set {name!r}: built-in test sets are {', '.join(names())}")
 
 
-def load(name: str) -> TestSet:
-    """Read, validate and expand a test set. Raises HandEyeError naming the file and the key."""
+def load(name: str, sizing: str | None = None) -> TestSet:
+    """Read, validate and expand a test set, whole or at a sizing of :data:`SIZINGS` (its ``[sizing.X]``
+    table; the whole set where the file has none). Raises HandEyeError naming the file and the key."""
     path = resolve(name)
     text = path.read_text(encoding="utf-8")
     ctx = R.Ctx(str(path))
@@ -152,7 +164,52 @@ def load(name: str) -> TestSet:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         ctx.fail("", f"not valid TOML: {exc}")
-    return _parse(doc, ctx, path, text)
+    ts = _parse(doc, ctx, path, text)
+    sizings = R.table(ctx, "sizing", doc.get("sizing", {}))
+    for key in sizings:
+        if key not in SIZINGS:
+            ctx.fail(f"sizing.{key}", f"unknown sizing (known: {', '.join(SIZINGS)})")
+    if sizing is None:
+        for key, spec in sizings.items():  # validated even when the whole set runs
+            _sized(ctx, ts, key, R.table(ctx, f"sizing.{key}", spec))
+        return ts
+    if sizing not in SIZINGS:
+        raise HandEyeError(f"unknown test-set sizing {sizing!r}: use {', '.join(SIZINGS)}")
+    if sizing not in sizings:
+        return dataclasses.replace(ts, sizing=sizing)
+    return _sized(ctx, ts, sizing, R.table(ctx, f"sizing.{sizing}", sizings[sizing]))
+
+
+def _sized(ctx, ts: TestSet, sizing: str, spec: dict) -> TestSet:
+    """``ts`` cut to its ``[sizing.NAME]`` table (module docstring)."""
+    where = f"sizing.{sizing}"
+    R.check_keys(ctx, where, spec, SIZING_KEYS)
+    groups = list(dict.fromkeys(p.group for p in ts.problems))
+    keep = R.string_list(ctx, f"{where}.groups", spec.get("groups", groups))
+    known = {R.string(ctx, f"group[{i}].name", g.get("name", f"group{i}"))
+             for i, g in enumerate(tomllib.loads(ts.text)["group"])}
+    for g in keep:
+        if g not in known:
+            ctx.fail(f"{where}.groups", f"unknown group {g!r} (groups: {', '.join(sorted(known))})")
+    per = R.integer(ctx, f"{where}.per_group", spec.get("per_group", 10**9), lo=1)
+    problems: list[Problem] = []
+    for g in keep:
+        mine = [p for p in ts.problems if p.group == g]
+        if len(mine) > per:  # evenly spaced over the group, first and last kept
+            idx = sorted({round(i * (len(mine) - 1) / max(per - 1, 1)) for i in range(per)})
+            mine = [mine[i] for i in idx]
+        problems += mine
+    profiles = R.string_list(ctx, f"{where}.profiles", spec.get("profiles", []))
+    backends = ts.backends
+    if profiles:
+        have = {p for b in ts.backends for p in b.profiles}
+        for p in profiles:
+            if p not in have:
+                ctx.fail(f"{where}.profiles", f"profile {p!r} is not run by the test set ({', '.join(sorted(have))})")
+        backends = tuple(dataclasses.replace(b, profiles=tuple(p for p in b.profiles if p in profiles))
+                         for b in ts.backends)
+        backends = tuple(b for b in backends if b.profiles)
+    return dataclasses.replace(ts, problems=tuple(problems), backends=backends, sizing=sizing)
 
 
 def _parse(doc: dict, ctx, path: Path, text: str) -> TestSet:
@@ -226,7 +283,7 @@ def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
     chosen: list[str] = []
     for s in solver_names(ctx, f"{where}.solvers", R.string_list(ctx, f"{where}.solvers", b["solvers"])):
         if not solvers.is_available(s):
-            notes.append(f"solver {s!r} not installed: skipped")
+            notes.append(f"solver {s!r} not installed")
         else:
             chosen.append(s)
     profiles = R.string_list(ctx, f"{where}.profiles", b.get("profiles", ["default"]))
