@@ -14,7 +14,7 @@ from handeye_bench.formulations.geometry import make_transform
 from handeye_bench.formulations.motions import Motions
 from scipy.spatial.transform import Rotation
 
-BUILT_IN = ("large", "near-degenerate", "outliers", "real", "small")
+BUILT_IN = ("kinhec", "large", "near-degenerate", "outliers", "real", "small")
 
 
 def test_built_in_test_sets_load_with_version_and_description() -> None:
@@ -24,7 +24,7 @@ def test_built_in_test_sets_load_with_version_and_description() -> None:
         assert ts.name == name and ts.version >= 1 and len(ts.description) > 50
         assert {m.split("-")[0] for m in ts.methods} == {"linf", "l2"}  # both classes
         synthetic = [p for p in ts.problems if p.spec["source"] != "dataset"]
-        assert synthetic or name == "real"
+        assert synthetic or name in ("real", "kinhec")  # recorded / KinHEC data only
         assert len({p.pid for p in ts.problems}) == len(ts.problems)  # distinct problems
 
 
@@ -151,6 +151,8 @@ def test_sizings_are_subsets_with_the_same_task_ids(name: str) -> None:
     """Each built-in set's ``main`` and ``quick`` sizings: fewer problems, every task one of the whole
     set's (same ids, so a sized run resumes into the whole one), quick no larger than main."""
     whole = {t.task_id for t in expand(load(name))}
+    if not whole:
+        pytest.skip(f"{name}: no data here (a KinHEC folder: tests/test_kinhec.py)")
     sized = {z: expand(load(name, z)) for z in ("main", "quick")}
     for z, tasks in sized.items():
         ids = {t.task_id for t in tasks}

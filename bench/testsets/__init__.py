@@ -22,7 +22,7 @@ File layout (every key is listed; anything else is an error)::
 
     [[group]]                      # one or more problem groups
     name = "fig2"
-    kind = "synthetic"             # synthetic | near-degenerate | dataset
+    kind = "synthetic"             # synthetic | near-degenerate | dataset | kinhec
     methods = ["l2-dq"]            # optional: a subset of the test set's methods for this group
     n_motions = [10]               # synthetic, near-degenerate
     sigma = [0.0, 0.01]            # rad; σ_t = sigma_t_factor · σ (m)
@@ -38,13 +38,17 @@ File layout (every key is listed; anything else is an error)::
     setup = "eye-to-hand"
     motions = "windows"            # dataset: windows (every run of `window` consecutive poses) | all-pairs
     window = 15
+    path = "@datasets/kinhec/sequences.parquet"   # kinhec: the index of a `kinhec generate` folder
+    tracks = ["noise"]             #   optional: only these KinHEC tracks
+    max_sequences = 4              #   optional: the first (by id) per track
 
     [sizing.quick]                 # optional: the subset run inside `reproduce --quick` (and `main`:
     groups = ["fig2"]              #   inside `reproduce`); groups kept (default: all),
     per_group = 2                  #   at most this many problems per group, evenly spaced in file order,
     profiles = ["default"]         #   profiles kept (default: all). No table: the whole set.
 
-A dataset group whose file is absent is skipped with a note (the recordings are not on every machine).
+A dataset group whose file is absent is skipped with a note (the recordings are not on every machine), and
+so is a kinhec group when the ``kinhec`` package (extra ``[kinhec]``) or the folder is absent.
 A sized test set's problems are a subset of the whole set's, with the same task ids (a store that holds
 the sized run resumes into the whole one).
 """
@@ -73,6 +77,7 @@ GROUP_KEYS = {
     "near-degenerate": {"name", "kind", "methods", "n_motions", "sigma", "sigma_t_factor", "trials", "axis_spread",
                         "kappa_range"},
     "dataset": {"name", "kind", "methods", "path", "format", "setup", "motions", "window"},
+    "kinhec": {"name", "kind", "methods", "path", "tracks", "max_sequences"},
 }
 #: Method-name prefixes of the SDP relaxations (helper D's issue): listed in a test set's ``methods`` they
 #: run like the others once :mod:`bench.methods` knows them; until then they are refused as unknown.
@@ -305,6 +310,8 @@ def _group(ctx, where: str, gname: str, g: dict, seed: int, path: Path, notes: l
     R.check_keys(ctx, where, g, GROUP_KEYS[kind])
     if kind == "dataset":
         return _dataset_group(ctx, where, gname, g, path, notes)
+    if kind == "kinhec":
+        return _kinhec_group(ctx, where, gname, g, path, notes)
     ns = g.get("n_motions", [10])
     ns = [ns] if isinstance(ns, int) else ns
     if not isinstance(ns, list) or not ns:
@@ -375,6 +382,41 @@ def _dataset_group(ctx, where: str, gname: str, g: dict, path: Path, notes: list
         specs = [{**base, "window_start": w, "window": window, "n_motions": window - 1}
                  for w in range(n_poses - window + 1)]
     return [Problem(_pid(s), gname, s, str(file.resolve())) for s in specs]
+
+
+def _kinhec_group(ctx, where: str, gname: str, g: dict, path: Path, notes: list[str]) -> list[Problem]:
+    """One problem per sequence of a KinHEC folder (:mod:`bench.testsets.kinhec`); skipped with a note
+    when the package or the folder is absent."""
+    from handeye_bench.bench.config import resolve_data_path
+
+    from . import kinhec
+
+    if "path" not in g:
+        ctx.fail(f"{where}.path", f"missing: the {kinhec.INDEX} of a KinHEC folder")
+    index = resolve_data_path(R.string(ctx, f"{where}.path", g["path"]), path)
+    if index.name != kinhec.INDEX:
+        ctx.fail(f"{where}.path", f"{index} is not a KinHEC index (name the folder's {kinhec.INDEX})")
+    tracks = tuple(R.string_list(ctx, f"{where}.tracks", g["tracks"])) if "tracks" in g else None
+    cap = R.integer(ctx, f"{where}.max_sequences", g["max_sequences"], lo=1) if "max_sequences" in g else None
+    if not kinhec.available():
+        notes.append(f"group {gname!r}: the kinhec package is not installed ({kinhec.INSTALL}): skipped")
+        return []
+    if not index.is_file():
+        notes.append(f"group {gname!r}: KinHEC folder absent (no {index}; write one with `kinhec generate "
+                     "--tier smoke --out DIR/kinhec` and pass --data DIR or set $HANDEYE_DATASETS): skipped")
+        return []
+    try:
+        seqs = kinhec.sequences(index, tracks, cap)
+    except HandEyeError as exc:
+        ctx.fail(f"{where}.path", str(exc))
+    out = []
+    for s in seqs:
+        if s["n_motions"] < 3:
+            notes.append(f"group {gname!r}: sequence {s['sequence_id']} has {s['n_motions']} motions: skipped")
+            continue
+        spec = {"source": "kinhec", "group": gname, **s}
+        out.append(Problem(_pid(spec), gname, spec, str(index.resolve())))
+    return out
 
 
 def _pid(spec: dict) -> str:

@@ -10,6 +10,8 @@ test set's seed, the group and the trial, so every noise level of a trial shares
 - ``near-degenerate``: hand rotation axes drawn within ``axis_spread`` rad of one random axis (angles
   uniform in [0.3, 2.5] rad as in the paper protocol), redrawn from seeded sub-streams until the motions'
   κ_t (spec §9, :attr:`formulations.motions.Motions.kappa`, after the noise) lies in ``kappa_range``.
+- ``kinhec``: one sequence of a KinHEC folder (:mod:`bench.testsets.kinhec`: its keyframe motions, truth
+  X from the index);
 - ``dataset``: the recording's poses; ``window_start``/``window`` take that many consecutive poses
   (consecutive motions), ``pairs = "all"`` takes every pose pair (i < j) of the recording.
 
@@ -53,6 +55,12 @@ def motions_of(spec: dict, path: str | None = None) -> tuple[Motions, np.ndarray
             return motions_from_poses(hand, eye, spec["setup"], "all"), None, None
         lo, w = spec["window_start"], spec["window"]
         return motions_from_poses(hand[lo:lo + w], eye[lo:lo + w], spec["setup"], "consecutive"), None, None
+    if kind == "kinhec":
+        from .kinhec import motions
+
+        if path is None:
+            raise HandEyeError(f"test-set problem {spec.get('group')!r}: no KinHEC index path")
+        return motions(path, spec["sequence_id"])
     raise HandEyeError(f"unknown test-set problem source {kind!r}")
 
 
