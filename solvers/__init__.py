@@ -25,6 +25,7 @@ from . import (
     daqp_solver,
     ecos_solver,
     highs_solver,
+    moreau_solver,
     osqp_solver,
     piqp_solver,
     proxsuite_solver,
@@ -48,6 +49,7 @@ BACKENDS: list[Backend] = [
     piqp_solver.BACKEND,
     daqp_solver.BACKEND,
     highs_solver.BACKEND,
+    moreau_solver.BACKEND,
 ]
 #: CVXPY solvers always listed as routes (``cvxpy-<name>``), installed or not, before the other installed ones.
 CVXPY_ROUTES: tuple[str, ...] = ("CLARABEL", "ECOS", "SCS")

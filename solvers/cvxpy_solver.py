@@ -40,7 +40,17 @@ PREFIX = "cvxpy-"
 #: Distribution that provides each CVXPY solver (for versions); others show CVXPY's version only.
 _DIST = {"CLARABEL": "clarabel", "ECOS": "ecos", "ECOS_BB": "ecos", "SCS": "scs", "OSQP": "osqp",
          "PROXQP": "proxsuite", "HIGHS": "highspy", "SCIPY": "scipy", "MOSEK": "mosek", "GUROBI": "gurobipy",
-         "CVXOPT": "cvxopt", "PIQP": "piqp", "DAQP": "daqp", "QOCO": "qoco", "COPT": "coptpy"}
+         "CVXOPT": "cvxopt", "PIQP": "piqp", "DAQP": "daqp", "QOCO": "qoco", "COPT": "coptpy",
+         "MOREAU": "moreau"}
+#: Routes whose CVXPY interface takes some options as nested tables, not as keyword options:
+#: solver → ({table: option names that go into it}, fixed keyword options). CVXPY's MOREAU interface
+#: reads tolerances only from ``ipm_settings`` / ``active_set_settings``, and Moreau's algorithm cannot
+#: be chosen through it (``solver`` is CVXPY's own keyword), so its ``auto`` may pick the active-set
+#: method for a small QP: the absolute tolerance goes to that method's ``primal_tol`` too.
+NESTED: dict[str, tuple[dict[str, frozenset[str]], tuple[tuple[str, object], ...]]] = {
+    "MOREAU": ({"ipm_settings": frozenset({"tol_feas", "tol_gap_abs", "tol_gap_rel", "tol_ktratio"}),
+                "active_set_settings": frozenset({"primal_tol"})}, (("device", "cpu"),)),
+}
 #: Option names of a CVXPY route where they differ from its native backend's (the other routes use the
 #: native backend's declared names: CVXPY forwards options to the solver under the same names).
 OPTIONS: dict[str, OptionNames] = {
@@ -48,6 +58,9 @@ OPTIONS: dict[str, OptionNames] = {
     # the native backend records such an overrun as time_limit, which a route cannot: through CVXPY the
     # limit is not sent, and the solve says so ("time_limit ignored").
     "DAQP": OptionNames(("primal_tol", "dual_tol"), (), None, ("iter_limit",)),
+    # Moreau's native names (solvers/moreau_solver.py) plus the active-set method's primal_tol (NESTED)
+    "MOREAU": OptionNames(("tol_feas", "tol_gap_abs", "primal_tol"), ("tol_gap_rel",), "time_limit", ("max_iter",),
+                          extra_high=(("tol_ktratio", 1e-9),), min_rel=1e-16),
 }
 
 _dist = dist_version
@@ -270,6 +283,10 @@ class _Route:
         t0 = time.perf_counter()
         model, fresh = _model(data, self.solver)
         opts, notes = native_options(self.solver, self.options, settings)
+        if self.solver in NESTED:
+            tables, fixed = NESTED[self.solver]
+            nested = {t: {k: opts.pop(k) for k in list(opts) if k in keys} for t, keys in tables.items()}
+            opts = {**dict(fixed), **opts, **{t: v for t, v in nested.items() if v}}
         if not settings.verbose:
             _silence_banner(self.solver)
         with model.lock, warnings.catch_warnings():

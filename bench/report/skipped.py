@@ -13,7 +13,8 @@ import re
 import pandas as pd
 
 #: Optional dependency → the extra of ``pyproject.toml`` that installs it.
-EXTRA_HINT = {"opencv": "pip install 'handeye-bench[opencv]'", "sedumi": "pip install 'handeye-bench[sedumi]'"}
+EXTRA_HINT = {"opencv": "pip install 'handeye-bench[opencv]'", "sedumi": "pip install 'handeye-bench[sedumi]'",
+              "moreau": "pip install 'handeye-bench[moreau]'"}
 _ITEM = re.compile(r"(scenario|method|solver) '([^']+)'")
 
 
