@@ -156,10 +156,10 @@ def test_sizings_are_subsets_with_the_same_task_ids(name: str) -> None:
     sized = {z: expand(load(name, z)) for z in ("main", "quick")}
     for z, tasks in sized.items():
         ids = {t.task_id for t in tasks}
-        assert ids and ids < whole, z
+        assert (ids or z == "quick") and ids < whole, z  # quick may leave a set out (large)
         assert load(name, z).sizing == z
-    assert len(sized["quick"]) < len(sized["main"])
-    assert {t.inputs["profile"] for t in sized["quick"]} == {"default"}
+    assert 0 < len(sized["main"]) and len(sized["quick"]) < len(sized["main"])
+    assert {t.inputs["profile"] for t in sized["quick"]} <= {"default"}
 
 
 def test_sizing_picks_evenly_and_bad_sizings_are_refused(tmp_path) -> None:
