@@ -24,6 +24,7 @@ import numpy as np
 from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
+from .clarabel_solver import _STATUS as CLARABEL_STATUS
 from .declaration import Backend, OptionNames
 from .profiles import native_options
 
@@ -36,20 +37,8 @@ OPTIONS = OptionNames(("tol_feas", "tol_gap_abs"), ("tol_gap_rel",), "time_limit
 TOP_LEVEL = frozenset({"solver", "device", "device_id", "max_iter", "time_limit", "verbose", "auto_tune"})
 _FIXED = {"solver": "ipm", "device": "cpu"}
 
-_STATUS = {
-    "Solved": "optimal",
-    "AlmostSolved": "inaccurate",
-    "PrimalInfeasible": "infeasible",
-    "DualInfeasible": "infeasible",
-    "AlmostPrimalInfeasible": "infeasible",
-    "AlmostDualInfeasible": "infeasible",
-    "MaxIterations": "max_iter",
-    "MaxTime": "time_limit",
-    "NumericalError": "error",
-    "InsufficientProgress": "inaccurate",
-    "Unsolved": "error",
-    "CallbackTerminated": "error",
-}
+#: Moreau reports Clarabel's statuses (it is built on Clarabel.rs), plus two of its own.
+_STATUS = {**CLARABEL_STATUS, "Unsolved": "error", "CallbackTerminated": "error"}
 
 
 def version() -> str | None:

@@ -226,6 +226,7 @@ def test_sized_test_sets_reach_the_report(tmp_path) -> None:
     assert "[`tiny`](testset-tiny.md) | 1 | 2 | 4 |" in section and "[testsets.md](testsets.md)" in section
     assert "| SOCP | N < 50 | default |" in section and "| QP | N < 50 | default |" in section
     skipped = text.split("## 7. Skipped")[1].split("## 8.")[0]
-    assert "group 'gone': dataset file absent" in skipped
+    assert "| group `gone` (test set tiny) | dataset file absent" in skipped
+    assert "(--data DIR or $HANDEYE_DATASETS) |" in skipped
     # without the test-set store the report is the matrix's alone
     assert "### Test sets" not in render(store, tmp_path / "plain").read_text()

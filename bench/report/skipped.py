@@ -15,11 +15,12 @@ import pandas as pd
 #: Optional dependency → the extra of ``pyproject.toml`` that installs it.
 EXTRA_HINT = {"opencv": "pip install 'handeye-bench[opencv]'", "sedumi": "pip install 'handeye-bench[sedumi]'",
               "moreau": "pip install 'handeye-bench[moreau]'"}
-_ITEM = re.compile(r"(scenario|method|solver) '([^']+)'")
+_ITEM = re.compile(r"(scenario|method|solver|group) '([^']+)'")
 
 
-def install_hint(kind: str, name: str) -> str:
-    """How to add a skipped method or solver (or a dataset scenario)."""
+def install_hint(kind: str, name: str, why: str = "") -> str:
+    """How to add a skipped method or solver (or a dataset scenario, or a test-set group: ``why`` says
+    whether its package or its data is missing)."""
     if kind == "method" and name.startswith("opencv-"):
         return EXTRA_HINT["opencv"]
     if kind == "solver" and name in EXTRA_HINT:
@@ -28,6 +29,10 @@ def install_hint(kind: str, name: str) -> str:
         return f"install the {name.removeprefix('cvxpy-').upper()} solver for CVXPY (see CVXPY's install guide)"
     if kind == "scenario":
         return "put the pose file where the config names it (--data DIR or $HANDEYE_DATASETS)"
+    if kind == "group":
+        if "kinhec package" in why:
+            return "pip install 'handeye-bench[kinhec]'"
+        return "put the data where the test set names it (--data DIR or $HANDEYE_DATASETS)"
     return f"install the Python package of {name!r}"
 
 
@@ -60,5 +65,5 @@ def skipped_rows(runs: pd.DataFrame, scaling: pd.DataFrame | None) -> list[tuple
         what = f"{kind} `{name}`" if kind else name
         if wheres:
             what += f" ({', '.join(wheres)})"
-        rows.append((what, "; ".join(whys), install_hint(kind, name) if kind else ""))
+        rows.append((what, "; ".join(whys), install_hint(kind, name, "; ".join(whys)) if kind else ""))
     return rows

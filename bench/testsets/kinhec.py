@@ -16,6 +16,7 @@ motions, so A = B_k, B = A_k and X = X_k⁻¹ (the truth given to the task). Uni
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 from functools import lru_cache
 from pathlib import Path
 
@@ -30,12 +31,8 @@ _COLUMNS = ("sequence_id", "track", "configuration", "n_motions")
 
 
 def available() -> bool:
-    """Whether the ``kinhec`` package is importable."""
-    try:
-        import kinhec  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    """Whether the ``kinhec`` package is installed (found without importing it)."""
+    return importlib.util.find_spec("kinhec") is not None
 
 
 def version() -> str | None:
