@@ -22,7 +22,9 @@ def folder(tmp_path_factory) -> Path:
     from kinhec.pipeline import generate_dataset
 
     root = tmp_path_factory.mktemp("datasets")
-    generate_dataset("smoke", root / "kinhec", workers=1, tracks=["noise"], limit=2, write_card=False)
+    # work_dir: KinHEC's log and plan dump (by default a folder in the current directory)
+    generate_dataset("smoke", root / "kinhec", workers=1, tracks=["noise"], limit=2, write_card=False,
+                     work_dir=tmp_path_factory.mktemp("kinhec_work"))
     return root
 
 
