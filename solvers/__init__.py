@@ -26,6 +26,7 @@ from . import (
     daqp_solver,
     ecos_solver,
     highs_solver,
+    moreau_solver,
     osqp_solver,
     piqp_solver,
     proxsuite_solver,
@@ -52,6 +53,7 @@ BACKENDS: list[Backend] = [
     highs_solver.BACKEND,
     cvxopt_solver.BACKEND,
     sdpa_solver.BACKEND,
+    moreau_solver.BACKEND,
 ]
 #: CVXPY solvers always listed as routes (``cvxpy-<name>``), installed or not, before the other installed ones.
 CVXPY_ROUTES: tuple[str, ...] = ("CLARABEL", "ECOS", "SCS")

@@ -14,7 +14,7 @@ from handeye_bench.formulations.geometry import make_transform
 from handeye_bench.formulations.motions import Motions
 from scipy.spatial.transform import Rotation
 
-BUILT_IN = ("large", "near-degenerate", "outliers", "real", "small")
+BUILT_IN = ("kinhec", "large", "near-degenerate", "outliers", "real", "small")
 
 
 def test_built_in_test_sets_load_with_version_and_description() -> None:
@@ -24,7 +24,7 @@ def test_built_in_test_sets_load_with_version_and_description() -> None:
         assert ts.name == name and ts.version >= 1 and len(ts.description) > 50
         assert {m.split("-")[0] for m in ts.methods} == {"linf", "l2"}  # both classes
         synthetic = [p for p in ts.problems if p.spec["source"] != "dataset"]
-        assert synthetic or name == "real"
+        assert synthetic or name in ("real", "kinhec")  # recorded / KinHEC data only
         assert len({p.pid for p in ts.problems}) == len(ts.problems)  # distinct problems
 
 
@@ -119,6 +119,64 @@ motions = "all-pairs"
     tasks = expand(ts)
     assert len(tasks) == len(ts.problems) * (2 + 2) * 2
     assert not any(t.inputs["solver"] == "ecos" and t.inputs["method"] == "l2-dq" for t in tasks)
+
+
+def test_heavy_backends_only_up_to_max_motions(tmp_path) -> None:
+    """A backend run with ``max_motions`` runs on the problems up to that N only; ``cvxpy-*`` expands to
+    every CVXPY route (those taking no SOCP get no linf-dq run)."""
+    from handeye_bench import solvers
+
+    ts = load(_toml(tmp_path, HEAD + """
+[[backends]]
+solvers = ["cvxpy-*"]
+max_motions = 20
+[[group]]
+name = "small"
+n_motions = 10
+[[group]]
+name = "big"
+n_motions = 40
+"""))
+    routes = {n for n in solvers.registry() if n.startswith("cvxpy-") and solvers.is_available(n)}
+    assert set(ts.backends[1].solvers) == routes and ts.backends[1].max_motions == 20
+    by_group: dict[str, set[str]] = {}
+    for t in expand(ts):
+        by_group.setdefault(t.inputs["scenario"], set()).add(t.inputs["solver"])
+    assert by_group["big"] == {"clarabel", "ecos", "osqp"}
+    lp_only = {n for n in routes if not solvers.backend(n).problem_classes & {"SOCP", "QP"}}  # scipy, glpk
+    assert "cvxpy-scipy" in lp_only and by_group["small"] - {"clarabel", "ecos", "osqp"} == routes - lp_only
+
+
+@pytest.mark.parametrize("name", BUILT_IN)
+def test_sizings_are_subsets_with_the_same_task_ids(name: str) -> None:
+    """Each built-in set's ``main`` and ``quick`` sizings: fewer problems, every task one of the whole
+    set's (same ids, so a sized run resumes into the whole one), quick no larger than main."""
+    whole = {t.task_id for t in expand(load(name))}
+    if not whole:
+        pytest.skip(f"{name}: no data here (a KinHEC folder: tests/test_kinhec.py)")
+    sized = {z: expand(load(name, z)) for z in ("main", "quick")}
+    for z, tasks in sized.items():
+        ids = {t.task_id for t in tasks}
+        assert (ids or z == "quick") and ids < whole, z  # quick may leave a set out (large)
+        assert load(name, z).sizing == z
+    assert 0 < len(sized["main"]) and len(sized["quick"]) < len(sized["main"])
+    assert {t.inputs["profile"] for t in sized["quick"]} <= {"default"}
+
+
+def test_sizing_picks_evenly_and_bad_sizings_are_refused(tmp_path) -> None:
+    body = HEAD + '\n[[group]]\nname = "g"\nn_motions = 10\nsigma = [0.0, 0.01, 0.02, 0.03, 0.04]\n'
+    ts = load(_toml(tmp_path, body + '[sizing.quick]\nper_group = 3\nprofiles = ["high"]\n'), "quick")
+    assert [p.spec["sigma"] for p in ts.problems] == [0.0, 0.02, 0.04]  # first, middle, last
+    assert {b.profiles for b in ts.backends} == {("high",)}
+    assert len(load(str(tmp_path / "tiny.toml"), "main").problems) == 5  # no [sizing.main]: the whole set
+    for extra, match in (('[sizing.fast]\nper_group = 1\n', r"sizing\.fast: unknown sizing"),
+                         ('[sizing.quick]\ngroups = ["h"]\n', r"sizing\.quick\.groups: unknown group 'h'"),
+                         ('[sizing.quick]\nprofiles = ["low"]\n', "profile 'low' is not run by the test set"),
+                         ('[sizing.quick]\ntrials = 1\n', r"sizing\.quick\.trials: unknown key")):
+        with pytest.raises(HandEyeError, match=match):
+            load(_toml(tmp_path, body + extra))  # validated even when the whole set is loaded
+    with pytest.raises(HandEyeError, match="unknown test-set sizing 'huge'"):
+        load("small", "huge")
 
 
 def test_absent_recording_is_skipped_with_a_note(tmp_path) -> None:

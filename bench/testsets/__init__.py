@@ -16,12 +16,13 @@ File layout (every key is listed; anything else is an error)::
     methods = ["linf-kron", ...]   # conic methods; each runs on every backend that takes its class
 
     [[backends]]                   # one or more: solvers × profiles
-    solvers = ["clarabel", "cvxpy-*"]   # "cvxpy-*" = every installed CVXPY route; missing ones skipped
+    solvers = ["clarabel", "cvxpy-*"]   # "cvxpy-*" = every CVXPY route; missing ones skipped with a note
     profiles = ["default", "high", "low"]
+    max_motions = 100              # optional: only on the problems with N <= 100 motions
 
     [[group]]                      # one or more problem groups
     name = "fig2"
-    kind = "synthetic"             # synthetic | near-degenerate | dataset
+    kind = "synthetic"             # synthetic | near-degenerate | dataset | kinhec
     methods = ["l2-dq"]            # optional: a subset of the test set's methods for this group
     n_motions = [10]               # synthetic, near-degenerate
     sigma = [0.0, 0.01]            # rad; σ_t = sigma_t_factor · σ (m)
@@ -37,14 +38,24 @@ File layout (every key is listed; anything else is an error)::
     setup = "eye-to-hand"
     motions = "windows"            # dataset: windows (every run of `window` consecutive poses) | all-pairs
     window = 15
+    path = "@datasets/kinhec/sequences.parquet"   # kinhec: the index of a `kinhec generate` folder
+    tracks = ["noise"]             #   optional: only these KinHEC tracks
+    max_sequences = 4              #   optional: the first (by id) per track
 
-A dataset group whose file is absent is skipped with a note (the recordings are not on every machine).
+    [sizing.quick]                 # optional: the subset run inside `reproduce --quick` (and `main`:
+    groups = ["fig2"]              #   inside `reproduce`); groups kept (default: all),
+    per_group = 2                  #   at most this many problems per group, evenly spaced in file order,
+    profiles = ["default"]         #   profiles kept (default: all). No table: the whole set.
+
+A dataset group whose file is absent is skipped with a note (the recordings are not on every machine), and
+so is a kinhec group when the ``kinhec`` package (extra ``[kinhec]``) or the folder is absent.
+A sized test set's problems are a subset of the whole set's, with the same task ids (a store that holds
+the sized run resumes into the whole one).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import fnmatch
 import hashlib
 import tomllib
 from dataclasses import dataclass
@@ -55,14 +66,18 @@ from handeye_bench.bench.config import readers as R
 from handeye_bench.formulations.errors import HandEyeError
 
 FOLDER = Path(__file__).resolve().parent
-TOP_KEYS = {"name", "version", "description", "seed", "time_limit", "methods", "backends", "group"}
-BACKEND_KEYS = {"solvers", "profiles"}
+TOP_KEYS = {"name", "version", "description", "seed", "time_limit", "methods", "backends", "group", "sizing"}
+#: Sizings of a test set: ``quick`` (inside ``reproduce --quick``) and ``main`` (inside ``reproduce``).
+SIZINGS = ("quick", "main")
+SIZING_KEYS = {"groups", "per_group", "profiles"}
+BACKEND_KEYS = {"solvers", "profiles", "max_motions"}
 GROUP_KEYS = {
     "synthetic": {"name", "kind", "methods", "n_motions", "sigma", "sigma_t_factor", "trials", "outlier_share",
                   "outlier_rad", "outlier_t"},
     "near-degenerate": {"name", "kind", "methods", "n_motions", "sigma", "sigma_t_factor", "trials", "axis_spread",
                         "kappa_range"},
     "dataset": {"name", "kind", "methods", "path", "format", "setup", "motions", "window"},
+    "kinhec": {"name", "kind", "methods", "path", "tracks", "max_sequences"},
 }
 #: Problem classes by method family, for the pages (SOCP for linf-*, QP for l2-*, SDP for sdp-*).
 CLASS_OF_PREFIX = {"linf-": "SOCP", "l2-": "QP", "sdp-": "SDP"}
@@ -75,8 +90,12 @@ def names() -> list[str]:
 
 @dataclass(frozen=True)
 class BackendRun:
+    """Solvers × profiles of a test set; ``max_motions``: only on its problems with N ≤ this (the heavy
+    backends, SeDuMi's Python port and the CVXPY routes, whose per-solve cost grows fastest with N)."""
+
     solvers: tuple[str, ...]
     profiles: tuple[str, ...]
+    max_motions: int | None = None
 
 
 @dataclass(frozen=True)
@@ -108,6 +127,7 @@ class TestSet:
     path: str
     text: str
     notes: tuple[str, ...] = ()
+    sizing: str | None = None  # None: the whole set; else one of SIZINGS
 
     @property
     def hash(self) -> str:
@@ -136,8 +156,9 @@ def resolve(name: str) -> Path:
     raise HandEyeError(f"unknown test set {name!r}: built-in test sets are {', '.join(names())}")
 
 
-def load(name: str) -> TestSet:
-    """Read, validate and expand a test set. Raises HandEyeError naming the file and the key."""
+def load(name: str, sizing: str | None = None) -> TestSet:
+    """Read, validate and expand a test set, whole or at a sizing of :data:`SIZINGS` (its ``[sizing.X]``
+    table; the whole set where the file has none). Raises HandEyeError naming the file and the key."""
     path = resolve(name)
     text = path.read_text(encoding="utf-8")
     ctx = R.Ctx(str(path))
@@ -145,7 +166,52 @@ def load(name: str) -> TestSet:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         ctx.fail("", f"not valid TOML: {exc}")
-    return _parse(doc, ctx, path, text)
+    ts = _parse(doc, ctx, path, text)
+    sizings = R.table(ctx, "sizing", doc.get("sizing", {}))
+    for key in sizings:
+        if key not in SIZINGS:
+            ctx.fail(f"sizing.{key}", f"unknown sizing (known: {', '.join(SIZINGS)})")
+    if sizing is None:
+        for key, spec in sizings.items():  # validated even when the whole set runs
+            _sized(ctx, ts, key, R.table(ctx, f"sizing.{key}", spec))
+        return ts
+    if sizing not in SIZINGS:
+        raise HandEyeError(f"unknown test-set sizing {sizing!r}: use {', '.join(SIZINGS)}")
+    if sizing not in sizings:
+        return dataclasses.replace(ts, sizing=sizing)
+    return _sized(ctx, ts, sizing, R.table(ctx, f"sizing.{sizing}", sizings[sizing]))
+
+
+def _sized(ctx, ts: TestSet, sizing: str, spec: dict) -> TestSet:
+    """``ts`` cut to its ``[sizing.NAME]`` table (module docstring)."""
+    where = f"sizing.{sizing}"
+    R.check_keys(ctx, where, spec, SIZING_KEYS)
+    groups = list(dict.fromkeys(p.group for p in ts.problems))
+    keep = R.string_list(ctx, f"{where}.groups", spec.get("groups", groups))
+    known = {R.string(ctx, f"group[{i}].name", g.get("name", f"group{i}"))
+             for i, g in enumerate(tomllib.loads(ts.text)["group"])}
+    for g in keep:
+        if g not in known:
+            ctx.fail(f"{where}.groups", f"unknown group {g!r} (groups: {', '.join(sorted(known))})")
+    per = R.integer(ctx, f"{where}.per_group", spec.get("per_group", 10**9), lo=1)
+    problems: list[Problem] = []
+    for g in keep:
+        mine = [p for p in ts.problems if p.group == g]
+        if len(mine) > per:  # evenly spaced over the group, first and last kept
+            idx = sorted({round(i * (len(mine) - 1) / max(per - 1, 1)) for i in range(per)})
+            mine = [mine[i] for i in idx]
+        problems += mine
+    profiles = R.string_list(ctx, f"{where}.profiles", spec.get("profiles", []))
+    backends = ts.backends
+    if profiles:
+        have = {p for b in ts.backends for p in b.profiles}
+        for p in profiles:
+            if p not in have:
+                ctx.fail(f"{where}.profiles", f"profile {p!r} is not run by the test set ({', '.join(sorted(have))})")
+        backends = tuple(dataclasses.replace(b, profiles=tuple(p for p in b.profiles if p in profiles))
+                         for b in ts.backends)
+        backends = tuple(b for b in backends if b.profiles)
+    return dataclasses.replace(ts, problems=tuple(problems), backends=backends, sizing=sizing)
 
 
 def _parse(doc: dict, ctx, path: Path, text: str) -> TestSet:
@@ -207,6 +273,7 @@ def _methods(ctx, methods: list[str]) -> list[str]:
 
 
 def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
+    from handeye_bench.bench.config.studies import solver_names
     from handeye_bench.solvers.base import PROFILES
 
     from handeye_bench import solvers
@@ -214,22 +281,20 @@ def _backend_run(ctx, where: str, b: dict, notes: list[str]) -> BackendRun:
     R.check_keys(ctx, where, b, BACKEND_KEYS)
     if "solvers" not in b:
         ctx.fail(f"{where}.solvers", "missing")
-    registry = list(solvers.registry())
     chosen: list[str] = []
-    for pattern in R.string_list(ctx, f"{where}.solvers", b["solvers"]):
-        hits = fnmatch.filter(registry, pattern) if any(ch in pattern for ch in "*?[") else [pattern]
-        if pattern not in registry and not any(ch in pattern for ch in "*?["):
-            ctx.fail(f"{where}.solvers", f"unknown solver {pattern!r} (known: {', '.join(registry)})")
-        for s in hits:
-            if not solvers.is_available(s):
-                notes.append(f"solver {s!r} not installed: skipped")
-            elif s not in chosen:
-                chosen.append(s)
+    for s in solver_names(ctx, f"{where}.solvers", R.string_list(ctx, f"{where}.solvers", b["solvers"])):
+        if not solvers.is_available(s):
+            notes.append(f"solver {s!r} not installed")
+        else:
+            chosen.append(s)
     profiles = R.string_list(ctx, f"{where}.profiles", b.get("profiles", ["default"]))
     for p in profiles:
         if p not in PROFILES:
             ctx.fail(f"{where}.profiles", f"unknown profile {p!r} (known: {', '.join(PROFILES)})")
-    return BackendRun(tuple(chosen), tuple(profiles))
+    cap = b.get("max_motions")
+    if cap is not None:
+        cap = R.integer(ctx, f"{where}.max_motions", cap, lo=3)
+    return BackendRun(tuple(chosen), tuple(profiles), cap)
 
 
 def _group(ctx, where: str, gname: str, g: dict, seed: int, path: Path, notes: list[str]) -> list[Problem]:
@@ -241,6 +306,8 @@ def _group(ctx, where: str, gname: str, g: dict, seed: int, path: Path, notes: l
     R.check_keys(ctx, where, g, GROUP_KEYS[kind])
     if kind == "dataset":
         return _dataset_group(ctx, where, gname, g, path, notes)
+    if kind == "kinhec":
+        return _kinhec_group(ctx, where, gname, g, path, notes)
     ns = g.get("n_motions", [10])
     ns = [ns] if isinstance(ns, int) else ns
     if not isinstance(ns, list) or not ns:
@@ -311,6 +378,41 @@ def _dataset_group(ctx, where: str, gname: str, g: dict, path: Path, notes: list
         specs = [{**base, "window_start": w, "window": window, "n_motions": window - 1}
                  for w in range(n_poses - window + 1)]
     return [Problem(_pid(s), gname, s, str(file.resolve())) for s in specs]
+
+
+def _kinhec_group(ctx, where: str, gname: str, g: dict, path: Path, notes: list[str]) -> list[Problem]:
+    """One problem per sequence of a KinHEC folder (:mod:`bench.testsets.kinhec`); skipped with a note
+    when the package or the folder is absent."""
+    from handeye_bench.bench.config import resolve_data_path
+
+    from . import kinhec
+
+    if "path" not in g:
+        ctx.fail(f"{where}.path", f"missing: the {kinhec.INDEX} of a KinHEC folder")
+    index = resolve_data_path(R.string(ctx, f"{where}.path", g["path"]), path)
+    if index.name != kinhec.INDEX:
+        ctx.fail(f"{where}.path", f"{index} is not a KinHEC index (name the folder's {kinhec.INDEX})")
+    tracks = tuple(R.string_list(ctx, f"{where}.tracks", g["tracks"])) if "tracks" in g else None
+    cap = R.integer(ctx, f"{where}.max_sequences", g["max_sequences"], lo=1) if "max_sequences" in g else None
+    if not kinhec.available():
+        notes.append(f"group {gname!r}: the kinhec package is not installed ({kinhec.INSTALL}): skipped")
+        return []
+    if not index.is_file():
+        notes.append(f"group {gname!r}: KinHEC folder absent (no {index}; write one with `kinhec generate "
+                     "--tier smoke --out DIR/kinhec` and pass --data DIR or set $HANDEYE_DATASETS): skipped")
+        return []
+    try:
+        seqs = kinhec.sequences(index, tracks, cap)
+    except HandEyeError as exc:
+        ctx.fail(f"{where}.path", str(exc))
+    out = []
+    for s in seqs:
+        if s["n_motions"] < 3:
+            notes.append(f"group {gname!r}: sequence {s['sequence_id']} has {s['n_motions']} motions: skipped")
+            continue
+        spec = {"source": "kinhec", "group": gname, **s}
+        out.append(Problem(_pid(spec), gname, spec, str(index.resolve())))
+    return out
 
 
 def _pid(spec: dict) -> str:
