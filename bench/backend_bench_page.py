@@ -280,9 +280,9 @@ def performance_profile(df: pd.DataFrame, path: Path, title: str) -> str:
     axes[0][0].set_ylabel("fraction of instances solved within τ")
     axes[0][-1].legend(fontsize=7, loc="lower right")
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.9, wspace=0.18)  # tight_layout: 5 s here
-    fig.savefig(path, dpi=100, metadata={"Software": None})
-    plt.close(fig)
-    return path.name
+    from handeye_bench.bench.report.figures import write_png
+
+    return write_png(fig, path, dpi=100)
 
 
 def _index(df: pd.DataFrame, pages: list[Path]) -> str:

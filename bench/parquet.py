@@ -6,11 +6,12 @@ carries what the report needs beyond the task table: the ``runs`` table and the 
 embedded Parquet table, so every dtype round-trips) and the results checksum of the full store.
 
 ``compact=True`` keeps only :data:`COMPACT_COLUMNS`: the columns that identify a task and those the report
-reads (the hashed-input JSON ``inputs`` among them: the Protocol section and the real-data windows read
-it). It drops the raw per-repeat timing arrays (``times``), X, per-motion details, timestamps and worker
-names. It keeps the seeds, as exact integers (a trial is regenerated from its ``data_seed``). The committed
-reference ``reports/paper.parquet`` is compact (about 1.5 MB for the paper matrix against 8 MB for every
-column as snappy Parquet).
+reads, and of the JSON columns only the fields the report reads: :data:`INPUT_KEYS` of the task's inputs
+(the Protocol section and the real-data windows) and :data:`CHECK_KEYS` of the independent check. It drops
+the raw per-repeat timing arrays (``times``), X, per-motion details, timestamps and worker names. It keeps
+``data_seed`` as an exact integer (a trial is regenerated from it); ``method_seed`` is derivable from the
+task id (``tasks.seed_of("method", task_id)``) and dropped. The committed reference
+``reports/paper.parquet`` is compact (about 2 MB for the paper matrix of 25,000 tasks).
 
 :func:`read_parquet` gives back the tables in the dtypes :func:`bench.store.load_tasks` gives (dropped
 columns come back as missing values), so ``handeye-bench report FILE.parquet`` renders the same text as the
@@ -36,7 +37,7 @@ COMPACT_COLUMNS = (
     "n_motions", "trial", "dataset", "setup", "n_fit", "n_pred", "select", "start", "strategy", "status", "ok",
     "message", "e_R_fro", "e_R_deg", "e_t_rel", "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean",
     "pred_trans_mm_max", "residual_max", "n_kept", "check_ok", "check", "build_s", "solve_s", "total_s",
-    "time_limit", "data_seed", "method_seed", "options", "inputs", "cert_lower_bound", "cert_gap", "cert_global",
+    "time_limit", "data_seed", "options", "inputs", "cert_lower_bound", "cert_gap", "cert_global",
 )
 INTEGER_COLUMNS = tuple(c for c, (t, _) in TASK_COLUMNS.items() if t.startswith("INTEGER"))
 META_KEY = b"handeye_bench"
@@ -90,11 +91,30 @@ def write_parquet(store: str | os.PathLike, path: str | os.PathLike, compact: bo
             "results_checksum": results_checksum(tasks),
             "runs": _embed(load_runs(store).drop(columns=["env_info"])), "scaling": _embed(load_scaling(store))}
     df = tasks[list(COMPACT_COLUMNS)] if compact else tasks
+    if compact:  # of the check's and the inputs' JSON, only the fields the report reads
+        df = df.assign(check=[_slim(c, CHECK_KEYS) for c in df["check"]],
+                       inputs=[_slim(i, INPUT_KEYS) for i in df["inputs"]])
     df = df.astype({c: "Int64" for c in INTEGER_COLUMNS if c in df and df[c].dtype.kind == "f"})
     table = pa.Table.from_pandas(df, preserve_index=False)
     table = table.replace_schema_metadata({**(table.schema.metadata or {}), META_KEY: json.dumps(meta)})
     pq.write_table(table, path, compression="zstd", compression_level=ZSTD_LEVEL)
     return len(df)
+
+
+#: The fields of the independent check's JSON that the compact export keeps (the report's residual columns).
+CHECK_KEYS = ("success", "primal_res", "dual_res", "gap")
+
+
+#: The fields of a task's inputs that the compact export keeps (the Protocol section and the window tables
+#: read them; the rest is in the task's other columns, and its id is the hash of the full inputs).
+INPUT_KEYS = ("data", "seed", "repeats", "options")
+
+
+def _slim(raw, keys: tuple[str, ...]):
+    if not isinstance(raw, str):
+        return raw
+    full = json.loads(raw)
+    return json.dumps({k: full[k] for k in keys if k in full}, sort_keys=True)
 
 
 def read_parquet(path: str | os.PathLike) -> ReportTables:

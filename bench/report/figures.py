@@ -18,11 +18,28 @@ from .paper import label  # noqa: E402
 _META = {"Software": None}
 
 
+def write_png(fig, path: Path, dpi: int = 110) -> str:
+    """Write ``fig`` to ``path`` as a 256-colour palette PNG and close it; returns the file name.
+
+    Line plots use a few colours, so the palette image looks the same at a third of the bytes of matplotlib's
+    RGBA output (the committed reference report stays small); Pillow's quantisation is deterministic and the
+    metadata is fixed, so the same data gives the same bytes."""
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata=_META)
+    plt.close(fig)
+    buf.seek(0)
+    with Image.open(buf) as im:
+        im.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+    return path.name
+
+
 def _save(fig, path: Path) -> str:
     fig.tight_layout()
-    fig.savefig(path, dpi=110, metadata=_META)
-    plt.close(fig)
-    return path.name
+    return write_png(fig, path)
 
 
 def fig2(curves: dict[str, pd.DataFrame], path: Path) -> str:

@@ -96,9 +96,7 @@ def figure(df: pd.DataFrame, path: Path) -> str:
             ax.grid(True, which="major", alpha=0.3)
     # no tight_layout (it costs seconds on this many log axes); fixed margins and the shared fixed metadata
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.08, top=0.95, wspace=0.3, hspace=0.35)
-    fig.savefig(path, dpi=110, metadata=figures._META)
-    figures.plt.close(fig)
-    return path.name
+    return figures.write_png(fig, path)
 
 
 def section(tasks: pd.DataFrame, out: Path) -> list[str]:

@@ -50,6 +50,20 @@ def pytest_benchmark_update_json(config, benchmarks, output_json: dict) -> None:
     strip_raw_timings(output_json)
 
 
+def pytest_unconfigure(config) -> None:
+    """Rewrite the ``--benchmark-json`` file without indentation (after pytest-benchmark wrote it): the
+    committed reference ``reports/benchmarks.json`` is about half the size, with the same content."""
+    import json
+
+    opt = config.getoption("benchmark_json", None)
+    if opt is not None and hasattr(opt, "close"):  # pytest-benchmark opens the file itself
+        opt.close()
+    path = getattr(opt, "name", opt)
+    if path is not None and Path(path).is_file():
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        Path(path).write_text(json.dumps(data, separators=(",", ":")) + "\n", encoding="utf-8")
+
+
 def strip_raw_timings(output_json: dict) -> dict:
     """Drop the raw timing array ``stats.data`` of every benchmark (the statistics stay)."""
     for b in output_json.get("benchmarks", []):
