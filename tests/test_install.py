@@ -85,9 +85,11 @@ def test_fresh_clone_reproduce_quick_has_the_real_data(installed, tmp_path):
     for claim in ("C5", "C7"):
         row = next(ln for ln in ledger.splitlines() if ln.startswith(f"| {claim} |"))
         assert "**no data**" not in row, row
-    # no lost results: the .sqlite alone (no -wal, no -shm) renders the same report
+    # no lost results: the .sqlite files alone (the matrix store and the test-set store beside it; no -wal,
+    # no -shm) render the same report
     (tmp_path / "copy").mkdir()
-    shutil.copyfile(out / "quick.sqlite", tmp_path / "copy" / "quick.sqlite")
+    for name in ("quick.sqlite", "testsets-quick.sqlite"):
+        shutil.copyfile(out / name, tmp_path / "copy" / name)
     _run([str(bindir / "handeye-bench"), "report", str(tmp_path / "copy" / "quick.sqlite"), "--out",
           str(tmp_path / "again")], work, env)
     assert (tmp_path / "again" / "report.md").read_text() == report

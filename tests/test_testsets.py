@@ -22,7 +22,8 @@ def test_built_in_test_sets_load_with_version_and_description() -> None:
     for name in BUILT_IN:
         ts = load(name)
         assert ts.name == name and ts.version >= 1 and len(ts.description) > 50
-        assert {m.split("-")[0] for m in ts.methods} == {"linf", "l2"}  # both classes
+        # both classes everywhere, and the SDP relaxations where the set says so (small)
+        assert {m.split("-")[0] for m in ts.methods} == ({"linf", "l2", "sdp"} if name == "small" else {"linf", "l2"})
         synthetic = [p for p in ts.problems if p.spec["source"] != "dataset"]
         assert synthetic or name in ("real", "kinhec")  # recorded / KinHEC data only
         assert len({p.pid for p in ts.problems}) == len(ts.problems)  # distinct problems
