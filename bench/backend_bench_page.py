@@ -282,7 +282,7 @@ def performance_profile(df: pd.DataFrame, path: Path, title: str) -> str:
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.9, wspace=0.18)  # tight_layout: 5 s here
     from handeye_bench.bench.report.figures import write_png
 
-    return write_png(fig, path, dpi=100)
+    return write_png(fig, path, dpi=80)
 
 
 def _index(df: pd.DataFrame, pages: list[Path]) -> str:
