@@ -28,7 +28,7 @@ NAME = "reproduce"
 HELP = "run the built-in paper matrix and write the report (the main job)"
 
 #: Scaling grids (motions) of the report's section 6.
-SCALING_QUICK = (10, 100, 1000)
+SCALING_QUICK = (10, 100)  # the quick report keeps the section; N = 1000 alone took ~15 s of it
 SCALING_FULL = (10, 100, 1000, 10_000, 100_000, 1_000_000)
 DEFAULT_OUT = "handeye-report"
 #: Written into every output folder of ``reproduce``: the folder may be written again without --force.
