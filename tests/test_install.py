@@ -17,6 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from .conftest import DATASETS, REPO
@@ -98,7 +99,11 @@ def test_fresh_clone_reproduce_quick_has_the_real_data(installed, tmp_path):
     # the README's worked example works from any folder
     r = _run([str(bindir / "handeye-bench"), "calibrate", "@datasets/moveit/pose_samples.json", "--setup",
               "eye-to-hand", "--method", "linf-dq"], work, env)
-    assert "optimal, 49 motions" in r.stdout and "0.659" in r.stdout
+    assert "optimal, 49 motions" in r.stdout
+    # the camera position in the base, against the MoveIt project's own test: (0.659, -0.249, 0.830) m within 1 %
+    rows = [ln.split() for ln in r.stdout.splitlines()[2:5]]
+    t = np.array([float(row[3]) for row in rows])
+    assert np.allclose(t, [0.659, -0.249, 0.830], rtol=0.01), r.stdout
     # a second run into the same folder is allowed (its marker), a foreign folder is not
     (tmp_path / "foreign").mkdir()
     (tmp_path / "foreign" / "x.txt").write_text("mine")
