@@ -156,6 +156,7 @@ def test_hang_and_crash_cost_one_record_each(hooks_pool):
     assert wall < 30
 
 
+@pytest.mark.slow  # a Dask cluster of worker processes (~4 s): CI runs it with -m slow
 def test_dask_external_cluster_kills_a_hang(tmp_path, hooks_pool):
     """On a cluster of separate, daemonic worker processes (Dask's defaults, as an external cluster runs; such
     a worker may not start multiprocessing children), reached through its scheduler address: a hung task is
@@ -196,6 +197,7 @@ def test_rerun_failed(tmp_path):
     assert sorted(df.attempt) == [1, 1, 2, 2] and len(df) == 4
 
 
+@pytest.mark.slow  # a Dask cluster of worker processes (~4 s): CI runs it with -m slow
 def test_dask_local_cluster_matches_process_pool(tmp_path):
     pytest.importorskip("distributed")
     small = MATRIX.replace("trials = 120", "trials = 8")
