@@ -56,7 +56,7 @@ if TYPE_CHECKING:
     from handeye_bench.bench.options import MethodOptions
 
 # (LOCAL_OF and CERTIFIABLE, computed on access by the module __getattr__, are importable by name too)
-__all__ = ["Bound", "Certificate", "certifiable", "certificate_of", "certify", "default_solver", "gap_tolerance",
+__all__ = ["Bound", "Certificate", "certifiable", "certificate_of", "certify", "gap_tolerance",
            "judge", "local_of", "lower_bound", "relaxation", "run_sdp"]
 
 #: Local methods with a QCQP of their own cost besides the nlp-* of every formulation.
@@ -84,11 +84,6 @@ def __getattr__(attr: str):
     if attr == "CERTIFIABLE":
         return certifiable()
     raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")
-
-
-def default_solver() -> str:
-    """The SDP backend of certificates for the local methods (and the default of sdp-*)."""
-    return solvers.default_solver("SDP")
 
 
 def relaxation(local: str, motions: Motions, formulation_options: Mapping[str, Any] | None = None,
@@ -125,11 +120,11 @@ class Bound:
 
 
 def lower_bound(problem: QCQP, solver: str | None = None, settings: Settings | None = None) -> Bound:
-    """Solve the Shor relaxation of ``problem`` on ``solver`` (default: :func:`default_solver`; checked
+    """Solve the Shor relaxation of ``problem`` on ``solver`` (default: :func:`solvers.default_solver` of SDPs; checked
     independently) → :class:`Bound`."""
     settings = settings or Settings()
     data = shor(problem)
-    sol = solvers.solve(data.conic, solver or default_solver(), settings)
+    sol = solvers.solve(data.conic, solver or solvers.default_solver("SDP"), settings)
     value = float("nan")
     if sol.ok:
         value = float(data.conic.c @ sol.z)
@@ -196,7 +191,7 @@ def run_sdp(name: str, motions: Motions, opts: MethodOptions) -> Estimate:
     no start, and the local method is refined from the relaxation's X); ``opts.params`` (the local
     method's Ipopt options, and λ for hd/zs) go to the refinement, ``opts.settings`` to both solves."""
     local = local_of()[name]
-    solver = opts.solver or default_solver()
+    solver = opts.solver or solvers.default_solver("SDP")
     settings = opts.settings
     params = {k: v for k, v in opts.params.items() if v is not None}
     t0 = time.perf_counter()

@@ -48,11 +48,6 @@ class Method:
     params: Schema = ()
 
 
-def default_solver(problem_class: str) -> str:
-    """The backend a conic method uses when none is given."""
-    return solvers.default_solver(problem_class)
-
-
 def solve_conic(motions: Motions, decl: Formulation, form: str, opts: MethodOptions, method: str) -> Estimate:
     """Formulation blocks → cone data (``form`` = "linf" or "l2") → backend → recovered X.
 
@@ -67,7 +62,7 @@ def solve_conic(motions: Motions, decl: Formulation, form: str, opts: MethodOpti
         from handeye_bench.bench.strategies import run_active_set
 
         return run_active_set(motions, decl, opts, method)
-    solver = opts.solver or default_solver("SOCP" if form == "linf" else "QP")
+    solver = opts.solver or solvers.default_solver("SOCP" if form == "linf" else "QP")
     t0 = time.perf_counter()
     blocks = decl.build(motions, **opts.formulation)
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
@@ -101,7 +96,7 @@ def _conic(decl: Formulation, form: str) -> Method:
 
     kind = "SOCP" if form == "linf" else "QP"
     words = "L-infinity" if form == "linf" else "least squares"
-    return Method(name, form, default_solver(kind), run, lambda: True, decl.name, kind,
+    return Method(name, form, solvers.default_solver(kind), run, lambda: True, decl.name, kind,
                   f"{words} over the {decl.name} blocks ({kind})")
 
 
@@ -126,7 +121,7 @@ def _sdp(name: str, local: Method) -> Method:
 
     # no start and no strategy (validate refuses them); the local method's own options go to the
     # refinement; available where the refining local method is (CasADi)
-    return Method(name, "sdp", default_solver("SDP"), run, local.available, local.formulation, "SDP",
+    return Method(name, "sdp", solvers.default_solver("SDP"), run, local.available, local.formulation, "SDP",
                   f"SDP (Shor) relaxation of {local.name}'s cost, X refined by {local.name}, with a "
                   "global-optimality certificate", params=local.params)
 

@@ -35,12 +35,11 @@ class _SolveFailed(Exception):
 def run_selected(motions: Motions, decl: Formulation, opts: MethodOptions, method: str,
                  min_kappa: float = DEFAULT_MIN_KAPPA) -> Estimate:
     """Algorithm 1 with ``opts.strategy`` (a :class:`~bench.options.Selection`) on formulation ``decl``."""
-    from handeye_bench.bench.methods import default_solver
     from handeye_bench.bench.strategies import active_set_options, solve_callable
 
     sel = opts.strategy
     assert isinstance(sel, Selection)
-    solver = opts.solver or default_solver("SOCP")
+    solver = opts.solver or solvers.default_solver("SOCP")
     t_start = time.perf_counter()
     times: dict = {"build_s": 0.0, "solve_s": 0.0, "iterations": 0, "status": "optimal"}
 

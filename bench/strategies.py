@@ -53,10 +53,9 @@ def solve_callable(solver: str, settings, check: bool = True):
 
 def run_active_set(motions, decl: Formulation, opts: MethodOptions, method: str) -> Estimate:
     """``--strategy active-set`` for the L∞ method ``method`` on formulation ``decl``."""
-    from handeye_bench.bench.methods import default_solver
 
     assert isinstance(opts.strategy, ActiveSet)
-    solver = opts.solver or default_solver("SOCP")
+    solver = opts.solver or solvers.default_solver("SOCP")
     t0 = time.perf_counter()
     model = decl.model(motions, **opts.formulation)
     t_model = time.perf_counter() - t0
