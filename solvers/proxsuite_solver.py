@@ -19,12 +19,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
 from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
 from .declaration import Backend, OptionNames
 from .profiles import native_options
+from .qp_layout import qp_parts
 
 NAME = "proxsuite"
 OPTIONS = OptionNames(("eps_abs",), ("eps_rel",), None, ("max_iter",))
@@ -43,19 +43,15 @@ def solve(data: ConicProblem, settings: Settings) -> Solution:
     from proxsuite import proxqp
 
     t0 = time.perf_counter()
-    if data.cones.soc:
-        raise ValueError("ProxQP takes no second-order cones")
-    n, k0, k1 = data.n, data.cones.zero, data.cones.zero + data.cones.nonneg
-    A = data.A.tocsr()  # row blocks of a few rows; CSR slicing is O(rows' nnz)
-    b = np.asarray(data.b, dtype=float)
-    P = data.P if data.P is not None else sp.csc_matrix((n, n))
+    # the shared split (writable copies: ProxQP's binding takes only writable CSC arrays)
+    parts = qp_parts(data)
+    n, k0, k1 = parts.n, parts.k_eq, parts.k_eq + parts.k_ineq
     dense = n <= DENSE_MAX_N
     if dense:
-        H, Aeq, C = P.toarray(), A[:k0].toarray(), A[k0:k1].toarray()
+        H, Aeq, C = parts.P.toarray(), parts.A_eq.toarray(), parts.G.toarray()
         qp = proxqp.dense.QP(n, k0, k1 - k0)
     else:
-        # copies: ProxQP's binding takes only writable CSC arrays, and the problem's are read-only
-        H, Aeq, C = P.copy(), sp.csc_matrix(A[:k0]), sp.csc_matrix(A[k0:k1])
+        H, Aeq, C = parts.P, parts.A_eq, parts.G
         qp = proxqp.sparse.QP(n, k0, k1 - k0)
     opts, notes = native_options(NAME, OPTIONS, settings)
     qp.settings.verbose = settings.verbose
@@ -69,9 +65,9 @@ def solve(data: ConicProblem, settings: Settings) -> Solution:
         if not hasattr(qp.settings, key):
             raise ValueError(f"unknown ProxQP setting {key!r}")
         setattr(qp.settings, key, value)
-    qp.init(H, np.asarray(data.c, dtype=float), Aeq if k0 else None, b[:k0] if k0 else None,
+    qp.init(H, parts.c, Aeq if k0 else None, parts.b_eq if k0 else None,
             C if k1 > k0 else None, np.full(k1 - k0, -np.inf) if k1 > k0 else None,
-            b[k0:k1] if k1 > k0 else None)
+            parts.h if k1 > k0 else None)
     qp.solve()
     wall = time.perf_counter() - t0
     info, res = qp.results.info, qp.results
@@ -79,10 +75,9 @@ def solve(data: ConicProblem, settings: Settings) -> Solution:
     x = np.array(res.x, dtype=float)
     y = np.concatenate([np.array(res.y, dtype=float).reshape(-1)[:k0],
                         np.array(res.z, dtype=float).reshape(-1)[: k1 - k0]])
-    obj = 0.5 * float(x @ (P @ x)) + float(data.c @ x)
-    return Solution(NAME, _STATUS.get(raw, "error"), raw, x, obj + data.offset, int(info.iter),
+    return Solution(NAME, _STATUS.get(raw, "error"), raw, x, parts.objective(x) + data.offset, int(info.iter),
                     float(info.setup_time) * 1e-6, float(info.solve_time) * 1e-6, wall, y=y,
-                    s=b - data.A @ x, message="; ".join(notes))
+                    s=data.b - data.A @ x, message="; ".join(notes))
 
 
 BACKEND = Backend(

@@ -3,7 +3,7 @@
 The canonical form (:mod:`formulations.cone`) is ``min ½zᵀPz + cᵀz  s.t.  A z + s = b,  s ∈ K`` with K =
 zero rows, then nonnegative rows (then SOC rows, which a QP solver cannot take). So the zero rows are the
 equalities ``A_eq z = b_eq`` and the nonnegative rows (``s = b − A z ≥ 0``) the inequalities
-``G z ≤ h``. Every QP backend (OSQP, PIQP, DAQP, HiGHS) solves this split; each then arranges it its own
+``G z ≤ h``. Every QP backend (ProxSuite, OSQP, PIQP, DAQP, HiGHS) solves this split; each then arranges it its own
 way (two-sided bounds, a dense matrix, a row-wise model), in its own file.
 
 The duals of all of them are mapped back to the canonical convention ``P z + Aᵀ y + c = 0`` with
