@@ -24,7 +24,7 @@ from handeye_bench.bench.options import min_kappa as check_min_kappa
 from handeye_bench.formulations import REGISTRY as FORMULATIONS
 from handeye_bench.formulations import formulation as formulation_of
 from handeye_bench.formulations.errors import HandEyeError
-from handeye_bench.formulations.geometry import invert_transform, make_transform
+from handeye_bench.formulations.geometry import det, invert_transform, make_transform
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
 from handeye_bench.formulations.result import Certificate, Estimate
 from scipy.spatial.transform import Rotation
@@ -98,7 +98,8 @@ def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
     out = []
     for what, T in (("hand", hand), ("eye", eye)):
         try:
-            T = np.asarray(T, dtype=float)
+            if type(T) is not np.ndarray or T.dtype != np.float64:  # (np.asarray costs ~1 µs even then)
+                T = np.asarray(T, dtype=float)
         except (TypeError, ValueError):
             raise HandEyeError(f"{what} poses must be an (N, 4, 4) array of numbers") from None
         if T.ndim != 3 or T.shape[1:] != (4, 4):
@@ -115,7 +116,7 @@ def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
         ok = (np.isfinite(T).all()
               and np.abs(T[:, 3, :] - _LAST_ROW).max() <= UNIT_TOL
               and np.abs(np.matmul(R.transpose(0, 2, 1), R) - _EYE3).max() <= UNIT_TOL
-              and np.linalg.det(R).min() > 0)
+              and det(R).min() > 0)
     if not ok:  # find and name the first bad pose, with the loaders' messages
         _check_transforms("hand poses", hand, "hand", range(len(hand)))
         _check_transforms("eye poses", eye, "eye", range(len(eye)))
@@ -211,10 +212,11 @@ def run(req: Request, hand: Any, eye: Any) -> Calibration:
     cert = certificate_of(est, motions, req.method, req.options)
     X_user = invert_transform(est.X)  # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
     target = None
-    if req.setup == "eye-to-hand" and est.ok:
+    ok = est.ok
+    if req.setup == "eye-to-hand" and ok:
         # ee_T_target = (base_T_ee)⁻¹ base_T_cam cam_T_target, one per sample, averaged.
         target = _mean_transform(invert_transform(hand) @ X_user @ eye)
-    residuals = user_residuals(est, motions) if est.ok else np.full(motions.n, np.nan)
+    residuals = user_residuals(est, motions) if ok else np.full(motions.n, np.nan)
     for a in (X_user, residuals, target):  # a frozen result: its arrays are read-only too
         if a is not None:
             a.flags.writeable = False

@@ -7,6 +7,7 @@ formulation knows nothing of any solver.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -76,7 +77,8 @@ class Blocks:
         """Per-motion residuals ``‖C_i x − d_i‖ / scale(x)`` (vectorised)."""
         x = np.asarray(x, dtype=float)[: self.n_vars]
         r = np.einsum("nij,j->ni", self.C, x) - self.d
-        return np.linalg.norm(r, axis=1) / self.scale_fn(x)
+        # np.linalg.norm(r, axis=1) is exactly this for real r; its wrapper costs more than the sums here
+        return np.sqrt(np.add.reduce(r * r, axis=1)) / self.scale_fn(x)
 
     def recover(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(R_X, t_X) from a solution vector (extra trailing entries such as δ are ignored)."""
@@ -88,5 +90,6 @@ def unit_scale(x: np.ndarray) -> float:
 
 
 def quaternion_scale(x: np.ndarray) -> float:
-    n = float(np.linalg.norm(x[:4]))
+    q = x[:4]
+    n = math.sqrt(q.dot(q))  # np.linalg.norm of a real vector, without its wrapper
     return n if n > 0 else 1.0

@@ -8,7 +8,6 @@ blocks.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
@@ -67,20 +66,19 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
     once per shape (:func:`_linf_structure`) and each call only gathers the values.
     """
     N, r, n = blocks.C.shape
-    top, btop = _top_rows(blocks)
+    # without inequality rows the stack would be a copy of the equality rows; they are only read here
+    top, btop = (blocks.eq.D, blocks.eq.f) if not blocks.ineq.k else _top_rows(blocks)
     k = len(btop)
     st = _linf_structure(N, r, n, k, blocks.pattern.tobytes(), (top != 0).tobytes())
-    vals = np.empty(st.nnz)
-    vals[st.top_pos] = top.reshape(-1)[st.top_src]
-    vals[st.c_pos] = blocks.C.reshape(-1)[st.c_src]
-    vals[st.indptr[n]:] = -1.0
+    # every value of A in CSC order is an entry of top, of C or the δ column's −1: one gather
+    vals = np.concatenate([top.reshape(-1), blocks.C.reshape(-1), _MINUS_ONE]).take(st.source)
     vals.flags.writeable = False  # owned here: the problem keeps it without a copy
     # scipy's constructor re-validates the structure on every call (~10 µs at N = 10, several times that
     # amid a solve); the per-shape template was validated once, so on the scipy versions this was checked
     # on (FAST_TEMPLATE) a shallow copy takes the new values. Either way A shares the template's read-only
     # index arrays (vouched for: the problem's structure token is then an identity look-up, not a hash).
     if FAST_TEMPLATE:
-        A = copy.copy(st.template)
+        A = _shallow_copy(st.template)
         A.data = vals
     else:
         A = sp.csc_matrix((vals, st.indices, st.indptr), shape=st.template.shape)
@@ -89,11 +87,32 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
     b[:k] = btop
     if blocks.d.any():
         b[k:].reshape(N, r + 1)[:, 1:] = blocks.d
+    conic = ConicProblem(_delta_objective(n), A, _owned(b), _linf_cones(blocks.eq.k, blocks.ineq.k, r, N))
+    return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
+
+
+_MINUS_ONE = np.array([-1.0])
+
+
+@lru_cache(maxsize=32)
+def _delta_objective(n: int) -> np.ndarray:
+    """c = e_δ on z = [x; δ] (read-only; one per size, shared by the problems, which never change it)."""
     c = np.zeros(n + 1)
     c[n] = 1.0
-    cones = Cones(blocks.eq.k, blocks.ineq.k, (r + 1,) * N)
-    conic = ConicProblem(_owned(c), A, _owned(b), cones)
-    return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
+    return _owned(c)
+
+
+@lru_cache(maxsize=64)
+def _linf_cones(zero: int, nonneg: int, r: int, N: int) -> Cones:
+    return Cones(zero, nonneg, (r + 1,) * N)
+
+
+def _shallow_copy(M: sp.csc_matrix) -> sp.csc_matrix:
+    """``copy.copy(M)`` (a new object over the same attributes, which is what copy.copy does for a scipy
+    matrix) without copy's protocol look-ups."""
+    out = object.__new__(type(M))
+    out.__dict__.update(M.__dict__)
+    return out
 
 
 def _owned(a: np.ndarray) -> np.ndarray:
@@ -114,10 +133,7 @@ def _owned_csc(M: sp.csc_matrix) -> sp.csc_matrix:
 class _Structure:
     indices: np.ndarray
     indptr: np.ndarray
-    top_pos: np.ndarray
-    top_src: np.ndarray
-    c_pos: np.ndarray
-    c_src: np.ndarray
+    source: np.ndarray  # A.data = concatenate([top.ravel(), C.ravel(), [-1]]).take(source)
     template: sp.csc_matrix  # A with this structure (values zero), built and checked by scipy once
     token: Structure  # the structure token of every A built on ``indices``/``indptr`` (vouched for)
 
@@ -157,10 +173,12 @@ def _linf_structure(N: int, r: int, n: int, k: int, pattern: bytes, top_mask: by
     template = sp.csc_matrix((np.zeros(len(indices)), indices, indptr), shape=shape)
     template.has_sorted_indices = True
     template.indices, template.indptr = indices, indptr  # scipy may have re-wrapped them: share the originals
-    pos = [np.concatenate(a) for a in (tpos, tsrc, cpos, csrc)]
-    for arr in pos:
-        arr.flags.writeable = False
-    return _Structure(indices, indptr, *pos, template, vouch(indptr, indices, shape))
+    tpos, tsrc, cpos, csrc = (np.concatenate(a) for a in (tpos, tsrc, cpos, csrc))
+    source = np.full(len(indices), k * n + N * r * n, dtype=np.intp)  # the δ column: the trailing −1
+    source[tpos] = tsrc
+    source[cpos] = k * n + csrc
+    source.flags.writeable = False
+    return _Structure(indices, indptr, source, template, vouch(indptr, indices, shape))
 
 
 def l2_qp(blocks: Blocks) -> HandEyeProblem:

@@ -203,7 +203,7 @@ class ConicProblem:
         _finite(c, "c")
         _finite(b, "b")
         _finite(A.data, "A")
-        if not np.isfinite(self.offset):
+        if not math.isfinite(self.offset):
             raise HandEyeError("conic problem: offset is not finite")
         P = self.P
         if P is not None:

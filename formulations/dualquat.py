@@ -19,13 +19,14 @@ representative. ``l2-dq`` and ``nlp-dq`` keep it (``gauge=True``): the L2 KKT sy
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
 
 from .blocks import Blocks, LinearRows, quaternion_scale
 from .declaration import Formulation
-from .geometry import eigh, matrix_from_unit_quat
+from .geometry import eigh
 from .motions import Motions
 from .options import OptionSpec
 
@@ -41,23 +42,36 @@ for _r in range(3):
 def screw_blocks(u: np.ndarray, ud: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
     """The (N, 6, 8) block ``[[u−v, [u+v]×, 0, 0], [u'−v', [u'+v']×, u−v, [u+v]×]]`` shared by Q and S."""
     n = len(u)
-    C = np.zeros((n, 6, 8))
-    for rows, p, m in ((slice(0, 3), u - v, u + v), (slice(3, 6), ud - vd, ud + vd)):
-        C[:, rows, 0] = p
-        _put_skew(C[:, rows, 1:4], m)
-    C[:, 3:, 4] = u - v
-    C[:, 3:, 5:8] = C[:, :3, 1:4]
-    return C
+    m, md = u + v, ud + vd
+    # every entry of the block is one of u−v, u+v, u'−v', u'+v', their negations, or 0: one gather from
+    # those 19 columns (:data:`_SCREW_TAKE`) instead of two dozen slice assignments
+    src = np.concatenate([u - v, m, ud - vd, md, -m, -md, np.zeros((n, 1))], axis=1)
+    return src.take(_SCREW_TAKE, axis=1).reshape(n, 6, 8)
 
 
-def _put_skew(S: np.ndarray, v: np.ndarray) -> None:
-    """Write ``[v]×`` into the (n, 3, 3) view S (whose other entries are zero already)."""
-    S[:, 0, 1] = -v[:, 2]
-    S[:, 0, 2] = v[:, 1]
-    S[:, 1, 0] = v[:, 2]
-    S[:, 1, 2] = -v[:, 0]
-    S[:, 2, 0] = -v[:, 1]
-    S[:, 2, 1] = v[:, 0]
+def _screw_take() -> np.ndarray:
+    """(48,) column of ``src`` (in :func:`screw_blocks`) for each entry of the row-major 6×8 block."""
+    p, m, pd, md, neg_m, neg_md = (np.arange(3 * k, 3 * k + 3) for k in range(6))
+    zero = 18  # the last column of src
+    take = np.full((6, 8), zero)
+
+    def skew(rows: slice, cols: slice, v: np.ndarray, neg_v: np.ndarray) -> None:
+        S = np.full((3, 3), zero)  # [v]× = [[0, −v2, v1], [v2, 0, −v0], [−v1, v0, 0]]
+        S[0, 1], S[0, 2], S[1, 0], S[1, 2], S[2, 0], S[2, 1] = neg_v[2], v[1], v[2], neg_v[0], neg_v[1], v[0]
+        take[rows, cols] = S
+
+    take[:3, 0] = p
+    skew(slice(0, 3), slice(1, 4), m, neg_m)
+    take[3:, 0] = pd
+    skew(slice(3, 6), slice(1, 4), md, neg_md)
+    take[3:, 4] = p
+    skew(slice(3, 6), slice(5, 8), m, neg_m)
+    take = take.reshape(-1)
+    take.flags.writeable = False
+    return take
+
+
+_SCREW_TAKE = _screw_take()
 
 
 def rotation_prior(C: np.ndarray) -> np.ndarray:
@@ -71,21 +85,20 @@ def rotation_prior(C: np.ndarray) -> np.ndarray:
 def normalisation_rows(q_hat: np.ndarray, normalisation: Normalisation, gauge: bool
                        ) -> tuple[LinearRows, LinearRows]:
     """(equality rows, inequality rows) for ``q̂ᵀq = 1`` (or ``≥ 1``) and optionally ``q̂ᵀq' = 0``."""
-    z = np.zeros(4)
-    eq_D, eq_f = [], []
-    ineq = LinearRows.empty(8)
-    if normalisation == "equality":
-        eq_D.append(np.concatenate([q_hat, z]))
-        eq_f.append(1.0)
-    elif normalisation == "halfspace":
-        ineq = LinearRows(np.concatenate([q_hat, z])[None, :], np.ones(1))
-    else:
+    if normalisation not in ("equality", "halfspace"):
         raise ValueError(f"unknown normalisation {normalisation!r}")
+    equality = normalisation == "equality"
+    k = int(equality) + int(bool(gauge))
+    D, f = np.zeros((k, 8)), np.zeros(k)
+    if equality:
+        D[0, :4], f[0] = q_hat, 1.0
     if gauge:
-        eq_D.append(np.concatenate([z, q_hat]))
-        eq_f.append(0.0)
-    eq = LinearRows(np.array(eq_D).reshape(-1, 8), np.array(eq_f))
-    return eq, ineq
+        D[k - 1, 4:] = q_hat
+    if equality:
+        return LinearRows(D, f), LinearRows.empty(8)
+    row = np.zeros((1, 8))
+    row[0, :4] = q_hat
+    return LinearRows(D, f), LinearRows(row, np.ones(1))
 
 
 def build(motions: Motions, normalisation: Normalisation = "equality", gauge: bool = True,
@@ -116,14 +129,22 @@ def encode(R: np.ndarray, t: np.ndarray) -> np.ndarray:
 def recover(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Spec §3.5: scale to |q| = 1, project q' ⟂ q, then R = R(q), t = vec(2 q' q*)."""
     x = np.asarray(x, dtype=float)
-    n = np.sqrt(x[:4] @ x[:4])
+    n = math.sqrt(x[:4] @ x[:4])
     q, qd = x[:4] / n, x[4:8] / n
     qd = qd - (q @ qd) * q
-    # t = vec(2 q' q*) = 2 (w v' − w' v − v' × v), written out for one 4-vector (np.cross costs more here)
-    w, v = q[0], q[1:]
-    wd, vd = qd[0], qd[1:]
-    cross = np.array([vd[1] * v[2] - vd[2] * v[1], vd[2] * v[0] - vd[0] * v[2], vd[0] * v[1] - vd[1] * v[0]])
-    return matrix_from_unit_quat(q), 2.0 * (w * vd - wd * v - cross)
+    # The rest on Python floats: one 4-vector, so a dozen array calls would cost more than the arithmetic;
+    # each step is the same IEEE operation as its array form (matrix_from_unit_quat, and
+    # t = vec(2 q' q*) = 2 (w v' − w' v − v' × v)), so the bits are those of the array code.
+    w, a, b, c = q.tolist()
+    wd, ad, bd, cd = qd.tolist()
+    t = [2.0 * (w * ad - wd * a - (bd * c - cd * b)), 2.0 * (w * bd - wd * b - (cd * a - ad * c)),
+         2.0 * (w * cd - wd * c - (ad * b - bd * a))]
+    aa, bb, cc = a * a, b * b, c * c
+    ab, ac, bc, wa, wb, wc = a * b, a * c, b * c, w * a, w * b, w * c
+    R = [[1.0 - 2.0 * (bb + cc), 2.0 * (ab - wc), 2.0 * (ac + wb)],
+         [2.0 * (ab + wc), 1.0 - 2.0 * (aa + cc), 2.0 * (bc - wa)],
+         [2.0 * (ac - wb), 2.0 * (bc + wa), 1.0 - 2.0 * (aa + bb)]]
+    return np.array(R), np.array(t)
 
 
 #: The build options Q and S share (S adds ``theta_min``).

@@ -8,6 +8,8 @@ Every function is vectorised over a leading batch axis; none loops per motion.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy
 from scipy.spatial.transform import Rotation
@@ -87,7 +89,12 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     q = _from_valid_matrix(flat)[:, _WXYZ]
     if len(flat) and not _rotation_error(flat) <= _VALID_ROTATION_TOL:  # (NaN also takes scipy's path)
         q = Rotation.from_matrix(flat).as_quat()[:, _WXYZ]
-    return canonical_quat(q).reshape(*shape, 4)
+    # canonical_quat in place (q is this function's own array): negating the rows with w < 0 gives the
+    # bits of q * (±1), and the usual all-w ≥ 0 case costs one comparison
+    neg = q[:, 0] < 0.0
+    if neg.any():
+        q[neg] *= -1.0
+    return q.reshape(*shape, 4)
 
 
 def _from_valid_matrix(flat: np.ndarray) -> np.ndarray:
@@ -112,9 +119,9 @@ if FAST_QUAT:
     except ImportError:  # a build without the Cython backend: the public call
         FAST_QUAT = False
 
-#: NumPy versions on which :func:`eigvalsh` / :func:`eigh` call the LAPACK gufuncs that ``np.linalg.eigvalsh``
-#: / ``eigh`` run for float64 input directly (validated bit for bit, tests/test_internals.py); others, and
-#: any other dtype, take the public functions.
+#: NumPy versions on which :func:`eigvalsh` / :func:`eigh` / :func:`det` call the LAPACK gufuncs that
+#: ``np.linalg.eigvalsh`` / ``eigh`` / ``det`` run for float64 input directly (validated bit for bit,
+#: tests/test_internals.py); others, and any other dtype, take the public functions.
 FAST_EIG_RANGE = ((2, 0), (2, 5))
 _NUMPY = tuple(int(p) for p in np.__version__.split(".")[:2])
 FAST_EIG = FAST_EIG_RANGE[0] <= _NUMPY < FAST_EIG_RANGE[1]
@@ -132,16 +139,24 @@ def eigvalsh(a: np.ndarray) -> np.ndarray:
     (after a RuntimeWarning of the direct call: such input never gets here from validated motions)."""
     if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
         w = _umath_linalg.eigvalsh_lo(a, signature="d->d")
-        if np.isfinite(w).all():
+        if math.isfinite(w.sum()):  # finite entries (or an overflowing sum: the public call then decides)
             return w
     return np.linalg.eigvalsh(a)
+
+
+def det(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.det(a)`` of a float64 (..., k, k) stack (the same LAPACK gufunc, without the public
+    wrapper's checks: ~1 µs instead of ~8 on a small stack); other input takes the public function."""
+    if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
+        return _umath_linalg.det(a, signature="d->d")
+    return np.linalg.det(a)
 
 
 def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``np.linalg.eigh(a)`` (lower triangle) as (eigenvalues, eigenvectors), as :func:`eigvalsh` does."""
     if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
         w, v = _umath_linalg.eigh_lo(a, signature="d->dd")
-        if np.isfinite(w).all() and np.isfinite(v).all():
+        if math.isfinite(w.sum() + v.sum()):  # as in eigvalsh: one screen for both
             return w, v
     w, v = np.linalg.eigh(a)
     return w, v
@@ -158,8 +173,8 @@ def _rotation_error(R: np.ndarray) -> float:
     """max |R Rᵀ − I| over a stack (N, 3, 3), or ∞ when some det ≤ 0 (small stacks: batched matmul; large
     ones: on contiguous component rows, which is 2× faster there)."""
     if len(R) < 2048:
-        err = float(np.max(np.abs(R @ np.swapaxes(R, 1, 2) - _EYE3)))
-        return err if float(np.min(np.linalg.det(R))) > 0 else float("inf")
+        err = float(np.abs(R @ np.swapaxes(R, 1, 2) - _EYE3).max())
+        return err if float(det(R).min()) > 0 else float("inf")
     a = np.ascontiguousarray(R.reshape(-1, 9).T)
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = a
     err = max(float(np.max(np.abs(r00 * r00 + r01 * r01 + r02 * r02 - 1.0))),
@@ -168,8 +183,8 @@ def _rotation_error(R: np.ndarray) -> float:
               float(np.max(np.abs(r00 * r10 + r01 * r11 + r02 * r12))),
               float(np.max(np.abs(r00 * r20 + r01 * r21 + r02 * r22))),
               float(np.max(np.abs(r10 * r20 + r11 * r21 + r12 * r22))))
-    det = r20 * (r01 * r12 - r02 * r11) + r21 * (r02 * r10 - r00 * r12) + r22 * (r00 * r11 - r01 * r10)
-    return err if float(np.min(det)) > 0 else float("inf")
+    d = r20 * (r01 * r12 - r02 * r11) + r21 * (r02 * r10 - r00 * r12) + r22 * (r00 * r11 - r01 * r10)
+    return err if float(np.min(d)) > 0 else float("inf")
 
 
 def matrix_from_unit_quat(q: np.ndarray) -> np.ndarray:
@@ -291,7 +306,14 @@ def invert_transform(T: np.ndarray) -> np.ndarray:
     """Inverse of rigid transforms (..., 4, 4) using ``Rᵀ`` (no general matrix inverse)."""
     T = np.asarray(T, dtype=float)
     Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    return make_transform(Rt, -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
+    out = np.empty(T.shape[:-2] + (4, 4))
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    out[..., 3, :] = _LAST_ROW
+    return out
+
+
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def rotation_angle(R: np.ndarray) -> np.ndarray:

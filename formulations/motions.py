@@ -12,8 +12,9 @@ answer is X⁻¹ (OpenCV's cam2gripper, or for eye-to-hand the camera pose in th
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Literal
 
 import numpy as np
@@ -49,15 +50,25 @@ class Motions:
     #: Absolute poses (A^abs, B^abs), each (P, 4, 4), when the motions were built from poses; see
     #: :func:`absolute_poses` for motions that were not.
     poses: tuple[np.ndarray, np.ndarray] | None = None
+    #: The (2N, 4, 4) stack ``[A; B]`` whose views RA, tA, RB, tB are, when :func:`motions_from_poses` built
+    #: them so (never passed in: ``dataclasses.replace`` and :meth:`subset` give None); κ_t and the dual
+    #: quaternions read both sets from it at once instead of stacking them again.
+    joint: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = len(self.RA)
-        for name, arr, shape in (("RA", self.RA, (n, 3, 3)), ("tA", self.tA, (n, 3)),
-                                 ("RB", self.RB, (n, 3, 3)), ("tB", self.tB, (n, 3))):
+        arrays = (("RA", self.RA, (n, 3, 3)), ("tA", self.tA, (n, 3)), ("RB", self.RB, (n, 3, 3)),
+                  ("tB", self.tB, (n, 3)))
+        for name, arr, shape in arrays:
             if np.shape(arr) != shape:
                 raise HandEyeError(f"motion array {name} has shape {np.shape(arr)}, expected {shape}")
-            if not np.isfinite(arr).all():
-                raise HandEyeError(f"motion array {name} contains NaN or Inf")
+        # one screen for the four arrays (a sum of finite numbers is finite unless it overflows, where the
+        # exact test below runs anyway); the exact test names the first bad array
+        if not math.isfinite(float(np.add.reduce(self.RA, axis=None)) + float(np.add.reduce(self.tA, axis=None))
+                             + float(np.add.reduce(self.RB, axis=None)) + float(np.add.reduce(self.tB, axis=None))):
+            for name, arr, _ in arrays:
+                if not np.isfinite(arr).all():
+                    raise HandEyeError(f"motion array {name} contains NaN or Inf")
 
     @property
     def n(self) -> int:
@@ -108,9 +119,16 @@ class Motions:
         """(a, a', b, b') as (N, 4) arrays, signs paired consistently (spec §3.2)."""
         n = self.n
         if n <= 1024:  # one call over both sets: the per-call overhead dominates at this size
-            q, qd = dq_from_rt(np.concatenate([self.RA, self.RB]), np.concatenate([self.tA, self.tB]))
+            if self.joint is not None:  # the same values as the concatenations below, without them
+                R, t = np.ascontiguousarray(self.joint[:, :3, :3]), self.joint[:, :3, 3]
+            else:
+                R, t = np.concatenate([self.RA, self.RB]), np.concatenate([self.tA, self.tB])
+            q, qd = dq_from_rt(R, t)
             a, ad, b, bd = q[:n], qd[:n], q[n:], qd[n:]
-            if not may_be_near_pi(q):  # one screen over both sets (the usual case: nothing to pair)
+            # one screen over both sets (the usual case: nothing to pair). These q are unit to rounding,
+            # so w ≥ _W_CUT_UNIT rules out every angle may_be_near_pi would flag; where it does not, the
+            # exact rule of pairing_signs decides (and pairs nothing when no angle is near π)
+            if not n or float(q[:, 0].min()) >= _W_CUT_UNIT:
                 return a, ad, b, bd
         else:
             a, ad = dq_from_rt(self.RA, self.tA)
@@ -125,10 +143,12 @@ class Motions:
         """min(κ_t(A), κ_t(B)) of spec §9: 0 iff all axes are parallel or all rotations vanish."""
         if self.n > 1024:
             return float(min(kappa_t(self.RA), kappa_t(self.RB)))
-        M = (_EYE3 - np.stack([self.RA, self.RB])).reshape(2, -1, 3)
-        lam = np.clip(eigvalsh(np.swapaxes(M, 1, 2) @ M), 0.0, None)  # both Gram matrices at once
-        k = np.sqrt(lam[:, 0] / np.where(lam[:, -1] > 0, lam[:, -1], np.inf))
-        return float(k.min())
+        RR = self.joint[:, :3, :3] if self.joint is not None else np.stack([self.RA, self.RB])
+        M = (_EYE3 - RR).reshape(2, -1, 3)
+        lam = eigvalsh(np.swapaxes(M, 1, 2) @ M)  # both Gram matrices at once
+        # the rest on two (λ_min, λ_max) pairs as Python floats (the same IEEE operations as np.clip,
+        # np.where and np.sqrt, without six array calls)
+        return min(_sigma_ratio(lo, hi) for lo, _, hi in lam.tolist())
 
     def check(self, min_kappa: float = DEFAULT_MIN_KAPPA, min_motions: int = 2) -> None:
         """Refuse data that cannot determine X (spec §9); warn when close to degenerate."""
@@ -144,6 +164,12 @@ class Motions:
                 kappa=k, n_motions=self.n)
         if k < WARN_KAPPA:
             warn_user(f"nearly degenerate motions: kappa_t = {k:.3g} < {WARN_KAPPA:g}")
+
+
+def _sigma_ratio(lo: float, hi: float) -> float:
+    """√(λ_min / λ_max) with negative eigenvalues (rounding) clipped to 0, and 0 when λ_max ≤ 0."""
+    lo, hi = (lo if lo > 0.0 else 0.0), (hi if hi > 0.0 else 0.0)
+    return math.sqrt(lo / hi) if hi > 0.0 else 0.0
 
 
 def kappa_t(R: np.ndarray) -> float:
@@ -196,6 +222,9 @@ def pairing_signs(a: np.ndarray, ad: np.ndarray, b: np.ndarray, bd: np.ndarray) 
 
 #: cos((π − margin)/2) with slack: see :func:`may_be_near_pi`.
 _W_CUT = float(np.cos((np.pi - NEAR_PI_MARGIN) / 2) * (1 + 1e-9))
+#: The screen of :func:`may_be_near_pi` for quaternions of norm ≤ 1 + 1e-9 (what quat_from_matrix returns):
+#: w < _W_CUT·|q| implies w < _W_CUT_UNIT.
+_W_CUT_UNIT = _W_CUT * (1 + 1e-9)
 
 
 def may_be_near_pi(q: np.ndarray) -> bool:
@@ -218,6 +247,25 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def pose_pairs(n_poses: int, pairs: Pairs = "consecutive") -> np.ndarray:
     """Pose index pairs (i, j): consecutive (i, i+1), or every i < j."""
+    return _pose_pairs(n_poses, pairs)[0].copy()
+
+
+@lru_cache(maxsize=16)
+def _pose_pairs(n_poses: int, pairs: Pairs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pairs, left, right), read-only: :func:`pose_pairs`, and where :func:`motions_from_poses` takes the
+    two factors of each product from its stack ``[A^abs; B^abs; (A^abs)⁻¹; (B^abs)⁻¹]`` of 4P poses
+    (motions of A first, then of B)."""
+    ij = _pairs(n_poses, pairs)
+    i, j = ij[:, 0], ij[:, 1]
+    P = n_poses
+    left = np.concatenate([j, 3 * P + j])  # A_k = A^abs_j · (A^abs_i)⁻¹;  B_k = (B^abs_j)⁻¹ · B^abs_i
+    right = np.concatenate([2 * P + i, P + i])
+    for a in (ij, left, right):
+        a.flags.writeable = False
+    return ij, left, right
+
+
+def _pairs(n_poses: int, pairs: Pairs) -> np.ndarray:
     if pairs == "consecutive":
         i = np.arange(n_poses - 1)
         return np.stack([i, i + 1], axis=1)
@@ -240,9 +288,14 @@ def motions_from_poses(hand: np.ndarray, eye: np.ndarray, setup: Setup = "eye-in
         b_abs = invert_transform(hand)
     else:
         raise HandEyeError(f"unknown setup {setup!r}: use 'eye-in-hand' or 'eye-to-hand'")
-    ij = pose_pairs(len(hand), pairs)
-    i, j = ij[:, 0], ij[:, 1]
-    A = eye[j] @ invert_transform(eye[i])
-    B = invert_transform(b_abs[j]) @ b_abs[i]
-    return Motions(A[:, :3, :3], A[:, :3, 3], B[:, :3, :3], B[:, :3, 3], ij, poses=(eye, b_abs))
+    ij, left, right = _pose_pairs(len(hand), pairs)
+    # every product of both sets in one batched matmul: each 4×4 product is computed as on its own (the
+    # same kernel per matrix, and the inverse of each pose is the same whatever stack it is in)
+    S = np.concatenate([eye, b_abs])
+    pool = np.concatenate([S, invert_transform(S)])
+    AB = pool[left] @ pool[right]
+    n = len(ij)
+    m = Motions(AB[:n, :3, :3], AB[:n, :3, 3], AB[n:, :3, :3], AB[n:, :3, 3], ij, poses=(eye, b_abs))
+    object.__setattr__(m, "joint", AB)
+    return m
 

@@ -78,6 +78,14 @@ def _ext():
     return qoco.QOCO().ext, tuple(qoco.QOCO().solvecodes)
 
 
+@memo("backends")
+def _soc_sizes(soc: tuple[int, ...]) -> np.ndarray:
+    """The SOC sizes as QOCO's int32 array (read-only; one per cone structure)."""
+    q = np.asarray(soc, dtype=np.int32)
+    q.flags.writeable = False
+    return q
+
+
 def _csc(ext, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]):
     # QOCO's CSC reads shape, nnz and the three arrays (int32 indices) off any object that has them
     return ext.CSC(SimpleNamespace(shape=shape, nnz=len(data), data=data, indices=indices, indptr=indptr))
@@ -125,7 +133,7 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
     Pu = sp.triu(problem.P, format="csc") if problem.P is not None else None
     plan, (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
     vals = A.data.take(plan[0])
-    q = np.asarray(problem.cones.soc, dtype=np.int32)
+    q = _soc_sizes(problem.cones.soc)
     if fast:
         st = _settings(ext, opts, settings.verbose)
         if Pu is not None:
