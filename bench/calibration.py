@@ -11,6 +11,7 @@ gives a Calibration with ``ok`` False and the reason in ``message``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -222,7 +223,7 @@ def run(req: Request, hand: Any, eye: Any) -> Calibration:
             a.flags.writeable = False
     return Calibration(
         X=X_user, method=est.method, solver=est.solver, status=est.status,
-        objective=float(est.objective) if np.isfinite(est.objective) else None, residuals=residuals,
+        objective=float(est.objective) if math.isfinite(est.objective) else None, residuals=residuals,
         kappa=float(motions.kappa), timings=Timings(est.build_s, est.solve_s, est.total_s, est.check_s),
         setup=req.setup, n_motions=motions.n, iterations=est.iterations, message=est.message,
         target_in_hand=target, kept=est.kept, removed=est.removed, lower_bound=est.lower_bound,

@@ -153,7 +153,7 @@ class _Registry(Mapping[str, Method]):
         self._methods: dict[str, Method] = {}
 
     def _current(self) -> dict[str, Method]:
-        key = tuple(id(f) for f in REGISTRY)
+        key = tuple(map(id, REGISTRY))
         if key != self._key or not self._methods:
             self._methods, self._key = _build_registry(), key
         return self._methods

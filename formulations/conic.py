@@ -162,6 +162,12 @@ def _cone_rows(cones: Cones) -> int:
     return cones.rows
 
 
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of the float array ``a`` is finite: one sum screens (finite entries give a finite
+    sum unless it overflows, where the exact test decides)."""
+    return math.isfinite(a.sum()) or bool(np.isfinite(a).all())
+
+
 def _finite(arr: np.ndarray, what: str) -> None:
     # x·x is finite for finite x unless it overflows: one BLAS dot screens (~3× cheaper than isfinite().all()
     # on these sizes), the exact test runs only where it says no

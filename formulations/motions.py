@@ -13,7 +13,7 @@ answer is X⁻¹ (OpenCV's cam2gripper, or for eye-to-hand the camera pose in th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property, lru_cache
 from typing import Literal
 
@@ -294,8 +294,24 @@ def motions_from_poses(hand: np.ndarray, eye: np.ndarray, setup: Setup = "eye-in
     S = np.concatenate([eye, b_abs])
     pool = np.concatenate([S, invert_transform(S)])
     AB = pool[left] @ pool[right]
-    n = len(ij)
-    m = Motions(AB[:n, :3, :3], AB[:n, :3, 3], AB[n:, :3, :3], AB[n:, :3, 3], ij, poses=(eye, b_abs))
-    object.__setattr__(m, "joint", AB)
+    return _from_joint(AB, ij, (eye, b_abs))
+
+
+def _from_joint(AB: np.ndarray, pairs: np.ndarray, poses: tuple[np.ndarray, np.ndarray]) -> Motions:
+    """Motions over the (2N, 4, 4) stack ``AB = [A; B]`` (RA, tA, RB, tB are its views). Its shapes hold by
+    construction and one screen of AB stands for the four finiteness checks of ``Motions.__post_init__``
+    (which runs, and names the bad array, when the screen fails), so the fields are set directly."""
+    n = len(AB) // 2
+    RA, tA, RB, tB = AB[:n, :3, :3], AB[:n, :3, 3], AB[n:, :3, :3], AB[n:, :3, 3]
+    if not math.isfinite(float(np.add.reduce(AB, axis=None))):
+        Motions(RA, tA, RB, tB, pairs, poses=poses)  # raises on a non-finite entry (an overflowing sum passes)
+    m = object.__new__(Motions)
+    for name, value in zip(_FIELDS, (RA, tA, RB, tB, pairs, (), poses, AB), strict=True):
+        object.__setattr__(m, name, value)
     return m
+
+
+_FIELDS = ("RA", "tA", "RB", "tB", "pairs", "notes", "poses", "joint")
+if tuple(f.name for f in fields(Motions)) != _FIELDS:  # _from_joint sets every field: keep them in step
+    raise RuntimeError("formulations.motions._from_joint must set every field of Motions")
 

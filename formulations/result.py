@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .conic import all_finite
 from .geometry import make_transform
 from .selection import SelectionRound
 from .status import OK_STATUSES
@@ -134,8 +135,7 @@ class Estimate:
 
     @property
     def ok(self) -> bool:
-        return self.status in OK_STATUSES and bool(
-            np.all(np.isfinite(self.R)) and np.all(np.isfinite(self.t)))
+        return self.status in OK_STATUSES and all_finite(self.R) and all_finite(self.t)
 
 
 def failed(method: str, solver: str, status: str, message: str, **times: float) -> Estimate:

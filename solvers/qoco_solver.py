@@ -102,6 +102,13 @@ def _settings(ext, opts: dict[str, object], verbose: bool):
     return st
 
 
+@memo("backends")
+def _cached_settings(opts: tuple[tuple[str, object], ...], verbose: bool):
+    """:func:`_settings` per (options, verbosity): QOCO copies the settings at setup, so one object serves
+    every solver built from it (it is never changed after it is made)."""
+    return _settings(_ext()[0], dict(opts), verbose)
+
+
 class _Public:
     """The public ``qoco.QOCO`` object behind the two things the fast path uses of the extension's solver
     (``solve()``, ``solution``), for QOCO versions the fast path was not validated on."""
@@ -135,15 +142,19 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
     vals = A.data.take(plan[0])
     q = _soc_sizes(problem.cones.soc)
     if fast:
-        st = _settings(ext, opts, settings.verbose)
+        try:
+            st = _cached_settings(tuple(opts.items()), bool(settings.verbose))
+        except TypeError:  # an unhashable option value: its own settings object (QOCO refuses it there)
+            st = _settings(ext, opts, settings.verbose)
         if Pu is not None:
             P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
         else:
             P = ext.CSC(None)
         Am = _csc(ext, vals[:plan[1]], Ai, Ap, (k, n)) if k else ext.CSC(None)
         Gm = _csc(ext, vals[plan[1]:], Gi, Gp, (m, n)) if m else ext.CSC(None)
-        solver = ext.QOCOSolver(n, m, k, P, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
-                                int(problem.cones.nonneg), len(q), q, st)
+        # QOCO copies its inputs into its own workspace at setup (settings and vectors alike: checked, and
+        # the read-only arrays are never written), so the problem's read-only vectors go in as they are
+        solver = ext.QOCOSolver(n, m, k, P, c, Am, b[:k], Gm, b[k:], int(problem.cones.nonneg), len(q), q, st)
     else:
         Am = sp.csc_matrix((vals[:plan[1]], Ai, Ap), shape=(k, n)) if k else None
         Gm = sp.csc_matrix((vals[plan[1]:], Gi, Gp), shape=(m, n)) if m else None
