@@ -11,7 +11,10 @@ The Python package's ``QOCO.setup`` converts every matrix with ``astype`` and re
 of P (about 0.1 ms at N = 10, a third of the solve); on the QOCO versions this was validated on
 (:data:`FAST_RANGE`, bit-identical to the public API, tested) this module hands QOCO's extension (``ext``)
 the CSC arrays directly, with the row split's index structure cached per shape (:mod:`solvers.row_split`);
-other versions go through ``qoco.QOCO.setup`` / ``solve``.
+for LPs and SOCPs its matrix objects too, over one value buffer per structure (:class:`_Inputs`: QOCO's
+matrix objects read the arrays they are given and its setup copies them, so a solve gathers A's values
+into the buffer, under a lock until setup is done, instead of building two matrix objects); other versions
+go through ``qoco.QOCO.setup`` / ``solve``.
 
 No solver reuse (``Settings.reuse`` is ignored here, :data:`REUSE`): QOCO can take new matrix values and
 vectors on a fixed structure (``update_matrix_data`` / ``update_vector_data``), but an updated solver does not
@@ -31,6 +34,7 @@ not depend on the order of the problems (tested in ``tests/test_reuse.py``).
 
 from __future__ import annotations
 
+import threading
 import time
 from types import SimpleNamespace
 
@@ -39,7 +43,7 @@ import scipy.sparse as sp
 from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
-from .cache import memo
+from .cache import BoundedCache, memo
 from .declaration import Backend, OptionNames, ReusePolicy
 from .internals import validated
 from .profiles import native_options
@@ -102,6 +106,32 @@ def _settings(ext, opts: dict[str, object], verbose: bool):
     return st
 
 
+def _solver_settings(ext, opts: dict[str, object], verbose: bool):
+    try:
+        return _cached_settings(tuple(opts.items()), bool(verbose))
+    except TypeError:  # an unhashable option value: its own settings object (QOCO refuses it there)
+        return _settings(ext, opts, verbose)
+
+
+class _Inputs:
+    """QOCO's A (zero-cone rows) and G (the other rows) for one sparsity structure, as extension matrices
+    over one value buffer (QOCO's matrix objects read the arrays they are given, and the solver copies them
+    at setup: checked), so a solve only gathers A's values into the buffer instead of building the
+    matrices; ``lock`` guards the buffer from the gather until the solver is set up."""
+
+    def __init__(self, ext, problem: ConicProblem, k: int) -> None:
+        (self.order, n_top), (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
+        m, n = problem.A.shape[0] - k, problem.A.shape[1]
+        self.vals = np.empty(len(self.order))
+        self.A = _csc(ext, self.vals[:n_top], Ai, Ap, (k, n)) if k else ext.CSC(None)
+        self.G = _csc(ext, self.vals[n_top:], Gi, Gp, (m, n)) if m else ext.CSC(None)
+        self.P = ext.CSC(None)
+        self.lock = threading.Lock()
+
+
+_INPUTS: BoundedCache[tuple, _Inputs] = BoundedCache("qoco_inputs")
+
+
 @memo("backends")
 def _cached_settings(opts: tuple[tuple[str, object], ...], verbose: bool):
     """:func:`_settings` per (options, verbosity): QOCO copies the settings at setup, so one object serves
@@ -138,18 +168,21 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
     c, b = problem.c, problem.b
     opts, notes = native_options(NAME, OPTIONS, settings)
     Pu = sp.triu(problem.P, format="csc") if problem.P is not None else None
+    q = _soc_sizes(problem.cones.soc)
+    if fast and Pu is None:
+        st = _solver_settings(ext, opts, settings.verbose)
+        inputs = _INPUTS.get_or_build((problem.structure, k), lambda: _Inputs(ext, problem, k))
+        with inputs.lock:  # the buffer is the matrices' memory until QOCO has copied it (at setup)
+            np.take(A.data, inputs.order, out=inputs.vals)
+            solver = ext.QOCOSolver(n, m, k, inputs.P, c, inputs.A, b[:k], inputs.G, b[k:],
+                                    int(problem.cones.nonneg), len(q), q, st)
+        solver.solve()
+        return _solution(solver, k, problem.offset, codes, time.perf_counter() - t0, notes)
     plan, (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
     vals = A.data.take(plan[0])
-    q = _soc_sizes(problem.cones.soc)
     if fast:
-        try:
-            st = _cached_settings(tuple(opts.items()), bool(settings.verbose))
-        except TypeError:  # an unhashable option value: its own settings object (QOCO refuses it there)
-            st = _settings(ext, opts, settings.verbose)
-        if Pu is not None:
-            P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
-        else:
-            P = ext.CSC(None)
+        st = _solver_settings(ext, opts, settings.verbose)
+        P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
         Am = _csc(ext, vals[:plan[1]], Ai, Ap, (k, n)) if k else ext.CSC(None)
         Gm = _csc(ext, vals[plan[1]:], Gi, Gp, (m, n)) if m else ext.CSC(None)
         # QOCO copies its inputs into its own workspace at setup (settings and vectors alike: checked, and
@@ -161,7 +194,11 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
         solver = _Public(n, m, k, Pu, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
                          int(problem.cones.nonneg), q, opts, settings.verbose)
     solver.solve()
-    wall = time.perf_counter() - t0
+    return _solution(solver, k, problem.offset, codes, time.perf_counter() - t0, notes)
+
+
+def _solution(solver, k: int, offset: float, codes: tuple[str, ...], wall: float, notes: list[str]) -> Solution:
+    """The Solution of a solved QOCO solver (``k`` equality rows; ``wall`` the backend call's seconds)."""
     res = solver.solution
     # copy out before the solver is freed: the solution's arrays view memory the solver owns
     x = np.array(res.x, dtype=float)
@@ -169,7 +206,7 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
     s = np.concatenate((np.zeros(k), res.s))
     code = int(res.status)
     raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
-    return Solution(NAME, _STATUS.get(raw, "error"), raw, x, float(res.obj) + problem.offset, int(res.iters),
+    return Solution(NAME, _STATUS.get(raw, "error"), raw, x, float(res.obj) + offset, int(res.iters),
                     float(res.setup_time_sec), float(res.solve_time_sec), wall, y=y, s=s, message="; ".join(notes))
 
 
