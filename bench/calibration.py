@@ -96,6 +96,12 @@ def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
     """``hand`` and ``eye`` as float (N, 4, 4) arrays of rigid transforms, N ≥ 3; raises HandEyeError
     naming the array and the pose index of the first bad pose (the checks of the pose-file loaders, to
     the same tolerance; one vectorised pass over both arrays when all is well)."""
+    hand, eye, _ = _checked_poses(hand, eye)
+    return hand, eye
+
+
+def _checked_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`check_poses`, and the max |RᵀR − I| it measured over the rotations of both arrays."""
     out = []
     for what, T in (("hand", hand), ("eye", eye)):
         try:
@@ -114,14 +120,15 @@ def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
     T = np.concatenate([hand, eye])
     R = T[:, :3, :3]
     with np.errstate(invalid="ignore"):
+        err = float(np.abs(np.matmul(R.transpose(0, 2, 1), R) - _EYE3).max())
         ok = (np.isfinite(T).all()
               and np.abs(T[:, 3, :] - _LAST_ROW).max() <= UNIT_TOL
-              and np.abs(np.matmul(R.transpose(0, 2, 1), R) - _EYE3).max() <= UNIT_TOL
+              and err <= UNIT_TOL
               and det(R).min() > 0)
     if not ok:  # find and name the first bad pose, with the loaders' messages
         _check_transforms("hand poses", hand, "hand", range(len(hand)))
         _check_transforms("eye poses", eye, "eye", range(len(eye)))
-    return hand, eye
+    return hand, eye, err
 
 
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
@@ -206,8 +213,8 @@ _REQUESTS_MAX = 64
 
 def run(req: Request, hand: Any, eye: Any) -> Calibration:
     """Calibrate the poses ``hand``, ``eye`` under a validated :class:`Request`."""
-    hand, eye = check_poses(hand, eye)
-    motions = motions_from_poses(hand, eye, req.setup, req.pairs)
+    hand, eye, rotation_error = _checked_poses(hand, eye)
+    motions = motions_from_poses(hand, eye, req.setup, req.pairs, rotation_error)
     est = estimate(motions, req.method, req.options, min_kappa=req.min_kappa, validated=req.parsed)
     # after the method's own timers: the certificate verifies the answer, it is not part of data → X
     cert = certificate_of(est, motions, req.method, req.options)

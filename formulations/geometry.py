@@ -72,11 +72,13 @@ def qconj(q: np.ndarray) -> np.ndarray:
     return q
 
 
-def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+def quat_from_matrix(R: np.ndarray, valid: bool = False) -> np.ndarray:
     """Unit quaternions (scalar first, sign chosen with ``w ≥ 0``) of rotation matrices (..., 3, 3).
 
     Inputs that are rotations to 1e-9 take scipy's ``assume_valid`` path (no orthogonalisation; 6× faster
-    on 10⁶ matrices); anything else goes through scipy's full path, which orthogonalises first.
+    on 10⁶ matrices); anything else goes through scipy's full path, which orthogonalises first. ``valid``:
+    the caller has proved that every matrix passes that test (max |R Rᵀ − I| ≤ 1e-9 and det > 0, see
+    :func:`formulations.motions.motions_from_poses`), so it is not run.
     """
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
@@ -84,10 +86,10 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     if len(flat) > CHUNK:
         q = np.empty((len(flat), 4))
         for lo in range(0, len(flat), CHUNK):
-            q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
+            q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK], valid)
         return q.reshape(*shape, 4)
     q = _from_valid_matrix(flat)[:, _WXYZ]
-    if len(flat) and not _rotation_error(flat) <= _VALID_ROTATION_TOL:  # (NaN also takes scipy's path)
+    if not valid and len(flat) and not _rotation_error(flat) <= _VALID_ROTATION_TOL:  # (NaN: scipy's path)
         q = Rotation.from_matrix(flat).as_quat()[:, _WXYZ]
     # canonical_quat in place (q is this function's own array): negating the rows with w < 0 gives the
     # bits of q * (±1), and the usual all-w ≥ 0 case costs one comparison
@@ -229,19 +231,20 @@ def canonical_quat(q: np.ndarray) -> np.ndarray:
 CHUNK = 8192
 
 
-def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def dq_from_rt(R: np.ndarray, t: np.ndarray, valid: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Unit dual quaternion ``q + ε q'`` of (R, t): ``q = quat(R)`` (w ≥ 0), ``q' = ½ (0, t) q`` (spec §1.3).
 
-    Large stacks run in row blocks of :data:`CHUNK` (temporaries stay in cache).
+    Large stacks run in row blocks of :data:`CHUNK` (temporaries stay in cache). ``valid``: as in
+    :func:`quat_from_matrix`.
     """
     R = np.asarray(R, dtype=float)
     t = np.asarray(t, dtype=float)
     if R.ndim == 3 and t.shape == R.shape[:2] and len(R) > CHUNK:
         q, qd = np.empty((len(R), 4)), np.empty((len(R), 4))
         for lo in range(0, len(R), CHUNK):
-            q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK])
+            q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK], valid)
         return q, qd
-    q = quat_from_matrix(R)
+    q = quat_from_matrix(R, valid)
     if q.ndim == 2 and t.shape == (len(q), 3) and len(q) <= 256:
         # few motions: q' = ½ (0, t) q as one product with the fixed bilinear tensor (3× fewer numpy calls)
         return q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ _HALF_T_Q

@@ -54,6 +54,9 @@ class Motions:
     #: them so (never passed in: ``dataclasses.replace`` and :meth:`subset` give None); κ_t and the dual
     #: quaternions read both sets from it at once instead of stacking them again.
     joint: np.ndarray | None = field(default=None, init=False, repr=False)
+    #: Every rotation is proved to pass quat_from_matrix's rotation test (set by :func:`motions_from_poses`
+    #: from the poses' measured error; never passed in, so an edited copy has False and is tested).
+    valid_rotations: bool = field(default=False, init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = len(self.RA)
@@ -123,7 +126,7 @@ class Motions:
                 R, t = np.ascontiguousarray(self.joint[:, :3, :3]), self.joint[:, :3, 3]
             else:
                 R, t = np.concatenate([self.RA, self.RB]), np.concatenate([self.tA, self.tB])
-            q, qd = dq_from_rt(R, t)
+            q, qd = dq_from_rt(R, t, self.valid_rotations)
             a, ad, b, bd = q[:n], qd[:n], q[n:], qd[n:]
             # one screen over both sets (the usual case: nothing to pair). These q are unit to rounding,
             # so w ≥ _W_CUT_UNIT rules out every angle may_be_near_pi would flag; where it does not, the
@@ -131,8 +134,8 @@ class Motions:
             if not n or float(q[:, 0].min()) >= _W_CUT_UNIT:
                 return a, ad, b, bd
         else:
-            a, ad = dq_from_rt(self.RA, self.tA)
-            b, bd = dq_from_rt(self.RB, self.tB)
+            a, ad = dq_from_rt(self.RA, self.tA, self.valid_rotations)
+            b, bd = dq_from_rt(self.RB, self.tB, self.valid_rotations)
         s = pairing_signs(a, ad, b, bd)
         if np.all(s == 1.0):  # the usual case: no copies of 10⁶-row arrays
             return a, ad, b, bd
@@ -275,9 +278,20 @@ def _pairs(n_poses: int, pairs: Pairs) -> np.ndarray:
     raise HandEyeError(f"unknown pairing {pairs!r}: use 'consecutive' or 'all'")
 
 
+#: Pose rotations within this of orthonormal make every motion rotation pass quat_from_matrix's 1e-9 test:
+#: with ε = max |RᵀR − I| over the poses (‖RRᵀ − I‖₂ = ‖RᵀR − I‖₂ ≤ 3ε for 3×3), a motion R_j R_iᵀ (or
+#: R_jᵀ R_i, or of the inverted poses) has ‖M Mᵀ − I‖₂ ≤ 3ε + (1 + 3ε)·3ε = 6ε + 9ε², so at ε ≤ 1e-10 its
+#: max entry error is ≤ 6.1e-10 plus ~1e-15 of rounding, and det M = det R_j · det R_i > 0.
+VALID_POSE_ERROR = 1e-10
+
+
 def motions_from_poses(hand: np.ndarray, eye: np.ndarray, setup: Setup = "eye-in-hand",
-                       pairs: Pairs = "consecutive") -> Motions:
-    """Relative motions from absolute poses (hand = gripper2base, eye = target2cam), vectorised."""
+                       pairs: Pairs = "consecutive", rotation_error: float | None = None) -> Motions:
+    """Relative motions from absolute poses (hand = gripper2base, eye = target2cam), vectorised.
+
+    ``rotation_error``: max |RᵀR − I| over the rotations of both pose sets, when the caller has measured it
+    (``bench.calibration`` does, validating the poses); at most :data:`VALID_POSE_ERROR` it proves that the
+    motion rotations are rotations to 1e-9, so their quaternions skip that test (the same bits)."""
     hand = np.asarray(hand, dtype=float)
     eye = np.asarray(eye, dtype=float)
     if hand.shape != eye.shape or hand.ndim != 3 or hand.shape[1:] != (4, 4):
@@ -294,10 +308,10 @@ def motions_from_poses(hand: np.ndarray, eye: np.ndarray, setup: Setup = "eye-in
     S = np.concatenate([eye, b_abs])
     pool = np.concatenate([S, invert_transform(S)])
     AB = pool[left] @ pool[right]
-    return _from_joint(AB, ij, (eye, b_abs))
+    return _from_joint(AB, ij, (eye, b_abs), rotation_error is not None and rotation_error <= VALID_POSE_ERROR)
 
 
-def _from_joint(AB: np.ndarray, pairs: np.ndarray, poses: tuple[np.ndarray, np.ndarray]) -> Motions:
+def _from_joint(AB: np.ndarray, pairs: np.ndarray, poses: tuple[np.ndarray, np.ndarray], valid: bool) -> Motions:
     """Motions over the (2N, 4, 4) stack ``AB = [A; B]`` (RA, tA, RB, tB are its views). Its shapes hold by
     construction and one screen of AB stands for the four finiteness checks of ``Motions.__post_init__``
     (which runs, and names the bad array, when the screen fails), so the fields are set directly."""
@@ -306,12 +320,12 @@ def _from_joint(AB: np.ndarray, pairs: np.ndarray, poses: tuple[np.ndarray, np.n
     if not math.isfinite(float(np.add.reduce(AB, axis=None))):
         Motions(RA, tA, RB, tB, pairs, poses=poses)  # raises on a non-finite entry (an overflowing sum passes)
     m = object.__new__(Motions)
-    for name, value in zip(_FIELDS, (RA, tA, RB, tB, pairs, (), poses, AB), strict=True):
+    for name, value in zip(_FIELDS, (RA, tA, RB, tB, pairs, (), poses, AB, valid), strict=True):
         object.__setattr__(m, name, value)
     return m
 
 
-_FIELDS = ("RA", "tA", "RB", "tB", "pairs", "notes", "poses", "joint")
+_FIELDS = ("RA", "tA", "RB", "tB", "pairs", "notes", "poses", "joint", "valid_rotations")
 if tuple(f.name for f in fields(Motions)) != _FIELDS:  # _from_joint sets every field: keep them in step
     raise RuntimeError("formulations.motions._from_joint must set every field of Motions")
 

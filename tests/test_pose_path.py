@@ -157,3 +157,28 @@ def test_inverse_is_the_reference_inverse() -> None:
     T = make_transform(Rotation.random(6, random_state=1).as_matrix(), np.arange(18.0).reshape(6, 3))
     assert np.array_equal(invert_transform(T), reference_invert(T))
     assert np.array_equal(invert_transform(T[0]), reference_invert(T[0]))
+
+
+@pytest.mark.parametrize("off", [0.0, 2e-11, 1e-9, 1e-7])
+def test_measured_pose_error_proves_valid_motion_rotations(off: float) -> None:
+    """Poses measured within VALID_POSE_ERROR of orthonormal give motions whose rotations pass the 1e-9
+    test (so the dual quaternions may skip it: the same bits); looser poses keep the test."""
+    from handeye_bench.bench.calibration import _checked_poses
+    from handeye_bench.formulations.motions import VALID_POSE_ERROR
+
+    rng = np.random.default_rng(int(off * 1e12) + 1)
+    for setup in ("eye-in-hand", "eye-to-hand"):
+        p = synthetic_poses(12, 0.01, 0.001, seed=3)
+        hand, eye = p.hand.copy(), p.eye.copy()
+        for T in (hand, eye):  # symmetric perturbations move RᵀR − I by about 2·off
+            E = rng.uniform(-off, off, size=(len(T), 3, 3))
+            T[:, :3, :3] += T[:, :3, :3] @ (E + np.swapaxes(E, 1, 2)) / 2
+        _, _, err = _checked_poses(hand, eye)
+        m = motions_from_poses(hand, eye, setup, "all", err)
+        assert m.valid_rotations == (err <= VALID_POSE_ERROR)
+        if m.valid_rotations:
+            assert geometry._rotation_error(np.concatenate([m.RA, m.RB])) <= geometry._VALID_ROTATION_TOL
+        plain = dataclasses.replace(m)  # runs the test
+        assert not plain.valid_rotations
+        for a, b in zip(m.dual_quaternions, plain.dual_quaternions, strict=True):
+            assert np.array_equal(a, b)
