@@ -25,7 +25,7 @@ from handeye_bench.bench.options import min_kappa as check_min_kappa
 from handeye_bench.formulations import REGISTRY as FORMULATIONS
 from handeye_bench.formulations import formulation as formulation_of
 from handeye_bench.formulations.errors import HandEyeError
-from handeye_bench.formulations.geometry import det, invert_transform, make_transform
+from handeye_bench.formulations.geometry import det, inverse_of, invert_transform, make_transform
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_poses
 from handeye_bench.formulations.result import Certificate, Estimate
 from scipy.spatial.transform import Rotation
@@ -120,11 +120,12 @@ def _checked_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray, float]:
     T = np.concatenate([hand, eye])
     R = T[:, :3, :3]
     with np.errstate(invalid="ignore"):
-        err = float(np.abs(np.matmul(R.transpose(0, 2, 1), R) - _EYE3).max())
-        ok = (np.isfinite(T).all()
-              and np.abs(T[:, 3, :] - _LAST_ROW).max() <= UNIT_TOL
+        # the reductions as the ufuncs' own reduce (ndarray.max etc. add a Python-level wrapper each)
+        err = float(np.maximum.reduce(np.abs(np.matmul(R.transpose(0, 2, 1), R) - _EYE3), axis=None))
+        ok = (np.logical_and.reduce(np.isfinite(T), axis=None)
+              and np.maximum.reduce(np.abs(T[:, 3, :] - _LAST_ROW), axis=None) <= UNIT_TOL
               and err <= UNIT_TOL
-              and det(R).min() > 0)
+              and np.minimum.reduce(det(R)) > 0)
     if not ok:  # find and name the first bad pose, with the loaders' messages
         _check_transforms("hand poses", hand, "hand", range(len(hand)))
         _check_transforms("eye poses", eye, "eye", range(len(eye)))
@@ -218,7 +219,7 @@ def run(req: Request, hand: Any, eye: Any) -> Calibration:
     est = estimate(motions, req.method, req.options, min_kappa=req.min_kappa, validated=req.parsed)
     # after the method's own timers: the certificate verifies the answer, it is not part of data → X
     cert = certificate_of(est, motions, req.method, req.options)
-    X_user = invert_transform(est.X)  # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
+    X_user = inverse_of(est.R, est.t)  # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
     target = None
     ok = est.ok
     if req.setup == "eye-to-hand" and ok:

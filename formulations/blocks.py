@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -26,7 +27,8 @@ class LinearRows:
 
     @classmethod
     def empty(cls, n: int) -> LinearRows:
-        return cls(np.zeros((0, n)), np.zeros(0))
+        """No rows over n variables (one shared object per n: its arrays are empty and read-only)."""
+        return _empty_rows(n)
 
     @property
     def k(self) -> int:
@@ -83,6 +85,21 @@ class Blocks:
     def recover(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(R_X, t_X) from a solution vector (extra trailing entries such as δ are ignored)."""
         return self.recover_fn(np.asarray(x, dtype=float)[: self.n_vars])
+
+
+@lru_cache(maxsize=32)
+def _empty_rows(n: int) -> LinearRows:
+    D, f = np.zeros((0, n)), np.zeros(0)
+    D.flags.writeable = f.flags.writeable = False
+    return LinearRows(D, f)
+
+
+@lru_cache(maxsize=64)
+def zero_rhs(n: int, r: int) -> np.ndarray:
+    """The (n, r) zeros of a homogeneous formulation's d (read-only; one per shape, shared by the blocks)."""
+    d = np.zeros((n, r))
+    d.flags.writeable = False
+    return d
 
 
 def unit_scale(x: np.ndarray) -> float:

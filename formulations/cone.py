@@ -85,7 +85,7 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
     hand_over(A)
     b = np.zeros(k + N * (r + 1))
     b[:k] = btop
-    if blocks.d.any():
+    if np.logical_or.reduce(blocks.d, axis=None):  # (d.any() plus its Python-level wrapper)
         b[k:].reshape(N, r + 1)[:, 1:] = blocks.d
     conic = ConicProblem(_delta_objective(n), A, _owned(b), _linf_cones(blocks.eq.k, blocks.ineq.k, r, N))
     return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")

@@ -135,7 +135,7 @@ def hand_over(M: sp.csc_matrix) -> sp.csc_matrix:
 
 
 def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
-    if not sp.issparse(M):
+    if type(M) is not sp.csc_matrix and not sp.issparse(M):  # (issparse's ABC check costs ~1 µs)
         raise HandEyeError(f"conic problem: {what} must be a scipy sparse matrix, got {type(M).__name__}")
     if M.shape != (rows, cols):
         raise HandEyeError(f"conic problem: {what} has shape {M.shape}, expected {(rows, cols)}")
@@ -162,10 +162,15 @@ def _cone_rows(cones: Cones) -> int:
     return cones.rows
 
 
+#: The reductions of the hot paths as the ufuncs' own reduce: ``a.sum()`` / ``a.max()`` / … are these plus a
+#: Python-level wrapper each (numpy's ``_methods``), the same values.
+_SUM, _MAX, _MIN, _ANY = np.add.reduce, np.maximum.reduce, np.minimum.reduce, np.logical_or.reduce
+
+
 def all_finite(a: np.ndarray) -> bool:
     """Whether every entry of the float array ``a`` is finite: one sum screens (finite entries give a finite
     sum unless it overflows, where the exact test decides)."""
-    return math.isfinite(a.sum()) or bool(np.isfinite(a).all())
+    return math.isfinite(_SUM(a, axis=None)) or bool(np.isfinite(a).all())
 
 
 def _finite(arr: np.ndarray, what: str) -> None:

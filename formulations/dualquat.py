@@ -24,7 +24,7 @@ from typing import Literal
 
 import numpy as np
 
-from .blocks import Blocks, LinearRows, quaternion_scale
+from .blocks import Blocks, LinearRows, quaternion_scale, zero_rhs
 from .declaration import Formulation
 from .geometry import eigh
 from .motions import Motions
@@ -114,7 +114,7 @@ def finish(name: str, C: np.ndarray, kept: np.ndarray, normalisation: Normalisat
     """Common tail of Q and S: prior, normalisation rows, recovery."""
     q_hat = rotation_prior(C) if prior is None else np.asarray(prior, dtype=float) / np.linalg.norm(prior)
     eq, ineq = normalisation_rows(q_hat, normalisation, gauge)
-    return Blocks(name, C, np.zeros(C.shape[:2]), eq, ineq, PATTERN, "unit-dual-quaternion", kept,
+    return Blocks(name, C, zero_rhs(*C.shape[:2]), eq, ineq, PATTERN, "unit-dual-quaternion", kept,
                   recover, quaternion_scale, q_hat)
 
 

@@ -94,7 +94,7 @@ def quat_from_matrix(R: np.ndarray, valid: bool = False) -> np.ndarray:
     # canonical_quat in place (q is this function's own array): negating the rows with w < 0 gives the
     # bits of q * (±1), and the usual all-w ≥ 0 case costs one comparison
     neg = q[:, 0] < 0.0
-    if neg.any():
+    if _ANY(neg, axis=None):
         q[neg] *= -1.0
     return q.reshape(*shape, 4)
 
@@ -141,7 +141,7 @@ def eigvalsh(a: np.ndarray) -> np.ndarray:
     (after a RuntimeWarning of the direct call: such input never gets here from validated motions)."""
     if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
         w = _umath_linalg.eigvalsh_lo(a, signature="d->d")
-        if math.isfinite(w.sum()):  # finite entries (or an overflowing sum: the public call then decides)
+        if math.isfinite(_SUM(w, axis=None)):  # finite entries (or an overflowing sum: the public call then decides)
             return w
     return np.linalg.eigvalsh(a)
 
@@ -158,12 +158,14 @@ def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``np.linalg.eigh(a)`` (lower triangle) as (eigenvalues, eigenvectors), as :func:`eigvalsh` does."""
     if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
         w, v = _umath_linalg.eigh_lo(a, signature="d->dd")
-        if math.isfinite(w.sum() + v.sum()):  # as in eigvalsh: one screen for both
+        if math.isfinite(_SUM(w, axis=None) + _SUM(v, axis=None)):  # as in eigvalsh: one screen for both
             return w, v
     w, v = np.linalg.eigh(a)
     return w, v
 
 
+#: Reductions as the ufuncs' own reduce (ndarray.sum, .max, … add a Python-level wrapper each): same values.
+_SUM, _MAX, _MIN, _ANY = np.add.reduce, np.maximum.reduce, np.minimum.reduce, np.logical_or.reduce
 #: Largest deviation of R Rᵀ from I for a matrix to count as a rotation in :func:`quat_from_matrix`.
 _VALID_ROTATION_TOL = 1e-9
 _EYE3 = np.eye(3)
@@ -175,8 +177,8 @@ def _rotation_error(R: np.ndarray) -> float:
     """max |R Rᵀ − I| over a stack (N, 3, 3), or ∞ when some det ≤ 0 (small stacks: batched matmul; large
     ones: on contiguous component rows, which is 2× faster there)."""
     if len(R) < 2048:
-        err = float(np.abs(R @ np.swapaxes(R, 1, 2) - _EYE3).max())
-        return err if float(det(R).min()) > 0 else float("inf")
+        err = float(_MAX(np.abs(R @ R.swapaxes(1, 2) - _EYE3), axis=None))
+        return err if float(_MIN(det(R), axis=None)) > 0 else float("inf")
     a = np.ascontiguousarray(R.reshape(-1, 9).T)
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = a
     err = max(float(np.max(np.abs(r00 * r00 + r01 * r01 + r02 * r02 - 1.0))),
@@ -308,7 +310,7 @@ def make_transform(R: np.ndarray, t: np.ndarray) -> np.ndarray:
 def invert_transform(T: np.ndarray) -> np.ndarray:
     """Inverse of rigid transforms (..., 4, 4) using ``Rᵀ`` (no general matrix inverse)."""
     T = np.asarray(T, dtype=float)
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
+    Rt = T[..., :3, :3].swapaxes(-1, -2)
     out = np.empty(T.shape[:-2] + (4, 4))
     out[..., :3, :3] = Rt
     out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
@@ -317,6 +319,17 @@ def invert_transform(T: np.ndarray) -> np.ndarray:
 
 
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def inverse_of(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``invert_transform(make_transform(R, t))`` of one rotation (3, 3) and translation (3,), on Python
+    floats: ``[[Rᵀ, −Rᵀt], [0, 1]]`` with each entry of Rᵀt summed left to right, which is how the batched
+    einsum of invert_transform sums it (the same bits, tests/test_pose_path.py), without its ten array
+    calls."""
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    x, y, z = t.tolist()
+    return np.array([[a, d, g, -(a * x + d * y + g * z)], [b, e, h, -(b * x + e * y + h * z)],
+                     [c, f, i, -(c * x + f * y + i * z)], [0.0, 0.0, 0.0, 1.0]])
 
 
 def rotation_angle(R: np.ndarray) -> np.ndarray:

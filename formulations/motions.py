@@ -131,7 +131,7 @@ class Motions:
             # one screen over both sets (the usual case: nothing to pair). These q are unit to rounding,
             # so w ≥ _W_CUT_UNIT rules out every angle may_be_near_pi would flag; where it does not, the
             # exact rule of pairing_signs decides (and pairs nothing when no angle is near π)
-            if not n or float(q[:, 0].min()) >= _W_CUT_UNIT:
+            if not n or float(np.minimum.reduce(q[:, 0])) >= _W_CUT_UNIT:
                 return a, ad, b, bd
         else:
             a, ad = dq_from_rt(self.RA, self.tA, self.valid_rotations)
@@ -148,7 +148,7 @@ class Motions:
             return float(min(kappa_t(self.RA), kappa_t(self.RB)))
         RR = self.joint[:, :3, :3] if self.joint is not None else np.stack([self.RA, self.RB])
         M = (_EYE3 - RR).reshape(2, -1, 3)
-        lam = eigvalsh(np.swapaxes(M, 1, 2) @ M)  # both Gram matrices at once
+        lam = eigvalsh(M.swapaxes(1, 2) @ M)  # both Gram matrices at once
         # the rest on two (λ_min, λ_max) pairs as Python floats (the same IEEE operations as np.clip,
         # np.where and np.sqrt, without six array calls)
         return min(_sigma_ratio(lo, hi) for lo, _, hi in lam.tolist())

@@ -173,7 +173,7 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
         st = _solver_settings(ext, opts, settings.verbose)
         inputs = _INPUTS.get_or_build((problem.structure, k), lambda: _Inputs(ext, problem, k))
         with inputs.lock:  # the buffer is the matrices' memory until QOCO has copied it (at setup)
-            np.take(A.data, inputs.order, out=inputs.vals)
+            A.data.take(inputs.order, out=inputs.vals)
             solver = ext.QOCOSolver(n, m, k, inputs.P, c, inputs.A, b[:k], inputs.G, b[k:],
                                     int(problem.cones.nonneg), len(q), q, st)
         solver.solve()

@@ -182,3 +182,13 @@ def test_measured_pose_error_proves_valid_motion_rotations(off: float) -> None:
         assert not plain.valid_rotations
         for a, b in zip(m.dual_quaternions, plain.dual_quaternions, strict=True):
             assert np.array_equal(a, b)
+
+
+def test_inverse_of_one_transform_is_the_batched_inverse() -> None:
+    rng = np.random.default_rng(8)
+    Rs = Rotation.random(3000, random_state=2).as_matrix()
+    ts = rng.normal(size=(3000, 3)) * 10.0 ** rng.integers(-3, 4, size=(3000, 1))
+    for R, t in zip(Rs, ts, strict=True):
+        assert np.array_equal(geometry.inverse_of(R, t), reference_invert(make_transform(R, t)))
+    nan = np.full((3, 3), np.nan)
+    assert np.isnan(geometry.inverse_of(nan, np.zeros(3))[:3]).all()
