@@ -177,10 +177,11 @@ def request(*, setup: str = "eye-in-hand", method: str = "linf-dq", solver: str 
         raise HandEyeError(f"setup (--setup): unknown setup {setup!r}: use 'eye-in-hand' or 'eye-to-hand'")
     if pairs not in PAIRS:
         raise HandEyeError(f"pairs (--pairs): unknown pairing {pairs!r}: use 'consecutive' or 'all'")
-    args = (setup, method, solver, profile, check, pairs, min_kappa)
     try:  # the same arguments give the same validated Request: parse them once (~12 µs a call)
-        key = (tuple((type(a), a) for a in args), tuple((k, type(v), v) for k, v in sorted(options.items())),
-               _registries())
+        # with the types beside the values, so that 1 is not taken for True (nor 0.05 for a str subclass)
+        key = (type(setup), setup, type(method), method, type(solver), solver, type(profile), profile,
+               type(check), check, type(pairs), pairs, type(min_kappa), min_kappa,
+               tuple([(k, type(v), v) for k, v in sorted(options.items())]) if options else (), _registries())
         hash(key)
     except TypeError:  # an unhashable option value (e.g. an array prior): parse afresh
         return _request(setup, method, solver, profile, check, pairs, min_kappa, options)

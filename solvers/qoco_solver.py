@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
@@ -129,7 +130,18 @@ class _Inputs:
         self.lock = threading.Lock()
 
 
-_INPUTS: BoundedCache[tuple, _Inputs] = BoundedCache("qoco_inputs")
+@dataclass(frozen=True)
+class _Prepared:
+    """What an LP/SOCP solve of one structure under one Settings needs besides the values: the matrices
+    over their buffer, QOCO's settings object, the options' notes and the SOC sizes."""
+
+    inputs: _Inputs
+    settings: object
+    message: str
+    q: np.ndarray
+
+
+_PREPARED: BoundedCache[tuple, _Prepared] = BoundedCache("qoco_inputs")
 
 
 @memo("backends")
@@ -166,18 +178,25 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
     A = problem.A
     m, n = A.shape[0] - k, A.shape[1]
     c, b = problem.c, problem.b
-    opts, notes = native_options(NAME, OPTIONS, settings)
-    Pu = sp.triu(problem.P, format="csc") if problem.P is not None else None
-    q = _soc_sizes(problem.cones.soc)
-    if fast and Pu is None:
-        st = _solver_settings(ext, opts, settings.verbose)
-        inputs = _INPUTS.get_or_build((problem.structure, k), lambda: _Inputs(ext, problem, k))
+    if fast and problem.P is None:
+        skey = settings.cache_key  # None: an unhashable option value, nothing is kept
+        prep = _PREPARED.get((problem.structure, k, skey)) if skey is not None else None
+        if prep is None:
+            opts, notes = native_options(NAME, OPTIONS, settings)
+            prep = _Prepared(_Inputs(ext, problem, k), _solver_settings(ext, opts, settings.verbose),
+                             "; ".join(notes), _soc_sizes(problem.cones.soc))
+            if skey is not None:
+                _PREPARED.put((problem.structure, k, skey), prep)
+        inputs, q = prep.inputs, prep.q
         with inputs.lock:  # the buffer is the matrices' memory until QOCO has copied it (at setup)
             A.data.take(inputs.order, out=inputs.vals)
             solver = ext.QOCOSolver(n, m, k, inputs.P, c, inputs.A, b[:k], inputs.G, b[k:],
-                                    int(problem.cones.nonneg), len(q), q, st)
+                                    int(problem.cones.nonneg), len(q), q, prep.settings)
         solver.solve()
-        return _solution(solver, k, problem.offset, codes, time.perf_counter() - t0, notes)
+        return _solution(solver, k, problem.offset, codes, time.perf_counter() - t0, prep.message)
+    opts, notes = native_options(NAME, OPTIONS, settings)
+    Pu = sp.triu(problem.P, format="csc") if problem.P is not None else None
+    q = _soc_sizes(problem.cones.soc)
     plan, (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
     vals = A.data.take(plan[0])
     if fast:
@@ -194,10 +213,10 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
         solver = _Public(n, m, k, Pu, c.copy(), Am, b[:k].copy(), Gm, b[k:].copy(),
                          int(problem.cones.nonneg), q, opts, settings.verbose)
     solver.solve()
-    return _solution(solver, k, problem.offset, codes, time.perf_counter() - t0, notes)
+    return _solution(solver, k, problem.offset, codes, time.perf_counter() - t0, "; ".join(notes))
 
 
-def _solution(solver, k: int, offset: float, codes: tuple[str, ...], wall: float, notes: list[str]) -> Solution:
+def _solution(solver, k: int, offset: float, codes: tuple[str, ...], wall: float, message: str) -> Solution:
     """The Solution of a solved QOCO solver (``k`` equality rows; ``wall`` the backend call's seconds)."""
     res = solver.solution
     # copy out before the solver is freed: the solution's arrays view memory the solver owns
@@ -207,7 +226,7 @@ def _solution(solver, k: int, offset: float, codes: tuple[str, ...], wall: float
     code = int(res.status)
     raw = codes[code] if 0 <= code < len(codes) else f"status {code}"
     return Solution(NAME, _STATUS.get(raw, "error"), raw, x, float(res.obj) + offset, int(res.iters),
-                    float(res.setup_time_sec), float(res.solve_time_sec), wall, y=y, s=s, message="; ".join(notes))
+                    float(res.setup_time_sec), float(res.solve_time_sec), wall, y=y, s=s, message=message)
 
 
 BACKEND = Backend(
