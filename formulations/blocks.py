@@ -15,6 +15,8 @@ from typing import Literal
 
 import numpy as np
 
+from .geometry import einsum
+
 Manifold = Literal["orthonormal", "unit-dual-quaternion"]
 
 
@@ -78,7 +80,7 @@ class Blocks:
     def residuals(self, x: np.ndarray) -> np.ndarray:
         """Per-motion residuals ``‖C_i x − d_i‖ / scale(x)`` (vectorised)."""
         x = np.asarray(x, dtype=float)[: self.n_vars]
-        r = np.einsum("nij,j->ni", self.C, x) - self.d
+        r = einsum("nij,j->ni", self.C, x) - self.d
         # np.linalg.norm(r, axis=1) is exactly this for real r; its wrapper costs more than the sums here
         return np.sqrt(np.add.reduce(r * r, axis=1)) / self.scale_fn(x)
 

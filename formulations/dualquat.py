@@ -130,13 +130,13 @@ def recover(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Spec §3.5: scale to |q| = 1, project q' ⟂ q, then R = R(q), t = vec(2 q' q*)."""
     x = np.asarray(x, dtype=float)
     n = math.sqrt(x[:4] @ x[:4])
-    q, qd = x[:4] / n, x[4:8] / n
-    qd = qd - (q @ qd) * q
+    y = x[:8] / n  # q = x[:4] / n and q' = x[4:8] / n in one division
+    s = float(y[:4] @ y[4:])  # the two dot products stay array calls (BLAS sums them in its own order)
     # The rest on Python floats: one 4-vector, so a dozen array calls would cost more than the arithmetic;
-    # each step is the same IEEE operation as its array form (matrix_from_unit_quat, and
+    # each step is the same IEEE operation as its array form (q' − (q·q') q, matrix_from_unit_quat, and
     # t = vec(2 q' q*) = 2 (w v' − w' v − v' × v)), so the bits are those of the array code.
-    w, a, b, c = q.tolist()
-    wd, ad, bd, cd = qd.tolist()
+    w, a, b, c = y[:4].tolist()
+    wd, ad, bd, cd = (u - s * v for u, v in zip(y[4:].tolist(), (w, a, b, c), strict=True))
     t = [2.0 * (w * ad - wd * a - (bd * c - cd * b)), 2.0 * (w * bd - wd * b - (cd * a - ad * c)),
          2.0 * (w * cd - wd * c - (ad * b - bd * a))]
     aa, bb, cc = a * a, b * b, c * c

@@ -129,9 +129,13 @@ _NUMPY = tuple(int(p) for p in np.__version__.split(".")[:2])
 FAST_EIG = FAST_EIG_RANGE[0] <= _NUMPY < FAST_EIG_RANGE[1]
 if FAST_EIG:
     try:
+        from numpy._core.multiarray import c_einsum
         from numpy.linalg import _umath_linalg
     except ImportError:
         FAST_EIG = False
+#: ``np.einsum`` without its Python wrapper on those NumPy versions: with the default ``optimize=False`` the
+#: wrapper calls ``c_einsum(*operands)`` and nothing else (the same bits, tests/test_internals.py).
+einsum = c_einsum if FAST_EIG else np.einsum
 
 
 def eigvalsh(a: np.ndarray) -> np.ndarray:
@@ -313,7 +317,7 @@ def invert_transform(T: np.ndarray) -> np.ndarray:
     Rt = T[..., :3, :3].swapaxes(-1, -2)
     out = np.empty(T.shape[:-2] + (4, 4))
     out[..., :3, :3] = Rt
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    out[..., :3, 3] = -einsum("...ij,...j->...i", Rt, T[..., :3, 3])
     out[..., 3, :] = _LAST_ROW
     return out
 

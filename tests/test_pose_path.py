@@ -192,3 +192,14 @@ def test_inverse_of_one_transform_is_the_batched_inverse() -> None:
         assert np.array_equal(geometry.inverse_of(R, t), reference_invert(make_transform(R, t)))
     nan = np.full((3, 3), np.nan)
     assert np.isnan(geometry.inverse_of(nan, np.zeros(3))[:3]).all()
+
+
+def test_einsum_without_wrapper_is_np_einsum() -> None:
+    rng = np.random.default_rng(4)
+    C, x = rng.normal(size=(9, 6, 8)), rng.normal(size=8)
+    assert geometry.FAST_EIG and geometry.einsum is not np.einsum
+    assert np.array_equal(geometry.einsum("nij,j->ni", C, x), np.einsum("nij,j->ni", C, x))
+    T = rng.normal(size=(7, 4, 4))
+    Rt = T[..., :3, :3].swapaxes(-1, -2)
+    assert np.array_equal(geometry.einsum("...ij,...j->...i", Rt, T[..., :3, 3]),
+                          np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
