@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy
-from handeye_bench.formulations.conic import Cones, ConicProblem
+from handeye_bench.formulations.conic import Cones, ConicProblem, all_finite
+from handeye_bench.formulations.geometry import einsum
 from handeye_bench.formulations.psd import psd_distance, tri_size
 
 from .base import Settings, Solution, Tolerance
@@ -163,9 +164,9 @@ def _soc_residual(blk: np.ndarray) -> float:
     work when most cones are satisfied. Blocks with an infinite or NaN entry take :func:`_soc_distance`
     itself (where ∞ − ∞ makes even inside rows NaN)."""
     t, x = blk[:, 0], blk[:, 1:]
-    nx = np.sqrt(np.einsum("ij,ij->i", x, x))
+    nx = np.sqrt(einsum("ij,ij->i", x, x))
     inside = nx <= t
-    if inside.all():
+    if _ALL(inside, axis=None):
         return 0.0
     out = ~inside
     ts, xs, nxs = t[out], x[out], nx[out]
@@ -207,36 +208,47 @@ def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
 
 
 def _norm_inf(v: np.ndarray) -> float:
-    return float(np.abs(v).max(initial=0.0))  # method form: less call overhead than np.max on small arrays
+    # the ufunc's own reduce: ndarray.max (and np.max) add Python-level wrappers on small arrays
+    return float(_MAX(np.abs(v), axis=None, initial=0.0))
+
+
+_MAX, _ALL = np.maximum.reduce, np.logical_and.reduce
 
 
 def check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | None, settings: Settings) -> Check:
     """Recompute residuals of (z, y) on ``data`` and judge them against ``settings.check_tolerance``."""
     tol = settings.check_tolerance
     nan = float("nan")
-    if z is None or len(z) != data.n or not np.isfinite(z).all():
+    if z is None or len(z) != data.n or not all_finite(z):
         return Check(nan, nan, None, None, None, None, None, nan, tol, False, False, "no finite primal z")
     z = np.asarray(z, dtype=float)
     Az = matvec(data.A, z)
     s_hat = data.b - Az
     r_p = cone_residual(s_hat, data.cones)
     sig_p = max(_norm_inf(data.b), _norm_inf(Az))
-    Pz = data.P @ z if data.P is not None else np.zeros(data.n)
-    p_obj = 0.5 * float(z @ Pz) + float(data.c @ z)
+    # LP/SOCP (no P): the zero terms are left out (the same values: a norm of zeros is 0 and ±0 terms move
+    # no sum but the sign of a zero that only reaches |p − d| and p + offset)
+    Pz = data.P @ z if data.P is not None else None
+    p_obj = (0.5 * float(z @ Pz) if Pz is not None else 0.0) + float(data.c @ z)
 
     def bound(scale: float) -> float:
         return SLACK * (tol.abs + tol.rel * scale)
 
     reason = "" if r_p <= bound(sig_p) else f"primal residual {r_p:.2e} > {bound(sig_p):.2e}"
-    if y is None or len(y) != data.m or not np.isfinite(y).all():
+    if y is None or len(y) != data.m or not all_finite(y):
         return Check(r_p, sig_p, None, None, None, None, None, p_obj + data.offset, tol, not reason, False,
                      reason)
     y = np.asarray(y, dtype=float)
     Aty = rmatvec(data.A, y)
-    r_d = _norm_inf(Pz + Aty + data.c)
-    sig_d = max(_norm_inf(data.c), _norm_inf(Pz), _norm_inf(Aty))
+    if Pz is not None:
+        r_d = _norm_inf(Pz + Aty + data.c)
+        sig_d = max(_norm_inf(data.c), _norm_inf(Pz), _norm_inf(Aty))
+        d_obj = -0.5 * float(z @ Pz) - float(data.b @ y)
+    else:
+        r_d = _norm_inf(Aty + data.c)
+        sig_d = max(_norm_inf(data.c), _norm_inf(Aty))
+        d_obj = -float(data.b @ y)
     r_k = cone_residual(y, data.cones, dual=True)
-    d_obj = -0.5 * float(z @ Pz) - float(data.b @ y)
     gap = abs(p_obj - d_obj)
     sig_g = max(abs(p_obj), abs(d_obj))
     for name, val, scale in (("dual residual", r_d, sig_d), ("dual cone residual", r_k, sig_d),
