@@ -54,6 +54,13 @@ NESTED: dict[str, tuple[dict[str, frozenset[str]], tuple[tuple[str, object], ...
     "MOREAU": ({"ipm_settings": frozenset({"tol_feas", "tol_gap_abs", "tol_gap_rel", "tol_ktratio"}),
                 "active_set_settings": frozenset({"primal_tol"})}, (("device", "cpu"),)),
 }
+#: Routes whose answers differ in the last bits from one process to the next for the same input.
+#: CVXPY runs ProxQP's dense backend (the one the native proxsuite backend avoids for this reason, see
+#: solvers/proxsuite_solver.py), and its sparse one fails to construct with ProxSuite 0.8 through CVXPY:
+#: six l2-kron QPs solved in one order gave seven different result hashes over ten processes (measured).
+NONDETERMINISTIC = {"PROXQP": "not bit-reproducible: CVXPY runs ProxQP's dense backend, whose answers "
+                              "differ in the last bits from one process to the next (the native proxsuite "
+                              "backend runs the sparse one)"}
 #: Option names of a CVXPY route where they differ from its native backend's (the other routes use the
 #: native backend's declared names: CVXPY forwards options to the solver under the same names).
 OPTIONS: dict[str, OptionNames] = {
@@ -384,4 +391,5 @@ def route(solver: str, options: OptionNames | None = None) -> Backend:
     r = _Route(solver, PREFIX + solver.lower(), options or OPTIONS.get(solver, OptionNames()))
     return Backend(name=r.name, problem_classes=classes_for(solver), version=r.version, solve=r.solve,
                    options=r.options, native=False, certifies_infeasibility=False,
-                   description=f"{solver} through CVXPY (DPP, compiled once per shape)")
+                   description=f"{solver} through CVXPY (DPP, compiled once per shape)",
+                   nondeterministic=NONDETERMINISTIC.get(solver, ""))

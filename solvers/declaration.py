@@ -96,7 +96,9 @@ class Backend:
     constructor wall). ``certifies_infeasibility``: the solver returns an infeasibility certificate (a
     default backend must). ``native``: calls the solver directly (not through a modelling layer).
     ``max_monolithic``: the largest N of a monolithic L∞ solve in the default scaling study.
-    ``distribution``: the package whose version the environment record lists.
+    ``distribution``: the package whose version the environment record lists. ``nondeterministic``: why
+    its answers are not bit-for-bit the same from one process to the next ("" when they are); a solver
+    glob of a study (``cvxpy-*``) leaves such a backend out, with a note, while naming it runs it.
     """
 
     name: str
@@ -112,6 +114,7 @@ class Backend:
     max_monolithic: int = 10_000
     distribution: str | None = None
     description: str = ""
+    nondeterministic: str = ""
 
     @property
     def weight(self) -> float:

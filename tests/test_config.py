@@ -84,11 +84,33 @@ def test_solver_glob_expands_to_every_cvxpy_route(tmp_path):
     text = GOOD.replace('methods = ["linf-kron", "linf-dq"]',
                         'methods = ["linf-dq"]\nsolvers = ["clarabel", "cvxpy-*"]\nskip_unavailable = true')
     cfg = cfg_of(text, tmp_path)
-    routes = [n for n in solvers.registry() if n.startswith("cvxpy-") and solvers.is_available(n)]
+    routes = [n for n in solvers.registry() if n.startswith("cvxpy-") and solvers.is_available(n)
+              and not solvers.backend(n).nondeterministic]
     assert len(routes) >= 3 and cfg.studies[0].solvers == ("clarabel", *routes)
     ran = {t.inputs["solver"] for t in expand(cfg)}
     # routes that take no SOCP (cvxpy-osqp, ...) are in the study but get no linf-dq task
     assert ran == {"clarabel"} | {r for r in routes if "SOCP" in solvers.backend(r).problem_classes}
+
+
+def test_solver_glob_leaves_out_nondeterministic_routes_with_a_note(tmp_path):
+    """A route whose answers vary between processes (CVXPY's ProxQP, dense backend) is left out of
+    ``cvxpy-*`` with a note in the config's skipped list (the report's Skipped section); named, it runs."""
+    from handeye_bench import solvers
+
+    if not solvers.is_available("cvxpy-proxqp"):
+        pytest.skip("CVXPY's PROXQP is not installed here")
+    assert "bit-reproducible" in solvers.backend("cvxpy-proxqp").nondeterministic
+    assert not solvers.backend("cvxpy-osqp").nondeterministic and not solvers.backend("proxsuite").nondeterministic
+    glob = cfg_of(GOOD.replace('methods = ["linf-kron", "linf-dq"]',
+                               'methods = ["l2-dq"]\nsolvers = ["cvxpy-*"]\nskip_unavailable = true'), tmp_path)
+    assert "cvxpy-proxqp" not in glob.studies[0].solvers and "cvxpy-osqp" in glob.studies[0].solvers
+    assert any("'cvxpy-proxqp' left out of cvxpy-*: not bit-reproducible" in n for n in glob.skipped)
+    named = cfg_of(GOOD.replace('methods = ["linf-kron", "linf-dq"]',
+                                'methods = ["l2-dq"]\nsolvers = ["cvxpy-proxqp"]'), tmp_path, "named.toml")
+    assert named.studies[0].solvers == ("cvxpy-proxqp",)
+    from handeye_bench.bench.report.skipped import install_hint
+
+    assert "name 'cvxpy-proxqp'" in install_hint("solver", "cvxpy-proxqp", solvers.backend("cvxpy-proxqp").nondeterministic)
 
 
 BAD = [

@@ -61,6 +61,10 @@ def study(ctx: Ctx, where: str, name: str, st: dict, scenarios: dict, repeats: i
             ctx.fail(f"{where}.solvers", "empty list")
         kept = []
         for s in solver_names(ctx, f"{where}.solvers", solv):
+            why = solver_pkg.backend(s).nondeterministic if s not in solv else ""
+            if why:  # from a glob: a study's results must be the same bits on every run
+                skipped.append(f"study {name!r}: solver {s!r} left out of {', '.join(solv)}: {why}")
+                continue
             if not solver_pkg.is_available(s):
                 _skip_or_fail(ctx, f"{where}.solvers", skip, skipped, f"study {name!r}: solver {s!r} not installed",
                               f"solver {s!r} is not installed")

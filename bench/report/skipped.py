@@ -25,6 +25,8 @@ def install_hint(kind: str, name: str, why: str = "") -> str:
         return EXTRA_HINT["opencv"]
     if kind == "solver" and name in EXTRA_HINT:
         return EXTRA_HINT[name]
+    if kind == "solver" and "bit-reproducible" in why:
+        return f"name {name!r} in a study's solvers to run it anyway (its results then vary between runs)"
     if kind == "solver" and name.startswith("cvxpy-"):
         return f"install the {name.removeprefix('cvxpy-').upper()} solver for CVXPY (see CVXPY's install guide)"
     if kind == "scenario":
