@@ -110,7 +110,8 @@ def test_solver_glob_leaves_out_nondeterministic_routes_with_a_note(tmp_path):
     assert named.studies[0].solvers == ("cvxpy-proxqp",)
     from handeye_bench.bench.report.skipped import install_hint
 
-    assert "name 'cvxpy-proxqp'" in install_hint("solver", "cvxpy-proxqp", solvers.backend("cvxpy-proxqp").nondeterministic)
+    why = solvers.backend("cvxpy-proxqp").nondeterministic
+    assert "name 'cvxpy-proxqp'" in install_hint("solver", "cvxpy-proxqp", why)
 
 
 BAD = [
