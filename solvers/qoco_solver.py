@@ -142,6 +142,9 @@ class _Prepared:
 
 
 _PREPARED: BoundedCache[tuple, _Prepared] = BoundedCache("qoco_inputs")
+#: Only problems up to this many non-zeros keep their prepared inputs (a value buffer of nnz floats each):
+#: the saving is a few µs a solve, which matters for small problems only, and large ones would pin memory.
+KEEP_MAX_NNZ = 100_000
 
 
 @memo("backends")
@@ -185,7 +188,7 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
             opts, notes = native_options(NAME, OPTIONS, settings)
             prep = _Prepared(_Inputs(ext, problem, k), _solver_settings(ext, opts, settings.verbose),
                              "; ".join(notes), _soc_sizes(problem.cones.soc))
-            if skey is not None:
+            if skey is not None and problem.nnz <= KEEP_MAX_NNZ:
                 _PREPARED.put((problem.structure, k, skey), prep)
         inputs, q = prep.inputs, prep.q
         with inputs.lock:  # the buffer is the matrices' memory until QOCO has copied it (at setup)

@@ -203,3 +203,16 @@ def test_einsum_without_wrapper_is_np_einsum() -> None:
     Rt = T[..., :3, :3].swapaxes(-1, -2)
     assert np.array_equal(geometry.einsum("...ij,...j->...i", Rt, T[..., :3, 3]),
                           np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
+
+
+@pytest.mark.skipif("qoco" not in solvers.available_solvers, reason="qoco is not installed")
+def test_qoco_keeps_prepared_inputs_only_for_small_problems(monkeypatch) -> None:
+    p = linf_socp(formulation("dq").build(synthetic_motions(10, 0.02, 0.002, 9).motions)).conic
+    st = Settings()
+    kept = qoco_solver.solve(p, st)
+    assert qoco_solver._PREPARED.get((p.structure, p.cones.zero, st.cache_key)) is not None
+    qoco_solver._PREPARED.clear()
+    monkeypatch.setattr(qoco_solver, "KEEP_MAX_NNZ", p.nnz - 1)
+    fresh = qoco_solver.solve(p, st)
+    assert qoco_solver._PREPARED.get((p.structure, p.cones.zero, st.cache_key)) is None
+    assert np.array_equal(kept.z, fresh.z) and np.array_equal(kept.y, fresh.y) and kept.iterations == fresh.iterations
