@@ -101,7 +101,8 @@ def check_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _checked_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray, float]:
-    """:func:`check_poses`, and the max |RᵀR − I| it measured over the rotations of both arrays."""
+    """:func:`check_poses`, and an upper bound it measured of max |RᵀR − I| over the rotations of both
+    arrays (the largest deviation of any checked entry)."""
     out = []
     for what, T in (("hand", hand), ("eye", eye)):
         try:
@@ -120,12 +121,13 @@ def _checked_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray, float]:
     T = np.concatenate([hand, eye])
     R = T[:, :3, :3]
     with np.errstate(invalid="ignore"):
-        # the reductions as the ufuncs' own reduce (ndarray.max etc. add a Python-level wrapper each)
-        err = float(np.maximum.reduce(np.abs(np.matmul(R.transpose(0, 2, 1), R) - _EYE3), axis=None))
-        ok = (np.logical_and.reduce(np.isfinite(T), axis=None)
-              and np.maximum.reduce(np.abs(T[:, 3, :] - _LAST_ROW), axis=None) <= UNIT_TOL
-              and err <= UNIT_TOL
-              and np.minimum.reduce(det(R)) > 0)
+        # One array of every deviation that must stay within UNIT_TOL: RᵀR − I, the last row − (0, 0, 0, 1),
+        # and t·0 (0 for a finite translation, NaN for inf or NaN), so one max decides all three checks (a NaN
+        # anywhere fails the comparison); the reductions as the ufuncs' own reduce.
+        dev = np.concatenate([np.matmul(R.transpose(0, 2, 1), R).reshape(-1, 9), T[:, 3, :], T[:, :3, 3] * 0.0],
+                             axis=1)
+        err = float(np.maximum.reduce(np.abs(dev - _REFERENCE), axis=None))
+        ok = err <= UNIT_TOL and np.minimum.reduce(det(R)) > 0
     if not ok:  # find and name the first bad pose, with the loaders' messages
         _check_transforms("hand poses", hand, "hand", range(len(hand)))
         _check_transforms("eye poses", eye, "eye", range(len(eye)))
@@ -133,7 +135,8 @@ def _checked_poses(hand: Any, eye: Any) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
-_EYE3 = np.eye(3)
+#: What each row of the deviation array of _checked_poses should be: vec(I), (0, 0, 0, 1), (0, 0, 0).
+_REFERENCE = np.concatenate([np.eye(3).reshape(9), _LAST_ROW, np.zeros(3)])
 
 
 def options_for(method: str, solver: str | None = None, profile: str = "default", check: bool = True,

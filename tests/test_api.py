@@ -103,6 +103,12 @@ def test_bad_pose_arrays_are_refused_naming_the_pose():
     hand = p.hand.copy()
     hand[2, 3, :] = [0, 0, 1, 1]
     _bad(hand, p.eye, "sample 2: hand pose's last row")
+    hand = p.hand.copy()
+    hand[5, 1, 3] = np.inf  # a translation: only the finiteness part of the one-max check sees it
+    _bad(hand, p.eye, "sample 5: hand pose contains NaN or Inf")
+    hand = p.hand.copy()
+    hand[3, :3, 0] *= -1.0  # orthonormal, det −1: only the determinant sees it
+    _bad(hand, p.eye, r"sample 3: hand rotation is not orthonormal \(max \|RᵀR − I\| = .*det = -1")
     with pytest.raises(handeye_bench.HandEyeError, match="unknown setup 'eye-on-hand'"):
         handeye_bench.calibrate(p.hand, p.eye, setup="eye-on-hand")
     with pytest.raises(handeye_bench.HandEyeError, match="unknown method 'linf-xyz'"):
