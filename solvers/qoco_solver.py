@@ -11,10 +11,11 @@ The Python package's ``QOCO.setup`` converts every matrix with ``astype`` and re
 of P (about 0.1 ms at N = 10, a third of the solve); on the QOCO versions this was validated on
 (:data:`FAST_RANGE`, bit-identical to the public API, tested) this module hands QOCO's extension (``ext``)
 the CSC arrays directly, with the row split's index structure cached per shape (:mod:`solvers.row_split`);
-for LPs and SOCPs its matrix objects too, over one value buffer per structure (:class:`_Inputs`: QOCO's
-matrix objects read the arrays they are given and its setup copies them, so a solve gathers A's values
-into the buffer, under a lock until setup is done, instead of building two matrix objects); other versions
-go through ``qoco.QOCO.setup`` / ``solve``.
+for LPs and SOCPs of up to :data:`KEEP_MAX_NNZ` non-zeros its matrix objects and settings too, kept per
+(structure, Settings) over one value buffer (:class:`_Inputs`: QOCO's matrix objects read the arrays they
+are given and its setup copies them, so a solve gathers A's values into the buffer, under a lock until
+setup is done, instead of building two matrix objects); other versions go through ``qoco.QOCO.setup`` /
+``solve``.
 
 No solver reuse (``Settings.reuse`` is ignored here, :data:`REUSE`): QOCO can take new matrix values and
 vectors on a fixed structure (``update_matrix_data`` / ``update_vector_data``), but an updated solver does not
