@@ -32,6 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .errors import HandEyeError
+from .geometry import all_finite
 
 ProblemClass = Literal["LP", "SOCP", "QP", "SDP"]
 
@@ -162,21 +163,8 @@ def _cone_rows(cones: Cones) -> int:
     return cones.rows
 
 
-#: The reductions of the hot paths as the ufuncs' own reduce: ``a.sum()`` / ``a.max()`` / … are these plus a
-#: Python-level wrapper each (numpy's ``_methods``), the same values.
-_SUM, _MAX, _MIN, _ANY = np.add.reduce, np.maximum.reduce, np.minimum.reduce, np.logical_or.reduce
-
-
-def all_finite(a: np.ndarray) -> bool:
-    """Whether every entry of the float array ``a`` is finite: one sum screens (finite entries give a finite
-    sum unless it overflows, where the exact test decides)."""
-    return math.isfinite(_SUM(a, axis=None)) or bool(np.isfinite(a).all())
-
-
 def _finite(arr: np.ndarray, what: str) -> None:
-    # x·x is finite for finite x unless it overflows: one BLAS dot screens (~3× cheaper than isfinite().all()
-    # on these sizes), the exact test runs only where it says no
-    if not math.isfinite(arr.dot(arr)) and not np.isfinite(arr).all():
+    if not all_finite(arr):
         raise HandEyeError(f"conic problem: {what} has non-finite entries (NaN or inf)")
 
 

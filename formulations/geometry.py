@@ -94,7 +94,7 @@ def quat_from_matrix(R: np.ndarray, valid: bool = False) -> np.ndarray:
     # canonical_quat in place (q is this function's own array): negating the rows with w < 0 gives the
     # bits of q * (±1), and the usual all-w ≥ 0 case costs one comparison
     neg = q[:, 0] < 0.0
-    if _ANY(neg, axis=None):
+    if np.logical_or.reduce(neg, axis=None):  # neg.any() without its Python-level wrapper
         q[neg] *= -1.0
     return q.reshape(*shape, 4)
 
@@ -138,6 +138,13 @@ if FAST_EIG:
 einsum = c_einsum if FAST_EIG else np.einsum
 
 
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every entry of the float array ``a`` is finite: one sum screens (finite entries give a finite
+    sum unless it overflows, where the exact test decides; ``np.add.reduce`` is ``a.sum()`` without its
+    Python-level wrapper), ~3× cheaper than ``isfinite().all()`` on these sizes."""
+    return math.isfinite(np.add.reduce(a, axis=None)) or bool(np.isfinite(a).all())
+
+
 def eigvalsh(a: np.ndarray) -> np.ndarray:
     """``np.linalg.eigvalsh(a)`` (lower triangle) of a float64 (..., k, k) stack, without the public
     wrapper's type checks and error-state context (~5 µs of ~7 on a 3×3 matrix); a result that is not
@@ -145,7 +152,7 @@ def eigvalsh(a: np.ndarray) -> np.ndarray:
     (after a RuntimeWarning of the direct call: such input never gets here from validated motions)."""
     if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
         w = _umath_linalg.eigvalsh_lo(a, signature="d->d")
-        if math.isfinite(_SUM(w, axis=None)):  # finite entries (or an overflowing sum: the public call then decides)
+        if all_finite(w):
             return w
     return np.linalg.eigvalsh(a)
 
@@ -162,14 +169,12 @@ def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``np.linalg.eigh(a)`` (lower triangle) as (eigenvalues, eigenvectors), as :func:`eigvalsh` does."""
     if FAST_EIG and a.dtype == np.float64 and a.ndim >= 2 and a.shape[-1] == a.shape[-2]:
         w, v = _umath_linalg.eigh_lo(a, signature="d->dd")
-        if math.isfinite(_SUM(w, axis=None) + _SUM(v, axis=None)):  # as in eigvalsh: one screen for both
+        if all_finite(w) and all_finite(v):
             return w, v
     w, v = np.linalg.eigh(a)
     return w, v
 
 
-#: Reductions as the ufuncs' own reduce (ndarray.sum, .max, … add a Python-level wrapper each): same values.
-_SUM, _MAX, _MIN, _ANY = np.add.reduce, np.maximum.reduce, np.minimum.reduce, np.logical_or.reduce
 #: Largest deviation of R Rᵀ from I for a matrix to count as a rotation in :func:`quat_from_matrix`.
 _VALID_ROTATION_TOL = 1e-9
 _EYE3 = np.eye(3)
@@ -181,8 +186,8 @@ def _rotation_error(R: np.ndarray) -> float:
     """max |R Rᵀ − I| over a stack (N, 3, 3), or ∞ when some det ≤ 0 (small stacks: batched matmul; large
     ones: on contiguous component rows, which is 2× faster there)."""
     if len(R) < 2048:
-        err = float(_MAX(np.abs(R @ R.swapaxes(1, 2) - _EYE3), axis=None))
-        return err if float(_MIN(det(R), axis=None)) > 0 else float("inf")
+        err = float(np.maximum.reduce(np.abs(R @ R.swapaxes(1, 2) - _EYE3), axis=None))
+        return err if float(np.minimum.reduce(det(R), axis=None)) > 0 else float("inf")
     a = np.ascontiguousarray(R.reshape(-1, 9).T)
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = a
     err = max(float(np.max(np.abs(r00 * r00 + r01 * r01 + r02 * r02 - 1.0))),

@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import DegenerateMotionError, HandEyeError, warn_user
-from .geometry import dq_from_rt, eigvalsh, invert_transform, make_transform, project_so3, rotation_angle
+from .geometry import all_finite, dq_from_rt, eigvalsh, invert_transform, make_transform, project_so3, rotation_angle
 
 Setup = Literal["eye-in-hand", "eye-to-hand"]
 Pairs = Literal["consecutive", "all"]
@@ -65,13 +65,9 @@ class Motions:
         for name, arr, shape in arrays:
             if np.shape(arr) != shape:
                 raise HandEyeError(f"motion array {name} has shape {np.shape(arr)}, expected {shape}")
-        # one screen for the four arrays (a sum of finite numbers is finite unless it overflows, where the
-        # exact test below runs anyway); the exact test names the first bad array
-        if not math.isfinite(float(np.add.reduce(self.RA, axis=None)) + float(np.add.reduce(self.tA, axis=None))
-                             + float(np.add.reduce(self.RB, axis=None)) + float(np.add.reduce(self.tB, axis=None))):
-            for name, arr, _ in arrays:
-                if not np.isfinite(arr).all():
-                    raise HandEyeError(f"motion array {name} contains NaN or Inf")
+        for name, arr, _ in arrays:
+            if not all_finite(np.asarray(arr, dtype=float)):
+                raise HandEyeError(f"motion array {name} contains NaN or Inf")
 
     @property
     def n(self) -> int:
@@ -318,8 +314,8 @@ def _from_joint(AB: np.ndarray, pairs: np.ndarray, poses: tuple[np.ndarray, np.n
     (which runs, and names the bad array, when the screen fails), so the fields are set directly."""
     n = len(AB) // 2
     RA, tA, RB, tB = AB[:n, :3, :3], AB[:n, :3, 3], AB[n:, :3, :3], AB[n:, :3, 3]
-    if not math.isfinite(float(np.add.reduce(AB, axis=None))):
-        Motions(RA, tA, RB, tB, pairs, poses=poses)  # raises on a non-finite entry (an overflowing sum passes)
+    if not all_finite(AB):
+        Motions(RA, tA, RB, tB, pairs, poses=poses)  # raises, naming the array with the non-finite entry
     m = object.__new__(Motions)
     for name, value in zip(_FIELDS, (RA, tA, RB, tB, pairs, (), poses, AB, valid), strict=True):
         object.__setattr__(m, name, value)

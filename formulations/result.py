@@ -6,8 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .conic import all_finite
-from .geometry import make_transform
+from .geometry import all_finite, make_transform
 from .selection import SelectionRound
 from .status import OK_STATUSES
 

@@ -15,7 +15,7 @@ from functools import cached_property
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from handeye_bench.formulations.conic import all_finite
+from handeye_bench.formulations.geometry import all_finite
 from handeye_bench.formulations.status import OK_STATUSES, STATUSES, Status
 
 if TYPE_CHECKING:

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy
-from handeye_bench.formulations.conic import Cones, ConicProblem, all_finite
-from handeye_bench.formulations.geometry import einsum
+from handeye_bench.formulations.conic import Cones, ConicProblem
+from handeye_bench.formulations.geometry import all_finite, einsum
 from handeye_bench.formulations.psd import psd_distance, tri_size
 
 from .base import Settings, Solution, Tolerance
@@ -166,7 +166,7 @@ def _soc_residual(blk: np.ndarray) -> float:
     t, x = blk[:, 0], blk[:, 1:]
     nx = np.sqrt(einsum("ij,ij->i", x, x))
     inside = nx <= t
-    if _ALL(inside, axis=None):
+    if np.logical_and.reduce(inside, axis=None):
         return 0.0
     out = ~inside
     ts, xs, nxs = t[out], x[out], nx[out]
@@ -209,10 +209,7 @@ def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
 
 def _norm_inf(v: np.ndarray) -> float:
     # the ufunc's own reduce: ndarray.max (and np.max) add Python-level wrappers on small arrays
-    return float(_MAX(np.abs(v), axis=None, initial=0.0))
-
-
-_MAX, _ALL = np.maximum.reduce, np.logical_and.reduce
+    return float(np.maximum.reduce(np.abs(v), axis=None, initial=0.0))
 
 
 def check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | None, settings: Settings) -> Check:
@@ -226,10 +223,11 @@ def check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | None, settin
     s_hat = data.b - Az
     r_p = cone_residual(s_hat, data.cones)
     sig_p = max(_norm_inf(data.b), _norm_inf(Az))
-    # LP/SOCP (no P): the zero terms are left out (the same values: a norm of zeros is 0 and ±0 terms move
-    # no sum but the sign of a zero that only reaches |p − d| and p + offset)
+    # LP/SOCP (no P): no P z to form (the same values: its norm would be 0, and zᵀPz = 0 moves no sum but
+    # the sign of a zero that only reaches |p − d| and p + offset)
     Pz = data.P @ z if data.P is not None else None
-    p_obj = (0.5 * float(z @ Pz) if Pz is not None else 0.0) + float(data.c @ z)
+    quad = float(z @ Pz) if Pz is not None else 0.0
+    p_obj = 0.5 * quad + float(data.c @ z)
 
     def bound(scale: float) -> float:
         return SLACK * (tol.abs + tol.rel * scale)
@@ -240,14 +238,9 @@ def check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | None, settin
                      reason)
     y = np.asarray(y, dtype=float)
     Aty = rmatvec(data.A, y)
-    if Pz is not None:
-        r_d = _norm_inf(Pz + Aty + data.c)
-        sig_d = max(_norm_inf(data.c), _norm_inf(Pz), _norm_inf(Aty))
-        d_obj = -0.5 * float(z @ Pz) - float(data.b @ y)
-    else:
-        r_d = _norm_inf(Aty + data.c)
-        sig_d = max(_norm_inf(data.c), _norm_inf(Aty))
-        d_obj = -float(data.b @ y)
+    r_d = _norm_inf(Aty + data.c if Pz is None else Pz + Aty + data.c)
+    sig_d = max(_norm_inf(data.c), _norm_inf(Pz) if Pz is not None else 0.0, _norm_inf(Aty))
+    d_obj = -0.5 * quad - float(data.b @ y)
     r_k = cone_residual(y, data.cones, dual=True)
     gap = abs(p_obj - d_obj)
     sig_g = max(abs(p_obj), abs(d_obj))
