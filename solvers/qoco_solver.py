@@ -12,7 +12,7 @@ of P (about 0.1 ms at N = 10, a third of the solve); on the QOCO versions this w
 (:data:`FAST_RANGE`, bit-identical to the public API, tested) this module hands QOCO's extension (``ext``)
 the CSC arrays directly, with the row split's index structure cached per shape (:mod:`solvers.row_split`);
 for LPs and SOCPs of up to :data:`KEEP_MAX_NNZ` non-zeros its matrix objects and settings too, kept per
-(structure, Settings) over one value buffer (:class:`_Inputs`: QOCO's matrix objects read the arrays they
+(structure, Settings) over one value buffer (:class:`_Prepared`: QOCO's matrix objects read the arrays they
 are given and its setup copies them, so a solve gathers A's values into the buffer, under a lock until
 setup is done, instead of building two matrix objects); other versions go through ``qoco.QOCO.setup`` /
 ``solve``.
@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
@@ -108,22 +107,20 @@ def _settings(ext, opts: dict[str, object], verbose: bool):
     return st
 
 
-def _solver_settings(ext, opts: dict[str, object], verbose: bool):
-    try:
-        return _cached_settings(tuple(opts.items()), bool(verbose))
-    except TypeError:  # an unhashable option value: its own settings object (QOCO refuses it there)
-        return _settings(ext, opts, verbose)
+class _Prepared:
+    """What an LP/SOCP solve of one structure under one Settings needs besides the values: QOCO's A
+    (zero-cone rows) and G (the other rows) as extension matrices over one value buffer, its settings object,
+    the options' notes and the SOC sizes. QOCO's matrix objects read the arrays they are given, and the
+    solver copies matrices, vectors and settings at setup (checked), so a solve only gathers A's values into
+    the buffer; ``lock`` guards the buffer from the gather until the solver is set up."""
 
-
-class _Inputs:
-    """QOCO's A (zero-cone rows) and G (the other rows) for one sparsity structure, as extension matrices
-    over one value buffer (QOCO's matrix objects read the arrays they are given, and the solver copies them
-    at setup: checked), so a solve only gathers A's values into the buffer instead of building the
-    matrices; ``lock`` guards the buffer from the gather until the solver is set up."""
-
-    def __init__(self, ext, problem: ConicProblem, k: int) -> None:
+    def __init__(self, ext, problem: ConicProblem, k: int, settings: Settings) -> None:
         (self.order, n_top), (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
         m, n = problem.A.shape[0] - k, problem.A.shape[1]
+        opts, notes = native_options(NAME, OPTIONS, settings)
+        self.settings = _settings(ext, opts, settings.verbose)
+        self.message = "; ".join(notes)
+        self.q = _soc_sizes(problem.cones.soc)
         self.vals = np.empty(len(self.order))
         self.A = _csc(ext, self.vals[:n_top], Ai, Ap, (k, n)) if k else ext.CSC(None)
         self.G = _csc(ext, self.vals[n_top:], Gi, Gp, (m, n)) if m else ext.CSC(None)
@@ -131,28 +128,10 @@ class _Inputs:
         self.lock = threading.Lock()
 
 
-@dataclass(frozen=True)
-class _Prepared:
-    """What an LP/SOCP solve of one structure under one Settings needs besides the values: the matrices
-    over their buffer, QOCO's settings object, the options' notes and the SOC sizes."""
-
-    inputs: _Inputs
-    settings: object
-    message: str
-    q: np.ndarray
-
-
 _PREPARED: BoundedCache[tuple, _Prepared] = BoundedCache("qoco_inputs")
 #: Only problems up to this many non-zeros keep their prepared inputs (a value buffer of nnz floats each):
 #: the saving is a few µs a solve, which matters for small problems only, and large ones would pin memory.
 KEEP_MAX_NNZ = 100_000
-
-
-@memo("backends")
-def _cached_settings(opts: tuple[tuple[str, object], ...], verbose: bool):
-    """:func:`_settings` per (options, verbosity): QOCO copies the settings at setup, so one object serves
-    every solver built from it (it is never changed after it is made)."""
-    return _settings(_ext()[0], dict(opts), verbose)
 
 
 class _Public:
@@ -186,15 +165,13 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
         skey = settings.cache_key  # None: an unhashable option value, nothing is kept
         prep = _PREPARED.get((problem.structure, k, skey)) if skey is not None else None
         if prep is None:
-            opts, notes = native_options(NAME, OPTIONS, settings)
-            prep = _Prepared(_Inputs(ext, problem, k), _solver_settings(ext, opts, settings.verbose),
-                             "; ".join(notes), _soc_sizes(problem.cones.soc))
+            prep = _Prepared(ext, problem, k, settings)
             if skey is not None and problem.nnz <= KEEP_MAX_NNZ:
                 _PREPARED.put((problem.structure, k, skey), prep)
-        inputs, q = prep.inputs, prep.q
-        with inputs.lock:  # the buffer is the matrices' memory until QOCO has copied it (at setup)
-            A.data.take(inputs.order, out=inputs.vals)
-            solver = ext.QOCOSolver(n, m, k, inputs.P, c, inputs.A, b[:k], inputs.G, b[k:],
+        q = prep.q
+        with prep.lock:  # the buffer is the matrices' memory until QOCO has copied it (at setup)
+            A.data.take(prep.order, out=prep.vals)
+            solver = ext.QOCOSolver(n, m, k, prep.P, c, prep.A, b[:k], prep.G, b[k:],
                                     int(problem.cones.nonneg), len(q), q, prep.settings)
         solver.solve()
         return _solution(solver, k, problem.offset, codes, time.perf_counter() - t0, prep.message)
@@ -204,7 +181,7 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
     plan, (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
     vals = A.data.take(plan[0])
     if fast:
-        st = _solver_settings(ext, opts, settings.verbose)
+        st = _settings(ext, opts, settings.verbose)
         P = _csc(ext, Pu.data.astype(float), Pu.indices.astype(np.int32), Pu.indptr.astype(np.int32), (n, n))
         Am = _csc(ext, vals[:plan[1]], Ai, Ap, (k, n)) if k else ext.CSC(None)
         Gm = _csc(ext, vals[plan[1]:], Gi, Gp, (m, n)) if m else ext.CSC(None)

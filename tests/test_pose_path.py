@@ -130,7 +130,7 @@ def test_det_gufunc_equals_public_det() -> None:
 
 @pytest.mark.skipif("qoco" not in solvers.available_solvers, reason="qoco is not installed")
 def test_qoco_shared_matrix_buffers_are_safe_across_threads() -> None:
-    """The per-structure value buffer QOCO's matrices read (qoco_solver._Inputs): problems of one structure
+    """The per-structure value buffer QOCO's matrices read (qoco_solver._Prepared): problems of one structure
     solved from four threads at once give the bits of solving each alone, in any order."""
     items = [linf_socp(formulation("dq").build(synthetic_motions(10, 0.02, 0.002, s).motions)).conic
              for s in range(8)]
