@@ -23,7 +23,6 @@ from handeye_bench.formulations.errors import HandEyeError
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, Motions
 from handeye_bench.formulations.options import Schema
 from handeye_bench.formulations.result import Estimate, failed
-from handeye_bench.formulations.status import OK_STATUSES
 
 from handeye_bench import solvers
 
@@ -69,7 +68,7 @@ def solve_conic(motions: Motions, decl: Formulation, form: str, opts: MethodOpti
     data = linf_socp(blocks) if form == "linf" else l2_qp(blocks)
     t1 = time.perf_counter()
     sol = solvers.solve(data.conic, solver, opts.settings, check=False)
-    if sol.status not in OK_STATUSES or sol.z is None:  # (sol.ok: solvers.solve already refused non-finite z)
+    if not sol.ok:
         return failed(method, solver, sol.status, sol.message or sol.raw_status, build_s=t1 - t0,
                       solve_s=sol.solver_time_s, total_s=time.perf_counter() - t0)
     R, t = data.recover(sol.z)
