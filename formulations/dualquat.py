@@ -90,15 +90,14 @@ def normalisation_rows(q_hat: np.ndarray, normalisation: Normalisation, gauge: b
     equality = normalisation == "equality"
     k = int(equality) + int(bool(gauge))
     D, f = np.zeros((k, 8)), np.zeros(k)
-    if equality:
-        D[0, :4], f[0] = q_hat, 1.0
     if gauge:
         D[k - 1, 4:] = q_hat
-    if equality:
-        return LinearRows(D, f), LinearRows.empty(8)
-    row = np.zeros((1, 8))
-    row[0, :4] = q_hat
-    return LinearRows(D, f), LinearRows(row, np.ones(1))
+    if not equality:  # the half-space row q̂ᵀq ≥ 1
+        row = np.zeros((1, 8))
+        row[0, :4] = q_hat
+        return LinearRows(D, f), LinearRows(row, np.ones(1))
+    D[0, :4], f[0] = q_hat, 1.0
+    return LinearRows(D, f), LinearRows.empty(8)
 
 
 def build(motions: Motions, normalisation: Normalisation = "equality", gauge: bool = True,
