@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import fnmatch
+
 from .model import Study
 from .readers import Ctx, boolean, check_keys, integer, number, string_list, table
 
@@ -63,7 +65,8 @@ def study(ctx: Ctx, where: str, name: str, st: dict, scenarios: dict, repeats: i
         for s in solver_names(ctx, f"{where}.solvers", solv):
             why = solver_pkg.backend(s).nondeterministic if s not in solv else ""
             if why:  # from a glob: a study's results must be the same bits on every run
-                skipped.append(f"study {name!r}: solver {s!r} left out of {', '.join(solv)}: {why}")
+                globs = ", ".join(p for p in solv if p != s and fnmatch.fnmatch(s, p))
+                skipped.append(f"study {name!r}: solver {s!r} left out of {globs}: {why}")
                 continue
             if not solver_pkg.is_available(s):
                 _skip_or_fail(ctx, f"{where}.solvers", skip, skipped, f"study {name!r}: solver {s!r} not installed",
@@ -135,8 +138,6 @@ def solver_names(ctx: Ctx, where: str, patterns: list[str]) -> list[str]:
     """Backend names for ``patterns``, in first-listed order without repeats: a plain name must be
     registered (HandEyeError naming the known ones otherwise); a glob (``cvxpy-*``: every CVXPY route the
     registry lists) expands over the registry. Availability is the caller's business (skip or refuse)."""
-    import fnmatch
-
     from handeye_bench import solvers as solver_pkg
 
     out: list[str] = []
