@@ -101,8 +101,8 @@ def test_solver_glob_leaves_out_nondeterministic_routes_with_a_note(tmp_path):
         pytest.skip("CVXPY's PROXQP is not installed here")
     assert "bit-reproducible" in solvers.backend("cvxpy-proxqp").nondeterministic
     assert not solvers.backend("cvxpy-osqp").nondeterministic and not solvers.backend("proxsuite").nondeterministic
-    glob = cfg_of(GOOD.replace('methods = ["linf-kron", "linf-dq"]',
-                               'methods = ["l2-dq"]\nsolvers = ["clarabel", "cvxpy-*"]\nskip_unavailable = true'), tmp_path)
+    study = 'methods = ["l2-dq"]\nsolvers = ["clarabel", "cvxpy-*"]\nskip_unavailable = true'
+    glob = cfg_of(GOOD.replace('methods = ["linf-kron", "linf-dq"]', study), tmp_path)
     assert "cvxpy-proxqp" not in glob.studies[0].solvers and "cvxpy-osqp" in glob.studies[0].solvers
     assert any("'cvxpy-proxqp' left out of cvxpy-*: not bit-reproducible" in n for n in glob.skipped)
     named = cfg_of(GOOD.replace('methods = ["linf-kron", "linf-dq"]',
