@@ -13,9 +13,22 @@ s ∈ K`` with s in zero / nonneg / SOC / PSD cones (PSD rows in the scaled lowe
 - the slack is g = b − A z: ``ACOORD`` = −A, ``BCOORD`` = b, the cones in their canonical order;
 - a PSD block becomes one ``PSDCON`` of side n, with D = smat(b rows) and H_j = −smat(A[:, j] rows)
   (an off-diagonal svec entry is √2 × the matrix entry);
-- a QP (P ≠ 0; CBF 3 has no quadratic objective) in conic form: with P = FᵀF (F from P's eigenvalues),
-  ``min t + cᵀz + offset  s.t.  (t, 1, F z) ∈ QR``, i.e. t ≥ ½ ‖F z‖² = ½ zᵀPz, one more variable t (the
-  last) and one rotated cone. Its optimum is the QP's.
+- a QP (P ≠ 0; CBF 3 has no quadratic objective) in conic form, the square completed
+  (:func:`qp_objective`): with P = FᵀF (F from P's eigenvalues) and z₀ the least-squares minimiser of the
+  objective (P z₀ = −c), ``½zᵀPz + cᵀz + offset = ½‖F(z − z₀)‖² + (c + P z₀)ᵀz + offset − ½z₀ᵀPz₀``
+  exactly for any z₀, so the file is ``min t + rᵀz + k  s.t.  (t, 1, F z − F z₀) ∈ QR`` (t ≥ ½‖F(z − z₀)‖²),
+  with r = c + P z₀ (roundoff, or c's part outside P's range) and the constant k = offset − ½z₀ᵀPz₀ (≥ 0,
+  the unconstrained minimum of a least-squares objective), one more variable t (the last) and one rotated
+  cone. Its optimum is the QP's.
+
+  Why the square is completed: the L2 objectives are Σ‖C_i x − d_i‖², whose terms ½zᵀPz, cᵀz and offset are
+  each far larger than the optimum when the fit is good. On ``real``'s all-pairs window ``7a697c2b40dd``
+  (l2-kron) they are 3.88, −7.76 and 3.88 for an optimum of 6.4e-4. Written as ``min t + cᵀz + offset,
+  (t, 1, F z) ∈ QR``, a solver stops at a gap and feasibility relative to the terms it sees (|t + cᵀz| ≈ 3.9),
+  which is 6000× the optimum: Clarabel at its defaults read 6.3e-4 relative (4.0e-7 absolute) away from the
+  QP's optimum, with t 3.3e-7 above ½‖F z‖² and z 1.5e-4 off. With the square completed the solver controls
+  only t ≥ 0 of size optimum − k and k is summed by the writer in double precision (to a few ulp of offset),
+  so no cancellation is left to the solver's tolerance.
 
 :func:`read` parses any file of this subset (variables in F / L+ / L- / L= / Q / QR cones, the constraint
 cones above in any order and count, PSDCON) back into a ConicProblem (without P: a QP file reads back as
@@ -37,6 +50,8 @@ VERSION = 3
 SQRT2 = math.sqrt(2.0)
 #: P's eigenvalues below this × the largest are dropped from the factor F (P is PSD; roundoff only).
 EIG_CUT = 1e-13
+#: |c + P z₀| below this × (|c| + |P| |z₀|) is the roundoff of that sum (64 ulp): written as 0.
+ROUNDOFF = 64 * np.finfo(float).eps
 
 
 @dataclass(frozen=True)
@@ -58,11 +73,36 @@ def _num(v: float) -> str:
     return repr(float(v))
 
 
-def factor(P: sp.csc_matrix) -> np.ndarray:
-    """F with FᵀF = P (rows = P's positive eigenvalues): the QR cone of a QP's objective."""
+def factor(P: sp.csc_matrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(F, w, V): FᵀF = P with one row of F per kept eigenvalue w of P (eigenvectors V's columns)."""
     w, V = np.linalg.eigh(P.toarray())
     keep = w > EIG_CUT * max(1.0, float(w.max(initial=0.0)))
-    return (np.sqrt(w[keep])[:, None] * V[:, keep].T)
+    w, V = w[keep], V[:, keep]
+    return np.sqrt(w)[:, None] * V.T, w, V
+
+
+@dataclass(frozen=True)
+class QPObjective:
+    """``½zᵀPz + cᵀz + offset = ½‖F z + g‖² + rᵀz + k`` (module docstring): the rotated cone's rows F, g,
+    the linear term r and the constant k."""
+
+    F: np.ndarray
+    g: np.ndarray
+    r: np.ndarray
+    k: float
+
+
+def qp_objective(P: sp.csc_matrix, c: np.ndarray, offset: float) -> QPObjective:
+    """The QP objective with its square completed about z₀ = −P⁺c (module docstring). The identity holds for
+    any z₀, so an inexact z₀ (ill-conditioned P) costs nothing but a larger r."""
+    F, w, V = factor(P)
+    z0 = -(V @ ((V.T @ c) / w))
+    Pz0 = P @ z0
+    r = c + Pz0
+    # entries at the roundoff of that sum are noise, not a linear term (dropping them moves the objective by
+    # ~1e-14 ‖z‖₁); c's part outside P's range stays
+    r[np.abs(r) <= ROUNDOFF * (np.abs(c) + abs(P) @ np.abs(z0))] = 0.0
+    return QPObjective(F, -(F @ z0), r, float(offset - 0.5 * float(z0 @ Pz0)))
 
 
 def to_text(problem: ConicProblem, comment: str = "") -> tuple[str, CBFSize]:
@@ -73,20 +113,23 @@ def to_text(problem: ConicProblem, comment: str = "") -> tuple[str, CBFSize]:
     c = np.asarray(problem.c, dtype=float)
     n = problem.n
     quad = problem.P is not None and problem.P.nnz > 0
-    F = factor(problem.P) if quad else None
+    offset = float(problem.offset)
+    if quad:
+        q = qp_objective(problem.P, c, offset)
+        F, c, offset = q.F, q.r, q.k
     scalar_rows = cones.psd_start
     G = -A[:scalar_rows]  # g = -A z + b on the zero / nonneg / SOC rows
     gb = b[:scalar_rows]
     con = [("L=", cones.zero), ("L+", cones.nonneg), *(("Q", k) for k in cones.soc)]
     nvar = n
     if quad:
-        # (t, 1, F z) ∈ QR with t the new last variable
+        # (t, 1, F z + g) ∈ QR with t the new last variable
         r = F.shape[0]
         rows_t = sp.csr_matrix(([1.0], ([0], [n])), shape=(1, n + 1))
         rows_1 = sp.csr_matrix((1, n + 1))
         rows_F = sp.hstack([sp.csr_matrix(F), sp.csr_matrix((r, 1))], format="csr")
         G = sp.vstack([sp.hstack([G, sp.csr_matrix((G.shape[0], 1))]), rows_t, rows_1, rows_F], format="csr")
-        gb = np.concatenate([gb, [0.0, 1.0], np.zeros(r)])
+        gb = np.concatenate([gb, [0.0, 1.0], q.g])
         con.append(("QR", r + 2))
         nvar = n + 1
         c = np.concatenate([c, [1.0]])
@@ -100,8 +143,8 @@ def to_text(problem: ConicProblem, comment: str = "") -> tuple[str, CBFSize]:
     obj = [(j, v) for j, v in enumerate(c) if v != 0.0]
     if obj:
         lines += ["OBJACOORD", str(len(obj)), *(f"{j} {_num(v)}" for j, v in obj), ""]
-    if problem.offset != 0.0:
-        lines += ["OBJBCOORD", _num(problem.offset), ""]
+    if offset != 0.0:
+        lines += ["OBJBCOORD", _num(offset), ""]
     G = G.tocoo()
     keep = G.data != 0.0
     if keep.any():

@@ -7,11 +7,13 @@ import json
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from handeye_bench.bench import cbf
 from handeye_bench.bench.cbf_export import conic_instance, export
 from handeye_bench.bench.cli import main
 from handeye_bench.bench.testsets import load, problem_class
 from handeye_bench.bench.testsets.data import motions_of
+from handeye_bench.formulations.conic import Cones, ConicProblem
 from handeye_bench.formulations.errors import HandEyeError
 from handeye_bench.solvers.base import Settings
 
@@ -63,6 +65,52 @@ def test_a_qp_is_written_in_conic_form_with_the_same_optimum(tmp_path) -> None:
         assert abs(f - f_qp) <= TOL.abs + TOL.rel * abs(f_qp)
 
 
+def _least_squares_qp(scale: float, residual: float):
+    """min ‖C x − d‖² (as l2_qp builds it: P = 2CᵀC, c = −2Cᵀd, offset = ‖d‖²) with ‖d‖ ≈ ``scale`` and an
+    optimum of ``residual``²: the objective's terms are ~scale² and cancel to residual²."""
+    rng = np.random.default_rng(7)
+    C = rng.standard_normal((30, 6))
+    x = rng.standard_normal(6)
+    x *= scale / np.linalg.norm(C @ x)
+    Q, _ = np.linalg.qr(C, mode="complete")
+    d = C @ x + residual * Q[:, -1]  # a residual orthogonal to C's range: the optimum is residual² at x
+    P = sp.csc_matrix(2.0 * C.T @ C)
+    return ConicProblem(-2.0 * C.T @ d, sp.csc_matrix((0, 6)), np.zeros(0), Cones(), P=P,
+                        offset=float(d @ d)), residual ** 2
+
+
+def test_a_qp_whose_terms_cancel_reads_back_to_its_optimum(tmp_path) -> None:
+    """The QP's square is completed in the file (bench/cbf.py): terms of 1e4 cancelling to an optimum of 1e-4
+    leave the solver only t ≈ 0 and the constant, summed by the writer. With (t, 1, F z) ∈ QR and the
+    offset apart (the writer before this fix), the read-back file missed the optimum by 1.4e-4 on Clarabel
+    (status inaccurate) and 1.3e-5 on ECOS, the stopping rules being relative to terms of 1e4; here both
+    backends meet the default tolerance."""
+    p, opt = _least_squares_qp(100.0, 1e-2)
+    q = cbf.qp_objective(p.P, p.c, p.offset)
+    assert abs(q.k - opt) <= 64 * np.finfo(float).eps * p.offset and not q.r.any()  # a few ulp of the offset
+    # the identity of the module docstring at any z, also away from the optimum
+    z = np.random.default_rng(1).standard_normal(6)
+    f = 0.5 * z @ (p.P @ z) + p.c @ z + p.offset
+    assert 0.5 * np.sum((q.F @ z + q.g) ** 2) + q.r @ z + q.k == pytest.approx(f, rel=1e-12)
+    cbf.write(p, tmp_path / "ls.cbf")
+    back = cbf.read(tmp_path / "ls.cbf")
+    for name in ("clarabel", "ecos"):
+        sol = solvers.solve(back, name, Settings("default"))
+        assert sol.ok and abs(sol.objective - opt) <= TOL.abs + TOL.rel * opt, (name, sol.objective, opt)
+
+
+def test_a_qp_with_a_linear_term_outside_ps_range_keeps_it(tmp_path) -> None:
+    # min x0² + x1 s.t. x1 >= 2 (P = diag(2, 0)): the linear term on x1 is outside P's range; optimum 2
+    P = sp.csc_matrix(np.diag([2.0, 0.0]))
+    A = sp.csc_matrix(np.array([[0.0, -1.0]]))
+    p = ConicProblem(np.array([0.0, 1.0]), A, np.array([-2.0]), Cones(nonneg=1), P=P)
+    q = cbf.qp_objective(p.P, p.c, p.offset)
+    assert np.array_equal(q.r, [0.0, 1.0]) and q.k == 0.0
+    cbf.write(p, tmp_path / "r.cbf")
+    sol = solvers.solve(cbf.read(tmp_path / "r.cbf"), "clarabel", Settings("default"))
+    assert sol.ok and abs(sol.objective - 2.0) < 1e-7
+
+
 def test_the_reader_names_the_line_of_bad_input(tmp_path) -> None:
     f = tmp_path / "bad.cbf"
     f.write_text("VER\n3\nOBJSENSE\nMIN\nVAR\n2 1\nF 2\nCON\n1 1\nL+ 1\nACOORD\n1\n0 x 1.0\n")
@@ -112,23 +160,6 @@ def test_every_instance_of_small_and_real_round_trips_to_its_optimum(tmp_path, n
                                for p in ts.problems)
     by_pid = {p.pid: p for p in ts.problems}
     for e in entries:
-        if name == "real" and e.problem_class == "QP":
-            continue  # open: test_real_qp_instances_round_trip below
         p = by_pid[e.problem]
         original = conic_instance(e.method, motions_of(p.spec, p.path)[0])
         _same_optimum(original, tmp_path / name / e.file, e.problem_class)
-
-
-@pytest.mark.slow
-@pytest.mark.timeout(1800)
-@pytest.mark.xfail(strict=True, reason="open (issue 23): the QPs of `real` in conic form do not all solve to the QP's "
-                   "optimum: 7a697c2b40dd__l2-kron.cbf (an all-pairs problem) reads back 6e-4 relative away on "
-                   "Clarabel (4.0e-7 absolute against a tolerance of 1.0e-7), x 1e-4 apart")
-def test_real_qp_instances_round_trip(tmp_path) -> None:
-    entries = export("real", tmp_path)
-    by_pid = {p.pid: p for p in load("real").problems}
-    for e in entries:
-        if e.problem_class == "QP":
-            p = by_pid[e.problem]
-            original = conic_instance(e.method, motions_of(p.spec, p.path)[0])
-            _same_optimum(original, tmp_path / "real" / e.file, e.problem_class)
