@@ -4,8 +4,9 @@ Runs the built-in paper matrix (``bench/configs/paper.toml``, or ``quick.toml`` 
 ``DIR/<config>.sqlite`` on 2 worker processes, adds the scaling study of ``linf-dq`` to the same store,
 runs every test set of the backend benchmark at its ``main`` sizing (``quick`` with ``--quick``; see
 :mod:`bench.testsets`) into ``DIR/testsets-<sizing>.sqlite`` with one results page per test set
-(``DIR/testset-NAME.md``, ``DIR/testsets.md``), renders ``DIR/report.md`` with its figures (linking the
-pages), and exports the report's columns of the task table to
+(``DIR/testset-NAME.md``, ``DIR/testsets.md``), runs KinHEC's benchmark on its smoke tier with our methods
+into ``DIR/kinhec-results`` when the kinhec package is installed (:func:`bench.kinhec_solvers.reproduce_kinhec`),
+renders ``DIR/report.md`` with its figures (linking the pages), and exports the report's columns of the task table to
 ``DIR/<config>.parquet`` (when pyarrow is installed; ``handeye-bench report DIR/<config>.parquet`` renders
 the same report from it alone). Re-running resumes: stored tasks are not run again.
 
@@ -26,7 +27,7 @@ import pandas as pd
 from handeye_bench.bench.backend_bench import ALL, reproduce_test_set, run_test_set
 from handeye_bench.bench.backend_bench_page import write_pages
 from handeye_bench.bench.config import load_config
-from handeye_bench.bench.kinhec_solvers import kinhec_benchmark
+from handeye_bench.bench.kinhec_solvers import reproduce_kinhec
 from handeye_bench.bench.parquet import export
 from handeye_bench.bench.progress import Phase
 from handeye_bench.bench.report.render import RENDER_STEPS, render
@@ -54,10 +55,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-scaling", action="store_true", help="skip the scaling study")
     p.add_argument("--no-test-sets", action="store_true",
                    help="skip the backend benchmark's test sets (their sized subsets run by default)")
-    p.add_argument("--kinhec", default=None, metavar="DATA",
-                   help="a KinHEC folder (kinhec generate --tier smoke --out DATA): run KinHEC's benchmark with "
-                        "every handeye-bench method registered into DIR/kinhec-results and add the report's "
-                        "KinHEC section (needs the [kinhec] extra)")
+    kh = p.add_mutually_exclusive_group()
+    kh.add_argument("--kinhec", default=None, metavar="DATA",
+                    help="the KinHEC folder to benchmark (kinhec generate --tier T --out DATA) instead of the smoke "
+                         "tier that reproduce generates; with the [kinhec] extra installed, reproduce runs KinHEC's "
+                         "benchmark with every handeye-bench method registered into DIR/kinhec-results for the "
+                         "report's KinHEC section")
+    kh.add_argument("--no-kinhec", action="store_true", help="skip KinHEC's benchmark (the report says so)")
     p.add_argument("--whole-test-sets", action="store_true",
                    help="run every test set whole (not its main/quick sizing) into DIR/testsets-whole.sqlite: "
                         "the committed reference pages (tox -e report)")
@@ -110,10 +114,9 @@ def run(args: argparse.Namespace) -> int:
         sizing = None if args.whole_test_sets else "quick" if args.quick else "main"
         testsets = _test_sets(out, sizing, args.workers, args.progress)
 
-    kinhec = None
-    if args.kinhec is not None:
-        kinhec = out / "kinhec-results"
-        kinhec_benchmark(args.kinhec, kinhec)
+    # KinHEC's benchmark with our methods (its smoke tier; None without the kinhec package: bench/kinhec_solvers.py)
+    kinhec = None if args.no_kinhec else reproduce_kinhec(out, args.kinhec, args.quick, args.progress,
+                                                              args.workers)
     with Phase("report", RENDER_STEPS, args.progress) as phase:
         path = render(store, out, step=phase.step, testsets=testsets, kinhec=kinhec)
     _export(store, out / f"{cfg.name}.parquet")

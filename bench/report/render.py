@@ -15,6 +15,7 @@ from handeye_bench.bench.backend_bench_page import find_test_set
 from handeye_bench.bench.backend_results import recommendations, rows
 from handeye_bench.bench.config.kinds import OTHER, implied_kind, kinds_of_text, report_name
 from handeye_bench.bench.kinhec_solvers import leaderboard_section
+from handeye_bench.bench.kinhec_solvers import skipped_rows as kinhec_skipped
 from handeye_bench.bench.parquet import ReportTables, report_tables
 from handeye_bench.bench.store import load_runs, load_tasks, results_checksum
 
@@ -116,7 +117,7 @@ def render(store: str | Path, out: str | Path, step=None, testsets: str | Path |
         md += leaderboard_section(kinhec)
     missing = [] if testsets is not None else _missing_testsets(runs, store)
     md += _skipped_section(runs if ts_runs is None else pd.concat([runs, ts_runs], ignore_index=True), scaling,
-                           [*missing, *_other_studies(tasks, runs)])
+                           [*missing, *_other_studies(tasks, runs), *kinhec_skipped(kinhec, runs)])
     md += _env_section(data)
     path = out / "report.md"
     path.write_text("\n".join(md) + "\n", encoding="utf-8")
