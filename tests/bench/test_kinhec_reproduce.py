@@ -91,6 +91,7 @@ def tiny(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)  # KinHEC's 11 baselines and our 23 methods on 2 sequences, and a small matrix
 def test_reproduce_runs_kinhecs_benchmark_and_renders_our_rows_beside_its_baselines(tiny, tmp_path) -> None:
     from kinhec.benchmark import SOLVERS
 
