@@ -102,16 +102,22 @@ def register(names: Iterable[str] | None = None) -> list[str]:
     return out
 
 
+def check_folder(data: str | Path) -> Path:
+    """``data`` if it is a KinHEC folder (its index ``sequences.parquet``), else HandEyeError in one line."""
+    data = Path(data)
+    if not (data / "sequences.parquet").is_file():
+        raise HandEyeError(f"--kinhec {data}: not a KinHEC folder (no sequences.parquet; write one with "
+                           "`kinhec generate --tier smoke --out DIR`)")
+    return data
+
+
 def kinhec_benchmark(data: str | Path, out: str | Path, tracks: list[str] | None = None,
                      workers: int = 1) -> pd.DataFrame:
     """KinHEC's ``run_benchmark`` on the folder ``data`` with KinHEC's baselines and every method of
     :func:`methods` registered, oracle synchronisation, into ``out`` (its results, leaderboard, summary).
     ``workers`` > 1 only where worker processes are forked (they inherit the registrations; a spawned
     worker would not know the ``hb-*`` solvers); KinHEC seeds per chunk, so the rows do not depend on it."""
-    data, out = Path(data), Path(out)
-    if not (data / "sequences.parquet").is_file():
-        raise HandEyeError(f"--kinhec {data}: not a KinHEC folder (no sequences.parquet; write one with "
-                           "`kinhec generate --tier smoke --out DIR`)")
+    data, out = check_folder(data), Path(out)
     ours = register()
     from kinhec.benchmark import SOLVERS, run_benchmark
 

@@ -27,6 +27,7 @@ import pandas as pd
 from handeye_bench.bench.backend_bench import ALL, reproduce_test_set, run_test_set
 from handeye_bench.bench.backend_bench_page import write_pages
 from handeye_bench.bench.config import load_config
+from handeye_bench.bench.kinhec_solvers import check_folder as check_kinhec_folder
 from handeye_bench.bench.kinhec_solvers import reproduce_kinhec
 from handeye_bench.bench.parquet import export
 from handeye_bench.bench.progress import Phase
@@ -92,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise HandEyeError(f"--workers must be >= 1, got {args.workers}")
     out = Path(args.out)
+    if args.kinhec is not None:
+        check_kinhec_folder(args.kinhec)  # before the hours of work, not after
     prepare_out(out, args.force)
     if args.test_set is not None:
         page = reproduce_test_set(args.test_set, out, args.workers, args.progress,

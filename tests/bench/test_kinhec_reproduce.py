@@ -9,6 +9,7 @@ import importlib.util
 import pandas as pd
 import pytest
 from handeye_bench.bench import kinhec_solvers as ks
+from handeye_bench.bench.cli import main
 from handeye_bench.bench.config import load_config
 from handeye_bench.bench.report.render import render
 from handeye_bench.bench.runner import run as run_matrix
@@ -74,6 +75,13 @@ def test_without_the_package_reproduce_skips_kinhec_with_a_note(absent, tmp_path
     assert ks.reproduce_kinhec(tmp_path) is None
     assert "pip install 'handeye-bench[kinhec]'" in capsys.readouterr().err
     assert not (tmp_path / ks.RESULTS).exists()
+
+
+def test_a_folder_that_is_not_kinhecs_is_refused_before_any_work(tmp_path, capsys) -> None:
+    assert main(["reproduce", "--quick", "--out", str(tmp_path / "out"), "--kinhec", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "not a KinHEC folder (no sequences.parquet" in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.fixture(scope="module")
