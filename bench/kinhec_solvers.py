@@ -28,6 +28,7 @@ import json
 import multiprocessing
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -165,6 +166,7 @@ def reproduce_kinhec(out: str | Path, data: str | Path | None = None, quick: boo
               "limit": limit, "baselines": [s for s in SOLVERS if not s.startswith(PREFIX)],
               "methods": ours, "sync": "oracle"}
     done = results / RUN_RECORD
+    t0 = time.perf_counter()
     if (results / "results.parquet").is_file() and done.is_file() \
             and json.loads(done.read_text(encoding="utf-8")) == record:
         return results
@@ -179,8 +181,10 @@ def reproduce_kinhec(out: str | Path, data: str | Path | None = None, quick: boo
                              work_dir=Path(tmp) / "work")
             (folder / "TIER").write_text(TIER + "\n", encoding="utf-8")
         phase.step(f"kinhec benchmark: {len(record['baselines'])} baselines + {len(ours)} of our methods")
-        kinhec_benchmark(folder, results, workers=workers)
+        df = kinhec_benchmark(folder, results, workers=workers)
     done.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    print(f"kinhec ({record['tier']}{', quick' if quick else ''}): {df['sequence_id'].nunique()} sequences, "
+          f"{df['solver'].nunique()} solvers in {time.perf_counter() - t0:.1f} s -> {results}")
     return results
 
 
@@ -226,9 +230,9 @@ def leaderboard_section(folder: str | Path) -> list[str]:
     limit = json.loads(record.read_text(encoding="utf-8")).get("limit") if record.is_file() else None
     of = f" of its `{tier}` tier" if tier else ""
     if limit:
-        of += f" (the first {limit} of every track, `reproduce --quick`; not the whole tier)"
-    md += [f"KinHEC {kv} ran {df['sequence_id'].nunique()} sequences{of} "
-           f"({', '.join(sorted(df['track'].unique()))}) with its own protocol and evaluation code; "
+        of += f", the first {limit} of every track (`reproduce --quick`; not the whole tier),"
+    md += [f"KinHEC {kv} ran {df['sequence_id'].nunique()} sequences{of} over the tracks "
+           f"{', '.join(sorted(df['track'].unique()))} with its own protocol and evaluation code; "
            f"{len(ours)} handeye-bench methods (`hb-*`) beside its {len(theirs)} baselines, oracle "
            "synchronisation. The tables are KinHEC's own output (`summary.json`, `leaderboard.md`). "
            f"Methods of the same name on both sides, largest difference of the errors of X per sequence both "
@@ -273,7 +277,8 @@ def _refusals(df: pd.DataFrame) -> list[str]:
     rot, tr = there["X_rot_err_deg"], there["X_trans_err_mm"]
     out = (f"Our methods refuse {len(seqs)} sequence(s) as degenerate ({', '.join(f'`{s}`' for s in seqs)}: "
            "rotation axes (nearly) parallel, κ_t below the threshold, so the translation along the axis is "
-           "unobservable); that is their failure rate above.")
+           f"unobservable): their failure rate in the track(s) {', '.join(sorted(set(refused['track'])))} "
+           "below.")
     if len(there):
         out += (f" KinHEC's baselines returned an X on them, {rot.min():.3g}–{rot.max():.3g}° and "
                 f"{tr.min():.3g}–{tr.max():.3g} mm from the truth.")
