@@ -252,8 +252,8 @@ def leaderboard_section(folder: str | Path) -> list[str]:
         return "–" if rot is None else f"{rot:.3g}° / {tr:.3g} mm"
 
     head = ["| solver | " + " | ".join(f"`{t}`" for t in tracks) + " |", "|---|" + "---|" * len(tracks)]
-    md += ["**Median error of X per track** (rotation / translation, over the sequences solved; KinHEC's "
-           "`summary.json`)", "", *head,
+    md += ["**Median error of X per track** (rotation / translation, over the sequences solved, so a method "
+           "that refuses some is judged on fewer; KinHEC's `summary.json`)", "", *head,
            *(f"| {s} | " + " | ".join(cell(t, s, "med") for t in tracks) + " |" for s in solvers_), "",
            "**Failure rate per track** (1 − KinHEC's success rate: no finite X, or a refusal)", "", *head,
            *(f"| {s} | " + " | ".join(cell(t, s, "fail") for t in tracks) + " |" for s in solvers_)]
