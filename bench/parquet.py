@@ -45,7 +45,8 @@ COMPACT_COLUMNS = (
     "n_motions", "trial", "dataset", "setup", "n_fit", "n_pred", "select", "start", "strategy", "status", "ok",
     "message", "e_R_fro", "e_R_deg", "e_t_rel", "pred_rot_deg_mean", "pred_rot_deg_max", "pred_trans_mm_mean",
     "pred_trans_mm_max", "residual_max", "n_kept", "check_ok", "check", "build_s", "solve_s", "total_s",
-    "time_limit", "data_seed", "options", "inputs", "cert_lower_bound", "cert_gap", "cert_global",
+    "call_s", "cpu_s", "load_1m", "time_limit", "data_seed", "options", "inputs", "cert_lower_bound", "cert_gap",
+    "cert_global",
     "objective", "X", "detail", "formulation",
 )
 #: Columns without which the report cannot be rendered faithfully (an export written before they were

@@ -100,8 +100,13 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
     "build_s": ("REAL", "median over repeats: problem construction (s)"),
     "solve_s": ("REAL", "median over repeats: solver-reported solve time (s)"),
     "total_s": ("REAL", "median over repeats: wall time data → X (s)"),
+    "call_s": ("REAL", "median over repeats: wall time of the whole timed call (data → X and the method's own "
+                       "checks; the span of cpu_s) (s)"),
+    "cpu_s": ("REAL", "median over repeats: CPU time of the worker process over each timed call (the span "
+                      "of call_s; one solving thread, BLAS/OpenMP pinned to 1) (s)"),
+    "load_1m": ("REAL", "1-minute load average of the machine when the timed calls began (os.getloadavg)"),
     "wall_s": ("REAL", "wall time of the whole task in the worker (data, warm-up, repeats, metrics)"),
-    "times": ("TEXT", "JSON: per-repeat build_s, solve_s, total_s and call_s lists"),
+    "times": ("TEXT", "JSON: per-repeat build_s, solve_s, total_s, call_s and cpu_s lists"),
     "warmed": ("INTEGER", "1 when this task also ran the worker's untimed warm-up call"),
     "warnings": ("TEXT", "JSON list of warning messages raised by the timed calls"),
     "detail": ("TEXT", "JSON: per-motion prediction errors, kept motions, bounds (active-set)"),
@@ -113,7 +118,7 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
 }
 
 #: Nullable columns added to an existing store on opening (older stores lack them; NULL there).
-ADDED_COLUMNS = ("cert_lower_bound", "cert_gap", "cert_global", "trusted")
+ADDED_COLUMNS = ("cert_lower_bound", "cert_gap", "cert_global", "trusted", "call_s", "cpu_s", "load_1m")
 
 #: Columns that must be identical between runs of the same task (resume, executors, worker counts).
 ACCURACY_COLUMNS = ("task_id", "status", "ok", "e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel",

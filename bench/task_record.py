@@ -52,7 +52,9 @@ def fill_certificate(rec: dict, task: Task, data: TaskData, est, opts) -> None:
     rec["trusted"] = int(judge(est, METHODS[task.inputs["method"]].family, cert).trusted)
 
 
-def fill_estimate(rec: dict, task: Task, data: TaskData, ests: list) -> None:
+def fill_estimate(rec: dict, task: Task, data: TaskData, ests: list, cpu: list | None = None) -> None:
+    """The result columns of a finished run: ``ests`` is one (Estimate, call wall time s) per timed repeat,
+    ``cpu`` the process CPU time (s) of each of those calls (``cpu_s``; None: not measured)."""
     est = ests[0][0]
     rec["status"] = est.status
     rec["ok"] = int(bool(est.ok))
@@ -63,8 +65,11 @@ def fill_estimate(rec: dict, task: Task, data: TaskData, ests: list) -> None:
     rec["X"] = canonical([[_f(v) for v in row] for row in est.X.tolist()]) if est.ok else None
     times = {"build_s": [_f(e.build_s) for e, _ in ests], "solve_s": [_f(e.solve_s) for e, _ in ests],
              "total_s": [_f(e.total_s) for e, _ in ests], "call_s": [w for _, w in ests]}
-    for k in ("build_s", "solve_s", "total_s"):
-        rec[k] = _median(times[k])
+    if cpu is not None:
+        times["cpu_s"] = [_f(c) for c in cpu]
+    for k in ("build_s", "solve_s", "total_s", "call_s", "cpu_s"):
+        if k in times:
+            rec[k] = _median(times[k])
     rec["times"] = canonical(times)
     if est.residuals is not None and len(est.residuals):
         r = np.asarray(est.residuals, dtype=float)

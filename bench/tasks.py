@@ -191,15 +191,19 @@ def execute(task: Task, worker: str | None = None) -> dict:
                     pass
                 WARMED.add(task.warmup_key)
                 wlist.clear()
-            ests = []
+            ests, cpu = [], []
+            rec["load_1m"] = _load_1m()  # the machine's load as the timed calls begin (beside their times)
             for _ in range(task.repeats):
                 # fresh Motions per call: what they compute lazily (dual quaternions, κ) is timed every time
                 data = make_data(task)
-                w0 = time.perf_counter()
+                w0, c0 = time.perf_counter(), time.process_time()
                 est = _estimate_once(task, data, opts)
+                # CPU time of this process over the same span as the wall time (every thread of the worker;
+                # the runner pins BLAS/OpenMP to one thread, so this is the solving thread's time)
+                cpu.append(time.process_time() - c0)
                 ests.append((est, time.perf_counter() - w0))
             caught = sorted({str(w.message) for w in wlist})
-        fill_estimate(rec, task, data, ests)
+        fill_estimate(rec, task, data, ests, cpu)
         fill_certificate(rec, task, data, ests[0][0], opts)
     except Exception as exc:  # noqa: BLE001 — a failing task is a record, not a crash
 
@@ -213,6 +217,14 @@ def execute(task: Task, worker: str | None = None) -> dict:
     rec["wall_s"] = time.perf_counter() - t0
     rec["finished_at"] = utcnow()
     return rec
+
+
+def _load_1m() -> float | None:
+    """The 1-minute load average of the machine (None where the platform has none)."""
+    try:
+        return float(os.getloadavg()[0])
+    except (OSError, AttributeError):
+        return None
 
 
 def execute_batch(tasks: list[Task]) -> list[dict]:

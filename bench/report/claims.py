@@ -93,11 +93,13 @@ RULES = (
      "intervals, median ratios and sign tests are listed, not deciding. Pairs without an answer are counted "
      "in the evidence."),
     ("C4 (speed)",
-     "each claimed speed-up (other / ours, median data → X wall time over paired trials of every σ) with a "
+     "each claimed speed-up (other / ours, median data → X time over paired trials of every σ) with a "
      f"paired bootstrap interval at level 1 − {ALPHA:g}/4 (Bonferroni over the four): reproduced when the "
      "interval lies at or above the claimed factor, contradicted when below it, else not significant; the "
-     "default backend is the main run, the other backends of OUR1/OUR2 are conditions (wall time on a "
-     "shared machine: the store does not record CPU time or the load yet)."),
+     "default backend is the main run, the other backends of OUR1/OUR2 are conditions. Decided on the CPU "
+     "time of the timed calls (a shared machine's other processes inflate wall time); the wall-time ratio and "
+     "the machine's 1-minute load are listed beside it (wall time decides only for a store without CPU "
+     "times)."),
     ("C5 (real data)",
      "OUR2's prediction error below HD's ('slightly superior'): per recording and metric the RMS ratio "
      "OUR2 / HD across every window of consecutive poses, with a moving-block bootstrap (block = the windows "
@@ -462,12 +464,36 @@ _C4_CHECKS = ((OUR1, ZS, 10.0), (OUR1, HD, 20.0), (OUR2, ZS, 10.0), (OUR2, HD, 2
 C4_LEVEL = 1 - ALPHA / len(_C4_CHECKS)
 
 
+def time_column(timing: pd.DataFrame) -> str:
+    """The time a speed verdict decides on: ``cpu_s`` (CPU time of the timed calls; on a shared machine wall
+    time also counts the other processes) when every row has it, else ``total_s`` (wall, data → X) for a
+    store written before CPU time was recorded."""
+    if "cpu_s" in timing and len(timing) and pd.to_numeric(timing["cpu_s"], errors="coerce").notna().all():
+        return "cpu_s"
+    return "total_s"
+
+
+def _load_text(timing: pd.DataFrame) -> str:
+    """The machine's 1-minute load while the timed calls ran (median and range), or '' when not recorded."""
+    load = pd.to_numeric(timing["load_1m"], errors="coerce").dropna() if "load_1m" in timing else pd.Series()
+    if load.empty:
+        return ""
+    return f"load (1-min average) median {load.median():.2f}, {load.min():.2f}–{load.max():.2f}"
+
+
 def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> tuple[Part, str]:
     """C4: is ``other`` at least ``target`` times slower than ``ours`` (data → X, paired trials over every σ)?
-    Returns the part (reproduced: the interval at :data:`C4_LEVEL` lies at or above the target;
-    contradicted: below it; else not significant) and its evidence with the per-σ spread of the ratio."""
-    w = stats.pairs(timing, other, ours, "total_s")
+    Decided on CPU time (:func:`time_column`), wall time listed beside it. Returns the part (reproduced: the
+    interval at :data:`C4_LEVEL` lies at or above the target; contradicted: below it; else not significant)
+    and its evidence with the per-σ spread of the ratio."""
+    col = time_column(timing)
+    w = stats.pairs(timing, other, ours, col)
     tot = stats.paired_bootstrap(w[other].to_numpy(), w[ours].to_numpy(), level=C4_LEVEL)
+    # wall time over the same span as the CPU time (the whole call), where stored
+    same_span = col == "cpu_s" and "call_s" in timing and pd.to_numeric(timing["call_s"], errors="coerce").notna().all()
+    wcol = "call_s" if same_span else "total_s"
+    ww = stats.pairs(timing, other, ours, wcol)
+    wall = stats.paired_bootstrap(ww[other].to_numpy(), ww[ours].to_numpy(), level=C4_LEVEL)
     ws = stats.pairs(timing, other, ours, "solve_s")
     sol = stats.paired_bootstrap(ws[other].to_numpy(), ws[ours].to_numpy(), level=C4_LEVEL)
     ci = tot.median
@@ -484,9 +510,13 @@ def _time_check(timing: pd.DataFrame, other: str, ours: str, target: float) -> t
     spread = (f"; per σ {_fmt_range(list(per_sigma))}x over {len(per_sigma)} σ levels" if len(per_sigma) > 1
               else "")
     number = f"{ci.ratio:.3g}x [{ci.lo:.3g}, {ci.hi:.3g}]"
+    what = "CPU" if col == "cpu_s" else "wall (no CPU time stored)"
+    beside = (f"wall {'call' if wcol == 'call_s' else 'data→X'} {wall.median.ratio:.3g}x "
+              f"[{wall.median.lo:.3g}, {wall.median.hi:.3g}]; "
+              if col == "cpu_s" else "")
     return (Part(label, outcome, number),
-            f"{other}/{ours} data→X = {number} ({C4_LEVEL:.2%} interval; {sol.median.ratio:.3g}x solve only; "
-            f"target {target:g}x; {tot.n} paired trials{spread}): {outcome}")
+            f"{other}/{ours} data→X {what} = {number} ({C4_LEVEL:.2%} interval; {beside}"
+            f"{sol.median.ratio:.3g}x solve only; target {target:g}x; {tot.n} paired trials{spread}): {outcome}")
 
 
 def _cold_text(cold: pd.DataFrame | None, default: str) -> str:
@@ -512,7 +542,9 @@ def _c4_run(timing: pd.DataFrame, label: str) -> Verdict:
     parts = tuple(p for p, _ in checks)
     word = claim_word([p.outcome for p in parts])
     pick = min((p for p in parts if p.number), key=lambda p: float(p.number.split("x")[0]), default=None)
-    return Verdict("C4", st, word, f"[{label}] " + "; ".join(t for _, t in checks), (), parts,
+    load = _load_text(timing)
+    return Verdict("C4", st, word, f"[{label}] " + "; ".join(t for _, t in checks) + (f" ({load})" if load else ""),
+                   (), parts,
                    deciding_parts(parts, word), headline=f"{pick.label.split(' ')[0]}: {pick.number}" if pick else "")
 
 

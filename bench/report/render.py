@@ -262,26 +262,30 @@ def _timing_section(times: pd.DataFrame, by_solver: pd.DataFrame) -> list[str]:
         return md + ["No timing rows in this store.", ""]
     rows = []
     for (m, solver), r in by_solver.iterrows():
-        rows.append((label(m), solver, r.total_s * 1e3, r.build_s * 1e3, r.solve_s * 1e3, r.max_build_s * 1e3,
-                     TABLE_I_S.get(m), int(r.trials)))
+        rows.append((label(m), solver, r.get("cpu_s", np.nan) * 1e3, r.get("call_s", np.nan) * 1e3,
+                     r.total_s * 1e3, r.build_s * 1e3,
+                     r.solve_s * 1e3, r.max_build_s * 1e3, r.get("load_1m", np.nan), TABLE_I_S.get(m), int(r.trials)))
     md += ["Median per trial on this machine (ms; data → X = build + solve + recovery) beside the paper's "
-           "average (s; MATLAB 7.6 + SeDuMi, Pentium 4). CasADi builds its NLP once per problem shape, so the "
+           "average (s; MATLAB 7.6 + SeDuMi, Pentium 4): CPU time of the timed calls (what C4 decides on), "
+           "wall time of the same calls (data → X and the method's own checks), wall time data → X, and the "
+           "machine's median 1-minute load while they ran. CasADi builds "
+           "its NLP once per problem shape, so the "
            "median build of `hd`/`zs` is the cached cost (the first build happens in the untimed warm-up call of "
            "each worker, so 'max build' shows a build only where a timed call missed the cache).", "",
-           table(["method", "solver", "total (ms)", "build (ms)", "solve (ms)", "max build (ms)", "paper (s)",
-                  "trials"], rows), ""]
+           table(["method", "solver", "CPU (ms)", "wall call (ms)", "wall data→X (ms)", "build (ms)", "solve (ms)",
+                  "max build (ms)", "load", "paper (s)", "trials"], rows), ""]
     ratios = []
     for ours in ("linf-kron", "linf-dq"):
         for other in ("zs", "hd"):
             if ours in times.index and other in times.index:
                 a, b = times.loc[ours], times.loc[other]
                 paper = (TABLE_I_S[other] / TABLE_I_S[ours]) if ours in TABLE_I_S else np.nan
-                ratios.append((f"{other} / {ours}", b.total_s / a.total_s, b.solve_s / a.solve_s,
-                               a.total_s / b.total_s, float(paper)))
+                ratios.append((f"{other} / {ours}", b.get("cpu_s", np.nan) / a.get("cpu_s", np.nan),
+                               b.total_s / a.total_s, b.solve_s / a.solve_s, a.total_s / b.total_s, float(paper)))
     if ratios:
         md += ["Speed ratios with the default backend (Clarabel) (> 1: ours faster), both ways:", "",
-               table(["ratio", "data→X (build+solve)", "solve only", "inverse (data→X)", "paper"], ratios,
-                     digits=3), ""]
+               table(["ratio", "CPU data→X", "wall data→X (build+solve)", "solve only", "inverse (wall data→X)",
+                      "paper"], ratios, digits=3), ""]
     return md
 
 

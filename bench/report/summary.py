@@ -115,10 +115,19 @@ def _timing_rows(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
 
 def timing_trials(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
     """Per-trial times (s) of the rows behind :func:`timing_table` (default backend, or every backend with
-    ``all_solvers``): one row per (method, solver, σ, trial) with ``data_seed``, ``total_s`` (data → X) and
-    ``solve_s``; the input of C4's paired ratios."""
-    cols = ["method", "solver", "scenario", "sigma", "trial", "data_seed", "total_s", "solve_s"]
-    return _timing_rows(tasks, all_solvers)[cols].reset_index(drop=True)
+    ``all_solvers``): one row per (method, solver, σ, trial) with ``data_seed``, ``total_s`` (data → X wall),
+    ``solve_s``, ``call_s`` (wall time of the whole timed call), ``cpu_s`` (CPU time of the same calls) and
+    ``load_1m`` (machine load as they began; NaN in stores from before they were recorded); the input of C4's
+    paired ratios."""
+    cols = ["method", "solver", "scenario", "sigma", "trial", "data_seed", "total_s", "solve_s", "call_s", "cpu_s",
+            "load_1m"]
+    return _with_cpu(_timing_rows(tasks, all_solvers))[cols].reset_index(drop=True)
+
+
+def _with_cpu(df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` with float ``call_s``, ``cpu_s`` and ``load_1m`` columns (NaN where a store or export has none)."""
+    return df.assign(**{c: pd.to_numeric(df[c], errors="coerce") if c in df else np.nan
+                        for c in ("call_s", "cpu_s", "load_1m")})
 
 
 def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
@@ -127,7 +136,7 @@ def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
     Index: method (default backend only), or with ``all_solvers`` ``(method, solver)`` for every backend
     of the ``table1`` study (e.g. SeDuMi beside Clarabel and ECOS).
     """
-    df = _timing_rows(tasks, all_solvers)
+    df = _with_cpu(_timing_rows(tasks, all_solvers))
     if df.empty:
         return pd.DataFrame()
     g = df.groupby(["method", "solver"] if all_solvers else "method")
@@ -136,6 +145,9 @@ def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
         "build_s": g["build_s"].median(),
         "solve_s": g["solve_s"].median(),
         "max_build_s": g["build_s"].max(),
+        "call_s": g["call_s"].median(),
+        "cpu_s": g["cpu_s"].median(),
+        "load_1m": g["load_1m"].median(),
         "trials": g.size(),
     })
 

@@ -218,22 +218,28 @@ def test_claim_word_rule():
 # --- C4 ----------------------------------------------------------------------------------------------------
 
 
-def timing_tasks(tmp_path, speedup_zs, speedup_hd, n=12, methods=(OUR1, OUR2, HD, ZS), slow_backend=None):
+def timing_tasks(tmp_path, speedup_zs, speedup_hd, n=12, methods=(OUR1, OUR2, HD, ZS), slow_backend=None,
+                 cpu=None):
     """table1 rows: per-trial times drawn around 1 ms for the L∞ methods and speedup × 1 ms for ZS / HD, with
     a per-trial factor shared by every method (the same data); optionally a second backend ``slow_backend``
-    = (name, factor) on which the L∞ methods take factor times longer."""
+    = (name, factor) on which the L∞ methods take factor times longer. ``cpu`` = (ZS, HD) speed-ups of the
+    CPU times (``cpu_s``, load 1.5) when they differ from the wall times' (None: no CPU time stored)."""
     rng = np.random.default_rng(5)
     scale = {OUR1: 1e-3, OUR2: 1e-3, ZS: speedup_zs * 1e-3, HD: speedup_hd * 1e-3}
+    cpu_scale = {OUR1: 1e-3, OUR2: 1e-3, ZS: cpu[0] * 1e-3, HD: cpu[1] * 1e-3} if cpu else None
     common = np.exp(0.2 * rng.normal(size=n))
     recs = []
     for m in methods:
         backends = [("clarabel", 1.0)] + ([slow_backend] if slow_backend and m.startswith("linf-") else [])
         for solver, factor in backends:
-            t = factor * scale[m] * common * np.exp(0.1 * rng.normal(size=n))
+            jitter = np.exp(0.1 * rng.normal(size=n))
+            t = factor * scale[m] * common * jitter
+            c = factor * cpu_scale[m] * common * jitter if cpu else None
             for k in range(n):
                 recs.append(dict(base("table1", m, scenario="timing", kind="synthetic", sigma=0.05, trial=k,
                                       data_seed=seed_of("data", 0, 10, k), total_s=float(t[k]),
-                                      solve_s=float(0.8 * t[k]), build_s=float(0.1 * t[k])),
+                                      solve_s=float(0.8 * t[k]), build_s=float(0.1 * t[k]),
+                                      cpu_s=None if c is None else float(c[k]), load_1m=1.5 if cpu else None),
                                  **({"solver": solver} if m.startswith("linf-") else {})))
     return stored(tmp_path, recs)
 
@@ -250,7 +256,9 @@ def test_c4_every_path(tmp_path):
     v = claims.c4(t)
     assert v.verdict == "reproduced" and v.evidence.count("12 paired trials): reproduced") == 4
     hd, ours = t[t.method == HD].set_index("trial"), t[t.method == OUR2].set_index("trial")
-    assert f"hd/linf-dq data→X = {hd.total_s.median() / ours.total_s.median():.3g}x [" in v.evidence
+    # a store without CPU times: wall time decides, and says so
+    assert f"hd/linf-dq data→X wall (no CPU time stored) = {hd.total_s.median() / ours.total_s.median():.3g}x [" \
+        in v.evidence
     assert "98.75% interval" in v.evidence  # Bonferroni over the four speed-ups
     part = c4_of(tmp_path, 15.0, 5.0)  # ZS speed-ups met, HD's missed: the claim of 20x is contradicted
     assert part.verdict == "mixed" and "HD/OUR1 ≥ 20x, HD/OUR2 ≥ 20x contradicted" in part.decided_by
@@ -271,6 +279,19 @@ def test_c4_judges_every_backend_and_depends_on_one_that_flips(tmp_path):
     assert "sedumi: contradicted (ZS/OUR1" in v.evidence
     same = c4_of(tmp_path, 15.0, 30.0, slow_backend=("ecos", 1.0))
     assert same.verdict == "reproduced" and "ecos: reproduced" in same.evidence
+
+
+@pytest.mark.slow
+def test_c4_decides_on_cpu_time_with_wall_time_and_load_beside_it(tmp_path):
+    """Wall time inflated by other processes (HD/ZS 3x/5x by the clock) but 15x/30x in CPU time: CPU decides
+    (reproduced), the wall ratio and the load are listed; the reverse (CPU time misses) contradicts it."""
+    busy = c4_of(tmp_path, 3.0, 5.0, cpu=(15.0, 30.0))
+    assert busy.verdict == "reproduced", busy.evidence
+    assert "data→X CPU = " in busy.evidence and "wall data→X 5" in busy.evidence
+    assert "load (1-min average) median 1.50" in busy.evidence
+    assert c4_of(tmp_path, 3.0, 5.0).verdict == "contradicted"  # the same wall times alone
+    slow = c4_of(tmp_path, 15.0, 30.0, cpu=(3.0, 5.0))
+    assert slow.verdict == "contradicted" and "data→X CPU = " in slow.evidence and "wall data→X" in slow.evidence
 
 
 def test_c4_reports_the_cold_start_as_its_own_ratio(tmp_path):

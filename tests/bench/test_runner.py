@@ -6,6 +6,7 @@ see bench/config.py), which really sleep forever or SIGSEGV their worker process
 
 from __future__ import annotations
 
+import json
 import logging
 import multiprocessing
 import os
@@ -21,6 +22,7 @@ import pytest
 from handeye_bench.bench.config import load_config
 from handeye_bench.bench.runner import run
 from handeye_bench.bench.store import ACCURACY_COLUMNS, load_runs, load_tasks
+from handeye_bench.bench.tasks import execute, expand
 
 from tests.conftest import REPO
 
@@ -222,3 +224,35 @@ def test_dask_local_cluster_matches_process_pool(tmp_path):
     assert set(h[h.method == "debug-crash"].status) == {"error"}
     assert set(h[h.method == "tsai"].status) == {"optimal"}
     assert load_runs(tmp_path / "d.sqlite").executor.iloc[-1] == "dask"
+
+
+
+CPU_HOOKS = """
+[run]
+seed = 5
+repeats = 2
+warmup = false
+[debug]
+enabled = true
+[[scenario]]
+name = "s"
+sigma = [0.01]
+trials = 1
+[[study]]
+name = "cpu"
+methods = ["{method}"]
+options = {options}
+"""
+
+
+def test_a_task_records_cpu_time_beside_wall_time_and_the_load(tmp_path):
+    """cpu_s is the process CPU time of the timed calls, not their wall time: a call that sleeps 0.08 s has
+    ~0.08 s of wall time (call_s) and next to no CPU time; a real fit has both; load_1m is the machine's."""
+    cfg = load_config(write(tmp_path, CPU_HOOKS.format(method="debug-sleep", options="{ seconds = 0.08 }")))
+    rec = execute(expand(cfg)[0])
+    assert rec["ok"] == 1 and rec["call_s"] >= 0.08 and rec["cpu_s"] < 0.04, (rec["call_s"], rec["cpu_s"])
+    assert rec["load_1m"] == pytest.approx(os.getloadavg()[0], abs=5.0)
+    assert len(json.loads(rec["times"])["cpu_s"]) == 2
+    cfg = load_config(write(tmp_path, CPU_HOOKS.format(method="linf-dq", options="{}"), "d.toml"))
+    fit = execute(expand(cfg)[0])
+    assert fit["ok"] == 1 and 0 < fit["cpu_s"] and fit["total_s"] <= fit["call_s"]
