@@ -18,7 +18,7 @@ from handeye_bench.bench.kinhec_solvers import leaderboard_section
 from handeye_bench.bench.parquet import ReportTables, report_tables
 from handeye_bench.bench.store import load_runs, load_tasks, results_checksum
 
-from . import choice, claims, figures, pareto, protocol, sensitivity, summary
+from . import choice, claims, claims_real, figures, pareto, protocol, sensitivity, summary
 from . import outliers as outlier_report
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
@@ -73,7 +73,8 @@ def render(store: str | Path, out: str | Path, step=None, testsets: str | Path |
     outliers = summary.outlier_table(tasks)
     c3_global, c3_table = claims.c3_split(trials)
     ledger = [*accuracy, *([c3_global] if c3_global.verdict != claims.NO_DATA else []), c4, c5,
-              *claims.c6_all(starts), claims.c7(sel, outliers)]
+              *claims.c6_all(starts), claims.c7(sel, outliers),
+              *claims_real.ledger_rows(summary.windows_table(tasks), summary.timing_trials(tasks))]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
     n_fail = int((tasks["ok"] != 1).sum())
@@ -194,9 +195,10 @@ def _other_studies(tasks: pd.DataFrame, runs: pd.DataFrame) -> list[tuple[str, s
 
 def _ledger_section(ledger: list[claims.Verdict]) -> list[str]:
     md = ["## Claims ledger", "",
-          "Each verdict is computed by a rule in `bench/report/claims.py` from the tables below; the evidence "
+          "Each verdict is computed by a rule in `bench/report/claims.py` (C8–C10: `claims_real.py`) from the "
+          "tables below; the evidence "
           "gives the numbers it rests on. The rules:", ""]
-    md += [f"- **{name}**: {text}" for name, text in claims.RULES] + [""]
+    md += [f"- **{name}**: {text}" for name, text in (*claims.RULES, *claims_real.RULES)] + [""]
     md += [table(["claim", "statement", "verdict", "decided by", "evidence"],
                  [(v.claim, v.statement, f"**{v.verdict}**", v.decided_by, v.evidence) for v in ledger]), ""]
     comps = [c for v in ledger for c in v.comparisons]

@@ -374,12 +374,14 @@ def sensitivity_conditions(tasks: pd.DataFrame) -> pd.DataFrame:
 def windows_table(tasks: pd.DataFrame, study_name: str = "real-windows") -> pd.DataFrame:
     """Per (recording, window, method) of the ``real-windows`` study (every window of ``n_poses``
     consecutive poses, fit on the first motions, predict the rest): ``window`` (first pose index) from the
-    stored inputs, ``ok`` and the mean prediction errors (deg, mm; NaN without an answer)."""
-    cols = ["dataset", "window", "method", "ok", "n_fit", "n_pred", "pred_rot_deg_mean", "pred_trans_mm_mean"]
+    stored inputs, ``ok``, the mean prediction errors (deg, mm; NaN without an answer) and the times
+    (``total_s``, ``call_s``, ``cpu_s``, ``load_1m``: the real-data speed claims C9, C10)."""
+    cols = ["dataset", "window", "method", "ok", "n_fit", "n_pred", "pred_rot_deg_mean", "pred_trans_mm_mean",
+            "total_s", "call_s", "cpu_s", "load_1m"]
     df = study(tasks, study_name)
     if df.empty:
         return pd.DataFrame(columns=cols)
-    df = _default_solver_rows(df).copy()
+    df = _with_cpu(_default_solver_rows(df))
     df["dataset"] = df["scenario"]
     df["window"] = [json.loads(i)["data"].get("window", 0) for i in df["inputs"]]
     df.loc[df["ok"] != 1, ["pred_rot_deg_mean", "pred_trans_mm_mean"]] = np.nan
