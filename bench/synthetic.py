@@ -39,10 +39,11 @@ def _random_rotations(rng: np.random.Generator, n: int) -> np.ndarray:
     return Rotation.random(n, random_state=rng).as_matrix()
 
 
-def _random_motion_rotations(rng: np.random.Generator, n: int) -> np.ndarray:
+def _random_motion_rotations(rng: np.random.Generator, n: int, angle_range: tuple[float, float] = ANGLE_RANGE
+                             ) -> np.ndarray:
     axes = rng.normal(size=(n, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    angles = rng.uniform(*ANGLE_RANGE, size=n)
+    angles = rng.uniform(*angle_range, size=n)
     return Rotation.from_rotvec(axes * angles[:, None]).as_matrix()
 
 
@@ -62,18 +63,24 @@ NOISE_MODELS = ("motion", "pose")
 UNITS = {"m": 1.0, "mm": 1000.0}
 
 
-def _protocol_draws(rng: np.random.Generator, n_motions: int):
+def _protocol_draws(rng: np.random.Generator, n_motions: int, angle_range: tuple[float, float] = ANGLE_RANGE,
+                    t_scale: float = T_B_SCALE):
     R_X = _random_rotations(rng, 1)[0]
     d = rng.normal(size=3)
     t_X = T_X_NORM * d / np.linalg.norm(d)
-    RB = _random_motion_rotations(rng, n_motions)
-    tB = rng.normal(scale=T_B_SCALE, size=(n_motions, 3))
+    RB = _random_motion_rotations(rng, n_motions, angle_range)
+    tB = rng.normal(scale=t_scale, size=(n_motions, 3))
     return R_X, t_X, RB, tB
 
 
 def synthetic_motions(n_motions: int = 10, sigma_r: float = 0.0, sigma_t: float = 0.0, seed: int = 0,
-                      noise: str = "motion") -> SyntheticMotions:
+                      noise: str = "motion", angle_range: tuple[float, float] = ANGLE_RANGE,
+                      t_scale: float = T_B_SCALE) -> SyntheticMotions:
     """Paper protocol: draw X and hand motions B_i, set A_i = X B_i X⁻¹, add noise to both sets.
+
+    Motion geometry (the benchmark's geometry study): hand-motion angles uniform in ``angle_range`` (rad) and
+    translation entries N(0, ``t_scale``²) m; the defaults are the paper's (module docstring), and any other
+    range draws the same random numbers, so a trial's axes and noise stay those of the default geometry.
 
     ``noise="pose"``: the same X and B_i (the same draws), chained into absolute poses of an eye-in-hand
     session (hand_{i+1} = hand_i B_i⁻¹ from a random hand_0; eye_i = X hand_i⁻¹ W for a random target pose
@@ -85,8 +92,11 @@ def synthetic_motions(n_motions: int = 10, sigma_r: float = 0.0, sigma_t: float 
         raise ValueError("noise levels must be >= 0")
     if noise not in NOISE_MODELS:
         raise ValueError(f"unknown noise model {noise!r} (use {', '.join(NOISE_MODELS)})")
+    if not (0 <= angle_range[0] <= angle_range[1] <= np.pi) or t_scale < 0:
+        raise ValueError(f"motion angles must satisfy 0 <= lo <= hi <= π and t_scale >= 0, got {angle_range}, "
+                         f"{t_scale}")
     rng = np.random.default_rng(seed)
-    R_X, t_X, RB, tB = _protocol_draws(rng, n_motions)
+    R_X, t_X, RB, tB = _protocol_draws(rng, n_motions, angle_range, t_scale)
     X = make_transform(R_X, t_X)
     if noise == "pose":
         hand = np.empty((n_motions + 1, 4, 4))

@@ -96,6 +96,10 @@ def _points(sc) -> list[dict]:
                                       ("outliers", sc.outliers, 0)) if v != d}
         if sc.outliers:
             extra.update(outlier_deg=sc.outlier_deg, outlier_m=sc.outlier_m)
+        if sc.motion_deg is not None:  # motion geometry (the geometry study): only when set
+            extra["motion_deg"] = list(sc.motion_deg)
+        if sc.motion_m is not None:
+            extra["motion_m"] = sc.motion_m
         return [{"kind": "synthetic", "n_motions": sc.n_motions, "sigma": s, "sigma_t": sc.sigma_t(s), **extra}
                 for s in sc.sigmas]
     n_poses, n_motions, total = dataset_size(sc.path, sc.format, sc.n_poses)

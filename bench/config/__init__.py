@@ -27,6 +27,9 @@ Layout (every key is listed; anything else is an error)::
     sigma_t_factor = 0.1              # σ_t = sigma_t_factor · σ (metres); or a fixed `sigma_t = 0.001`
     n_motions = 10
     trials = 100
+    # motion_deg = [2, 6]             # hand-motion angles uniform in this range (deg); default the paper's
+    #                                 # [17.2, 143.2] (0.3–2.5 rad); motion_m = 2.0: translation entries
+    #                                 # N(0, motion_m²) m (default 0.3): the geometry study's conditions
 
     [[scenario]]            # a recorded pose file (handeye_bench.pose_files), paper's real-data protocol
     name = "moveit"

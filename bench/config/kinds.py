@@ -26,6 +26,8 @@ SINGLE_KINDS = {
     "real": "section 4 (real data) and C5",
     "real-windows": "section 4's windows and C5 (every window of n_poses poses)",
     "sensitivity-base": "the sensitivity study's default protocol (C1–C3 per condition)",
+    "geometry": "the motion-geometry section: every method's accuracy per scenario (small motions, large "
+                "translations, few and many poses)",
 }
 #: Kinds whose studies are labelled by their name: kind -> (prefix of the report name, what it shows).
 LABELLED_KINDS = {

@@ -23,6 +23,8 @@ class Scenario:
     outliers: int = 0  # gross outlier motions per trial (bench.synthetic.with_outliers)
     outlier_deg: float = 0.0  # their extra rotation (deg)
     outlier_m: float = 0.0  # their extra translation (m)
+    motion_deg: tuple[float, float] | None = None  # hand-motion angle range (deg); None: the paper's 17–143°
+    motion_m: float | None = None  # hand-motion translation scale (m, per axis); None: the paper's 0.3 m
     # dataset
     path: str | None = None
     format: str = "auto"

@@ -12,7 +12,7 @@ from .paths import resolve_data_path
 from .readers import Ctx, boolean, check_keys, choice, integer, number, string
 
 SYNTHETIC_KEYS = {"name", "kind", "sigma", "sigma_t_factor", "sigma_t", "n_motions", "trials", "noise", "unit",
-                  "outliers", "outlier_deg", "outlier_m"}
+                  "outliers", "outlier_deg", "outlier_m", "motion_deg", "motion_m"}
 DATASET_KEYS = {"name", "kind", "path", "format", "setup", "n_poses", "fit_motions", "trials", "optional",
                 "windows"}
 FORMATS = ("auto", "opencv-yaml", "moveit-json", "csv")
@@ -69,8 +69,22 @@ def synthetic(ctx: Ctx, where: str, name: str, s: dict) -> Scenario:
     om = number(ctx, f"{where}.outlier_m", s.get("outlier_m", 0.0), lo=0.0)
     if outliers and not (odeg or om):
         ctx.fail(f"{where}.outliers", "give outlier_deg and/or outlier_m (the outliers' gross error)")
+    motion_deg = None
+    if "motion_deg" in s:
+        raw = s["motion_deg"]
+        if not isinstance(raw, list) or len(raw) != 2:
+            ctx.fail(f"{where}.motion_deg", "give [lo, hi]: the range of hand-motion angles in degrees")
+        lo, hi = (number(ctx, f"{where}.motion_deg[{k}]", v) for k, v in enumerate(raw))
+        if not 0 < lo <= hi <= 180:
+            ctx.fail(f"{where}.motion_deg", f"need 0 < lo <= hi <= 180 degrees, got [{lo}, {hi}]")
+        motion_deg = (float(lo), float(hi))
+    motion_m = None
+    if "motion_m" in s:
+        motion_m = float(number(ctx, f"{where}.motion_m", s["motion_m"]))
+        if motion_m <= 0:
+            ctx.fail(f"{where}.motion_m", f"hand-motion translation scale {motion_m} m must be > 0")
     return Scenario(name, "synthetic", trials, tuple(sig), factor, fixed, n, noise=noise, unit=unit,
-                    outliers=outliers, outlier_deg=odeg, outlier_m=om)
+                    outliers=outliers, outlier_deg=odeg, outlier_m=om, motion_deg=motion_deg, motion_m=motion_m)
 
 
 def dataset(ctx: Ctx, where: str, name: str, s: dict, cpath: Path) -> Scenario | None:

@@ -18,7 +18,7 @@ from handeye_bench.bench.kinhec_solvers import leaderboard_section
 from handeye_bench.bench.parquet import ReportTables, report_tables
 from handeye_bench.bench.store import load_runs, load_tasks, results_checksum
 
-from . import choice, claims, claims_real, figures, pareto, protocol, sensitivity, summary
+from . import choice, claims, claims_real, figures, geometry, pareto, protocol, sensitivity, summary
 from . import outliers as outlier_report
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
@@ -111,6 +111,7 @@ def render(store: str | Path, out: str | Path, step=None, testsets: str | Path |
     md += _starts_section(starts, summary.certified_counts(tasks))
     step("outliers")
     md += outlier_report.section(outliers)
+    md += geometry.section(tasks)
     step("scaling")
     md += _scaling_section(scaling, out)
     if kinhec is not None:  # KinHEC's leaderboard with our methods (bench/kinhec_solvers.py)
