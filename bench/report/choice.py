@@ -14,8 +14,9 @@ from .paper import label
 TIE = 0.05
 
 RULE = ("Rule: a method is *recommended* when no other method is both at least as accurate on the real "
-        "windows (RMS rotation prediction error over every window of every recording) and faster (median data → X "
-        f"time); among those, the most accurate is named first, methods within {TIE:.0%} of it count as equally "
+        "windows (RMS rotation prediction error over every window of every recording) and faster (median CPU time "
+        "of a fit; wall time data → X for a store without CPU times); among those, the most accurate is named "
+        f"first, methods within {TIE:.0%} of it count as equally "
         "accurate and the fastest of them is the pick. The backend of an L∞ method is the fastest backend of "
         "Table I's timing study for it. Synthetic accuracy (Fig. 2, σ > 0, median over trials) is shown beside, "
         "not deciding: the real windows are the use case.")
@@ -28,6 +29,9 @@ def choice_table(windows: pd.DataFrame, trials: pd.DataFrame, times: pd.DataFram
     fastest backend, and ``front`` (not dominated in (real rotation error, time))."""
     if windows is None or windows.empty or times is None or times.empty:
         return pd.DataFrame()
+    col = "cpu_s" if "cpu_s" in times and times["cpu_s"].notna().all() else "total_s"
+    scol = "cpu_s" if by_solver is not None and "cpu_s" in by_solver and by_solver["cpu_s"].notna().all() \
+        else "total_s"
     rows = []
     for m, g in windows.groupby("method"):
         if m not in times.index:
@@ -36,14 +40,14 @@ def choice_table(windows: pd.DataFrame, trials: pd.DataFrame, times: pd.DataFram
         syn = trials[(trials["method"] == m) & (trials["sigma"] > 0)] if trials is not None and len(trials) else None
         best = ""
         if by_solver is not None and len(by_solver) and m in by_solver.index.get_level_values(0):
-            s = by_solver.loc[m]["total_s"]
+            s = by_solver.loc[m][scol]
             best = f"{s.idxmin()}" if len(s) > 1 or m.startswith("linf-") else ""
         rows.append({"method": m, "real_rot_deg": float(np.sqrt(np.nanmean(rot ** 2))),
                      "real_trans_mm": float(np.sqrt(np.nanmean(tr ** 2))), "no_answer": int(rot.isna().sum()),
                      "windows": len(g),
                      "synth_e_R": float(syn["e_R_fro"].median()) if syn is not None and len(syn) else np.nan,
                      "synth_e_t": float(syn["e_t_rel"].median()) if syn is not None and len(syn) else np.nan,
-                     "time_ms": float(times.loc[m, "total_s"] * 1e3), "backend": best})
+                     "time_ms": float(times.loc[m, col] * 1e3), "backend": best})
     df = pd.DataFrame(rows)
     if df.empty:
         return df

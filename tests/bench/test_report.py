@@ -372,3 +372,7 @@ def test_which_method_to_use_follows_its_written_rule():
     assert choice.pick(df) == "linf-kron"
     assert np.isnan(df.set_index("method").loc["linf-dq", "synth_e_R"])
     assert choice.section(pd.DataFrame(), trials, times, None)[2].startswith("Needs the real-data windows")
+    # stored CPU times decide instead of wall times: by CPU linf-kron is the faster of the two within 5 %
+    cpu = times.assign(cpu_s=[0.012, 0.003, 0.020])
+    df = choice.choice_table(windows({"linf-dq": 1.03, "linf-kron": 1.0, "hd": 2.0}), trials, cpu, None)
+    assert choice.pick(df) == "linf-kron" and df.set_index("method").loc["linf-kron", "time_ms"] == 3.0
