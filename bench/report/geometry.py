@@ -116,5 +116,11 @@ def section(tasks: pd.DataFrame) -> list[str]:
                + "; ".join(f"{r.scenario} {r.n_kept:.3g} of {r.n_motions}" + (
                    f" ({r.no_answer}/{r.n} refused)" if r.no_answer else "") for r in screw.itertuples()) + ".",
                ""]
+        dq = df[df["method"] == "linf-dq"].set_index("scenario")["e_R_deg"]
+        rel = [f"{r.scenario} {r.e_R_deg / dq[r.scenario]:.3g}" for r in screw.itertuples()
+               if r.scenario in dq and np.isfinite(r.e_R_deg) and dq[r.scenario] > 0]
+        if rel:
+            md += ["S's median rotation error relative to OUR2's (the same dual-quaternion unknowns, rows weighted "
+                   "by sin(θ/2) instead; > 1: S less accurate): " + "; ".join(rel) + ".", ""]
     md += ["Most accurate by median rotation error: " + "; ".join(best) + ".", ""]
     return md

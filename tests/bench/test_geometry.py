@@ -127,4 +127,5 @@ def test_the_geometry_section_counts_fits_without_an_answer(tmp_path):
     assert md.index("geom-paper (10") < md.index("geom-small (10 motions, 2–6°, translations 0.02 m)")
     assert "| S (linf-screw) | 2 | 7.5 (1/3 no answer) |" in md  # median of 6 and 9; the refusal counted
     assert "geom-small 8 of 10 (1/3 refused)" in md
+    assert "relative to OUR2's" in md and "geom-paper 1; geom-small 1.25." in md  # 2/2 and 7.5/6
     assert geometry.section(load_tasks(path).iloc[0:0]) == []
