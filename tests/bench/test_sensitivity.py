@@ -195,3 +195,12 @@ def test_a_part_study_of_a_condition_replaces_that_methods_rows(tmp_path):
     assert not mm.duplicated(["method", "sigma", "trial"]).any() and len(mm) == 4 * 2 * 30
     assert set(summary.sensitivity_conditions(tasks)["condition"]) == {"base", "mm"}
     assert claims.sensitivity(sens)["C2"]["mm"].verdict == "reproduced"
+
+
+def test_the_quick_config_scales_lambda_with_the_unit_like_the_paper_config():
+    """quick.toml's mm condition: the L∞ methods in sens-mm, HD/ZS in sens-mm+lambda with λ = 1e-6 mm⁻²."""
+    cfg = load_config("quick")
+    studies = {st.name: st for st in cfg.studies}
+    assert set(studies["sens-mm"].methods) == {"linf-kron", "linf-dq"}
+    assert set(studies["sens-mm+lambda"].methods) == {"hd", "zs"}
+    assert dict(studies["sens-mm+lambda"].options) == {"lam": 1e-6}
