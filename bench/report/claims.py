@@ -97,9 +97,11 @@ RULES = (
      f"paired bootstrap interval at level 1 − {ALPHA:g}/4 (Bonferroni over the four): reproduced when the "
      "interval lies at or above the claimed factor, contradicted when below it, else not significant; the "
      "default backend is the main run, the other backends of OUR1/OUR2 are conditions. Decided on the CPU "
-     "time of the timed calls (a shared machine's other processes inflate wall time); the wall-time ratio and "
-     "the machine's 1-minute load are listed beside it (wall time decides only for a store without CPU "
-     "times)."),
+     "time of the timed calls (a shared machine's other processes inflate wall time); the wall-time ratio of "
+     "the same calls and the machine's 1-minute load are listed beside it (wall time data → X decides only for "
+     "a store without CPU times). The CPU time spans the whole call: data → X plus the degeneracy check of every "
+     "method and OUR1/OUR2's independent residual check, which their data → X time excludes, so it is "
+     "conservative for the claim (it counts more of OUR1/OUR2's time than of HD/ZS's)."),
     ("C5 (real data)",
      "OUR2's prediction error below HD's ('slightly superior'): per recording and metric the RMS ratio "
      "OUR2 / HD across every window of consecutive poses, with a moving-block bootstrap (block = the windows "

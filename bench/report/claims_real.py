@@ -20,7 +20,9 @@ one window overlaps, as C5), at level 1 − α/m (Bonferroni over the m interval
   paper states none), contradicted when it lies wholly outside, else not significant.
 
 Times are CPU times (``cpu_s``, :func:`bench.report.claims.time_column`; wall time only for a store written
-before CPU time was recorded), the wall-time ratio and the machine's load are listed beside them.
+before CPU time was recorded) of the whole timed call (data → X and the method's own checks: conservative for
+"ours faster", since OUR1/OUR2's call also runs their independent residual check), the wall-time ratio of the
+same calls and the machine's load are listed beside them.
 """
 
 from __future__ import annotations
@@ -68,7 +70,8 @@ RULES = (
      f"at level 1 − {ALPHA:g}/m (Bonferroni over the m parts): reproduced below 1, contradicted above 1."),
     ("C9 (Table II's time ratios, real data)",
      "per recording and ratio (ZS/OUR1, HD/OUR1, ZS/OUR2, HD/OUR2) the median CPU time ratio other / ours across "
-     f"the windows, moving-block bootstrap at level 1 − {ALPHA:g}/m (m ratios): 'direction' reproduced when the "
+     f"the windows (whole timed call, as C4), moving-block bootstrap at level 1 − {ALPHA:g}/m (m ratios): "
+     "'direction' reproduced when the "
      "interval lies above 1 (ours faster), contradicted below 1; 'size' reproduced when it lies at or above "
      "the paper's factor, contradicted below it; else not significant. Wall-time ratio and load listed."),
     ("C10 (OUR1 and OUR2 equally fast)",

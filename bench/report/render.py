@@ -269,7 +269,8 @@ def _timing_section(times: pd.DataFrame, by_solver: pd.DataFrame) -> list[str]:
                      r.total_s * 1e3, r.build_s * 1e3,
                      r.solve_s * 1e3, r.max_build_s * 1e3, r.get("load_1m", np.nan), TABLE_I_S.get(m), int(r.trials)))
     md += ["Median per trial on this machine (ms; data → X = build + solve + recovery) beside the paper's "
-           "average (s; MATLAB 7.6 + SeDuMi, Pentium 4): CPU time of the timed calls (what C4 decides on), "
+           "average (s; MATLAB 7.6 + SeDuMi, Pentium 4): CPU time of the timed calls (what C4 decides on; the whole "
+           "call, so for OUR1/OUR2 it includes their independent residual check, which data → X excludes), "
            "wall time of the same calls (data → X and the method's own checks), wall time data → X, and the "
            "machine's median 1-minute load while they ran. CasADi builds "
            "its NLP once per problem shape, so the "
@@ -287,7 +288,7 @@ def _timing_section(times: pd.DataFrame, by_solver: pd.DataFrame) -> list[str]:
                                b.total_s / a.total_s, b.solve_s / a.solve_s, a.total_s / b.total_s, float(paper)))
     if ratios:
         md += ["Speed ratios with the default backend (Clarabel) (> 1: ours faster), both ways:", "",
-               table(["ratio", "CPU data→X", "wall data→X (build+solve)", "solve only", "inverse (wall data→X)",
+               table(["ratio", "CPU (call)", "wall data→X (build+solve)", "solve only", "inverse (wall data→X)",
                       "paper"], ratios, digits=3), ""]
     return md
 
