@@ -300,7 +300,12 @@ def _exact_seeds(df):
 def load_tasks(path: str | os.PathLike):
     """Every task row of a store as a pandas DataFrame, sorted by task id (columns: TASK_COLUMNS; seeds as
     exact nullable Int64)."""
-    cols = ", ".join(f'CAST("{c}" AS TEXT) AS "{c}"' if c in SEED_COLUMNS else f'"{c}"' for c in TASK_COLUMNS)
+    with open_readonly(path) as db:
+        have = {r[1] for r in db.execute("PRAGMA table_info(tasks)")}
+    # a column added since the store was written (ADDED_COLUMNS) reads as NULL: SQLite would take a quoted
+    # name that matches no column for a string literal
+    cols = ", ".join(f'NULL AS "{c}"' if c not in have and c in ADDED_COLUMNS else
+                     f'CAST("{c}" AS TEXT) AS "{c}"' if c in SEED_COLUMNS else f'"{c}"' for c in TASK_COLUMNS)
     return _exact_seeds(_read(path, f"SELECT {cols} FROM tasks ORDER BY task_id").reset_index(drop=True))
 
 

@@ -92,6 +92,25 @@ def test_upsert_keeps_one_row_and_counts_attempts(tmp_path):
     assert len(df) == 1 and df.attempt[0] == 2 and df.status[0] == "time_limit" and df.run_id[0] == "r2"
 
 
+def test_an_older_store_gains_the_added_columns_and_reads_them_as_null(tmp_path):
+    """A store written before cpu_s / call_s / load_1m existed: read-only it gives NULL there (not SQLite's
+    string literal of an unknown quoted name); opened for writing it gains the columns, old rows NULL."""
+    (tmp_path / "c.toml").write_text(CONFIG)
+    task = expand(load_config(tmp_path / "c.toml"))[0]
+    path = tmp_path / "old.sqlite"
+    with Store(path) as st:
+        st.put([failure_record(task, "error", "old", "w")], "r1")
+    with sqlite3.connect(path) as db:
+        for c in ("cpu_s", "call_s", "load_1m"):
+            db.execute(f'ALTER TABLE tasks DROP COLUMN "{c}"')
+    df = load_tasks(path)
+    assert list(df.columns) == list(TASK_COLUMNS) and df["cpu_s"].isna().all() and df["load_1m"].isna().all()
+    with Store(path) as st:
+        st.put([dict(failure_record(task, "error", "new", "w"), cpu_s=0.5, load_1m=1.25)], "r2")
+    df = load_tasks(path)
+    assert df["cpu_s"].tolist() == [0.5] and df["load_1m"].tolist() == [1.25]
+
+
 def test_not_a_store(tmp_path):
     p = tmp_path / "junk.sqlite"
     p.write_bytes(b"not sqlite at all" * 100)
