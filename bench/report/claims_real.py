@@ -60,8 +60,9 @@ C8_METRICS = (("pred_rot_deg_mean", "rotation"), ("pred_trans_mm_mean", "transla
 #: Table II of the paper: average running-time ratio other / ours on its real data.
 TABLE_II = ((ZS, OUR1, 3.5), (HD, OUR1, 14.9), (ZS, OUR2, 2.6), (HD, OUR2, 11.1))
 #: C10 [the package's margin, not the paper's]: "nearly the same running time" means the median CPU time
-#: ratio OUR2 / OUR1 lies within [1 / C10_MARGIN, C10_MARGIN].
-C10_MARGIN = 1.25
+#: ratio OUR2 / OUR1 lies within [1 / C10_MARGIN, C10_MARGIN]. Chosen so that the paper's own numbers count as
+#: "nearly the same": Table II has OUR2/OUR1 = 0.1805 / 0.1347 s = 1.34, Table I 0.2025 / 0.1935 s = 1.05.
+C10_MARGIN = 1.5
 
 RULES = (
     ("C8 (quaternion vs matrix, real data)",
@@ -77,7 +78,8 @@ RULES = (
     ("C10 (OUR1 and OUR2 equally fast)",
      "equivalence: the median CPU time ratio OUR2 / OUR1 per recording (real windows, moving-block bootstrap) "
      f"and on Table I's synthetic trials (paired bootstrap), at level 1 − {ALPHA:g}/m: reproduced when the "
-     f"interval lies inside [1/{C10_MARGIN:g}, {C10_MARGIN:g}] (the package's margin; the paper states none), "
+     f"interval lies inside [1/{C10_MARGIN:g}, {C10_MARGIN:g}] (the package's margin; the paper states none, and "
+     "its own Table II ratio 1.34 lies inside), "
      "contradicted when it lies wholly outside, else not significant."),
 )
 

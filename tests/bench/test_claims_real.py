@@ -100,7 +100,8 @@ def test_c10_every_outcome(tmp_path):
     same = claims_real.c10(windows_store(tmp_path, jitter=0.05))
     assert same.verdict == "reproduced" and "the package's" in same.evidence
     assert claims_real.c10(windows_store(tmp_path, cpu={OUR2: 2.0})).verdict == "contradicted"
-    near = claims_real.c10(windows_store(tmp_path, cpu={OUR2: 1.25}, jitter=0.3, n=12))
+    assert claims_real.C10_MARGIN == 1.5  # the paper's own Table II ratio, 0.1805 / 0.1347 = 1.34, lies inside
+    near = claims_real.c10(windows_store(tmp_path, cpu={OUR2: 1.5}, jitter=0.3, n=12))
     assert near.verdict == "not reproduced", near.evidence  # the interval straddles the margin
     assert claims_real.c10(windows_store(tmp_path, methods=(OUR2, HD))).verdict == "no data"
 
