@@ -32,7 +32,9 @@ reproduced when its Holm-adjusted p-value is below :data:`ALPHA` and the ratio i
 the adjusted p is below :data:`ALPHA` and the ratio above 1. The per-σ intervals, median ratios and sign
 tests are listed beside it; they do not decide.
 
-C4–C7: see their functions; each maps its checks onto parts and uses :func:`claim_word`.
+C4–C7: see their functions; each maps its checks onto parts and uses :func:`claim_word`. C8–C10 (the paper's
+claims on real data beyond C5: quaternion against matrix methods, Table II's time ratios, OUR1 and OUR2
+equally fast) are in :mod:`bench.report.claims_real`, by the same words.
 """
 
 from __future__ import annotations
