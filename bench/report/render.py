@@ -19,7 +19,7 @@ from handeye_bench.bench.kinhec_solvers import skipped_rows as kinhec_skipped
 from handeye_bench.bench.parquet import ReportTables, report_tables
 from handeye_bench.bench.store import load_runs, load_tasks, results_checksum
 
-from . import choice, claims, figures, pareto, protocol, sensitivity, summary
+from . import choice, claims, claims_real, figures, geometry, pareto, protocol, sensitivity, summary
 from . import outliers as outlier_report
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
@@ -74,7 +74,8 @@ def render(store: str | Path, out: str | Path, step=None, testsets: str | Path |
     outliers = summary.outlier_table(tasks)
     c3_global, c3_table = claims.c3_split(trials)
     ledger = [*accuracy, *([c3_global] if c3_global.verdict != claims.NO_DATA else []), c4, c5,
-              *claims.c6_all(starts), claims.c7(sel, outliers)]
+              *claims.c6_all(starts), claims.c7(sel, outliers),
+              *claims_real.ledger_rows(summary.windows_table(tasks), summary.timing_trials(tasks))]
 
     cfg_name = runs["config_name"].iloc[-1] if len(runs) else "?"
     n_fail = int((tasks["ok"] != 1).sum())
@@ -111,6 +112,7 @@ def render(store: str | Path, out: str | Path, step=None, testsets: str | Path |
     md += _starts_section(starts, summary.certified_counts(tasks))
     step("outliers")
     md += outlier_report.section(outliers)
+    md += geometry.section(tasks)
     step("scaling")
     md += _scaling_section(scaling, out)
     if kinhec is not None:  # KinHEC's leaderboard with our methods (bench/kinhec_solvers.py)
@@ -195,9 +197,10 @@ def _other_studies(tasks: pd.DataFrame, runs: pd.DataFrame) -> list[tuple[str, s
 
 def _ledger_section(ledger: list[claims.Verdict]) -> list[str]:
     md = ["## Claims ledger", "",
-          "Each verdict is computed by a rule in `bench/report/claims.py` from the tables below; the evidence "
+          "Each verdict is computed by a rule in `bench/report/claims.py` (C8–C10: `claims_real.py`) from the "
+          "tables below; the evidence "
           "gives the numbers it rests on. The rules:", ""]
-    md += [f"- **{name}**: {text}" for name, text in claims.RULES] + [""]
+    md += [f"- **{name}**: {text}" for name, text in (*claims.RULES, *claims_real.RULES)] + [""]
     md += [table(["claim", "statement", "verdict", "decided by", "evidence"],
                  [(v.claim, v.statement, f"**{v.verdict}**", v.decided_by, v.evidence) for v in ledger]), ""]
     comps = [c for v in ledger for c in v.comparisons]
@@ -263,26 +266,31 @@ def _timing_section(times: pd.DataFrame, by_solver: pd.DataFrame) -> list[str]:
         return md + ["No timing rows in this store.", ""]
     rows = []
     for (m, solver), r in by_solver.iterrows():
-        rows.append((label(m), solver, r.total_s * 1e3, r.build_s * 1e3, r.solve_s * 1e3, r.max_build_s * 1e3,
-                     TABLE_I_S.get(m), int(r.trials)))
+        rows.append((label(m), solver, r.get("cpu_s", np.nan) * 1e3, r.get("call_s", np.nan) * 1e3,
+                     r.total_s * 1e3, r.build_s * 1e3,
+                     r.solve_s * 1e3, r.max_build_s * 1e3, r.get("load_1m", np.nan), TABLE_I_S.get(m), int(r.trials)))
     md += ["Median per trial on this machine (ms; data → X = build + solve + recovery) beside the paper's "
-           "average (s; MATLAB 7.6 + SeDuMi, Pentium 4). CasADi builds its NLP once per problem shape, so the "
+           "average (s; MATLAB 7.6 + SeDuMi, Pentium 4): CPU time of the timed calls (what C4 decides on; the whole "
+           "call, so for OUR1/OUR2 it includes their independent residual check, which data → X excludes), "
+           "wall time of the same calls (data → X and the method's own checks), wall time data → X, and the "
+           "machine's median 1-minute load while they ran. CasADi builds "
+           "its NLP once per problem shape, so the "
            "median build of `hd`/`zs` is the cached cost (the first build happens in the untimed warm-up call of "
            "each worker, so 'max build' shows a build only where a timed call missed the cache).", "",
-           table(["method", "solver", "total (ms)", "build (ms)", "solve (ms)", "max build (ms)", "paper (s)",
-                  "trials"], rows), ""]
+           table(["method", "solver", "CPU (ms)", "wall call (ms)", "wall data→X (ms)", "build (ms)", "solve (ms)",
+                  "max build (ms)", "load", "paper (s)", "trials"], rows), ""]
     ratios = []
     for ours in ("linf-kron", "linf-dq"):
         for other in ("zs", "hd"):
             if ours in times.index and other in times.index:
                 a, b = times.loc[ours], times.loc[other]
                 paper = (TABLE_I_S[other] / TABLE_I_S[ours]) if ours in TABLE_I_S else np.nan
-                ratios.append((f"{other} / {ours}", b.total_s / a.total_s, b.solve_s / a.solve_s,
-                               a.total_s / b.total_s, float(paper)))
+                ratios.append((f"{other} / {ours}", b.get("cpu_s", np.nan) / a.get("cpu_s", np.nan),
+                               b.total_s / a.total_s, b.solve_s / a.solve_s, a.total_s / b.total_s, float(paper)))
     if ratios:
         md += ["Speed ratios with the default backend (Clarabel) (> 1: ours faster), both ways:", "",
-               table(["ratio", "data→X (build+solve)", "solve only", "inverse (data→X)", "paper"], ratios,
-                     digits=3), ""]
+               table(["ratio", "CPU (call)", "wall data→X (build+solve)", "solve only", "inverse (wall data→X)",
+                      "paper"], ratios, digits=3), ""]
     return md
 
 

@@ -115,10 +115,19 @@ def _timing_rows(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
 
 def timing_trials(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
     """Per-trial times (s) of the rows behind :func:`timing_table` (default backend, or every backend with
-    ``all_solvers``): one row per (method, solver, σ, trial) with ``data_seed``, ``total_s`` (data → X) and
-    ``solve_s``; the input of C4's paired ratios."""
-    cols = ["method", "solver", "scenario", "sigma", "trial", "data_seed", "total_s", "solve_s"]
-    return _timing_rows(tasks, all_solvers)[cols].reset_index(drop=True)
+    ``all_solvers``): one row per (method, solver, σ, trial) with ``data_seed``, ``total_s`` (data → X wall),
+    ``solve_s``, ``call_s`` (wall time of the whole timed call), ``cpu_s`` (CPU time of the same calls) and
+    ``load_1m`` (machine load as they began; NaN in stores from before they were recorded); the input of C4's
+    paired ratios."""
+    cols = ["method", "solver", "scenario", "sigma", "trial", "data_seed", "total_s", "solve_s", "call_s", "cpu_s",
+            "load_1m"]
+    return _with_cpu(_timing_rows(tasks, all_solvers))[cols].reset_index(drop=True)
+
+
+def _with_cpu(df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` with float ``call_s``, ``cpu_s`` and ``load_1m`` columns (NaN where a store or export has none)."""
+    return df.assign(**{c: pd.to_numeric(df[c], errors="coerce") if c in df else np.nan
+                        for c in ("call_s", "cpu_s", "load_1m")})
 
 
 def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame:
@@ -127,7 +136,7 @@ def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
     Index: method (default backend only), or with ``all_solvers`` ``(method, solver)`` for every backend
     of the ``table1`` study (e.g. SeDuMi beside Clarabel and ECOS).
     """
-    df = _timing_rows(tasks, all_solvers)
+    df = _with_cpu(_timing_rows(tasks, all_solvers))
     if df.empty:
         return pd.DataFrame()
     g = df.groupby(["method", "solver"] if all_solvers else "method")
@@ -136,6 +145,9 @@ def timing_table(tasks: pd.DataFrame, all_solvers: bool = False) -> pd.DataFrame
         "build_s": g["build_s"].median(),
         "solve_s": g["solve_s"].median(),
         "max_build_s": g["build_s"].max(),
+        "call_s": g["call_s"].median(),
+        "cpu_s": g["cpu_s"].median(),
+        "load_1m": g["load_1m"].median(),
         "trials": g.size(),
     })
 
@@ -362,12 +374,14 @@ def sensitivity_conditions(tasks: pd.DataFrame) -> pd.DataFrame:
 def windows_table(tasks: pd.DataFrame, study_name: str = "real-windows") -> pd.DataFrame:
     """Per (recording, window, method) of the ``real-windows`` study (every window of ``n_poses``
     consecutive poses, fit on the first motions, predict the rest): ``window`` (first pose index) from the
-    stored inputs, ``ok`` and the mean prediction errors (deg, mm; NaN without an answer)."""
-    cols = ["dataset", "window", "method", "ok", "n_fit", "n_pred", "pred_rot_deg_mean", "pred_trans_mm_mean"]
+    stored inputs, ``ok``, the mean prediction errors (deg, mm; NaN without an answer) and the times
+    (``total_s``, ``call_s``, ``cpu_s``, ``load_1m``: the real-data speed claims C9, C10)."""
+    cols = ["dataset", "window", "method", "ok", "n_fit", "n_pred", "pred_rot_deg_mean", "pred_trans_mm_mean",
+            "total_s", "call_s", "cpu_s", "load_1m"]
     df = study(tasks, study_name)
     if df.empty:
         return pd.DataFrame(columns=cols)
-    df = _default_solver_rows(df).copy()
+    df = _with_cpu(_default_solver_rows(df))
     df["dataset"] = df["scenario"]
     df["window"] = [json.loads(i)["data"].get("window", 0) for i in df["inputs"]]
     df.loc[df["ok"] != 1, ["pred_rot_deg_mean", "pred_trans_mm_mean"]] = np.nan
