@@ -32,6 +32,7 @@ import pandas as pd
 from handeye_bench.bench.store import (
     SEED_COLUMNS,
     TASK_COLUMNS,
+    load_coverage,
     load_runs,
     load_scaling,
     load_tasks,
@@ -65,6 +66,7 @@ class ReportTables:
     runs: pd.DataFrame
     scaling: pd.DataFrame | None
     checksum: str | None = None
+    coverage: pd.DataFrame | None = None  # the coverage study (bench.coverage), or None
 
 
 def _pyarrow():
@@ -98,7 +100,8 @@ def write_parquet(store: str | os.PathLike, path: str | os.PathLike, compact: bo
     tasks = load_tasks(store)
     meta = {"format": 1, "compact": compact, "columns": list(TASK_COLUMNS),
             "results_checksum": results_checksum(tasks),
-            "runs": _embed(load_runs(store).drop(columns=["env_info"])), "scaling": _embed(load_scaling(store))}
+            "runs": _embed(load_runs(store).drop(columns=["env_info"])), "scaling": _embed(load_scaling(store)),
+            "coverage": _embed(load_coverage(store))}
     df = tasks[list(COMPACT_COLUMNS)] if compact else tasks
     if compact:  # of the check's and the inputs' JSON, only the fields the report reads
         df = df.assign(check=[_slim(c, CHECK_KEYS) for c in df["check"]],
@@ -157,14 +160,16 @@ def read_parquet(path: str | os.PathLike) -> ReportTables:
     if runs is None:
         raise HandEyeError(f"{p}: the export lacks its runs table (not written by handeye-bench export)")
     runs["env_info"] = [json.loads(e) if isinstance(e, str) else None for e in runs["env"]]
-    return ReportTables(tasks, runs, _unembed(meta.get("scaling")), meta.get("results_checksum"))
+    return ReportTables(tasks, runs, _unembed(meta.get("scaling")), meta.get("results_checksum"),
+                        _unembed(meta.get("coverage")))
 
 
 def report_tables(source: str | os.PathLike) -> ReportTables:
     """The report's tables from a results store (``.sqlite``) or from a Parquet export (``.parquet``)."""
     if Path(source).suffix.lower() == ".parquet":
         return read_parquet(source)
-    return ReportTables(load_tasks(source), load_runs(source), load_scaling(source))
+    return ReportTables(load_tasks(source), load_runs(source), load_scaling(source),
+                        coverage=load_coverage(source))
 
 
 def export(path: str | os.PathLike, csv: str | os.PathLike | None = None,

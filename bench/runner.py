@@ -32,6 +32,7 @@ from handeye_bench.bench.store import Store
 from handeye_bench.bench.store_lock import writer_lock
 from handeye_bench.bench.task_record import utcnow
 from handeye_bench.bench.tasks import expand
+from handeye_bench.bench.trust import confirm_store
 from handeye_bench.formulations.errors import HandEyeError
 
 
@@ -130,6 +131,7 @@ def _run(cfg, tasks, store_path, workers, executor, scheduler, rerun_failed, pro
             store.update_run(run_id, n_done=counts["done"], n_failed=counts["failed"],
                              wall_s=time.monotonic() - t0)
         store.update_run(run_id, finished_at=utcnow())
+        confirm_store(store_path)  # trusted with the second-backend confirmation (bench/trust.py)
         return RunSummary(run_id, len(tasks), len(tasks) - len(todo), counts["done"], counts["failed"],
                           time.monotonic() - t0, str(store_path), counts["interrupted"])
     finally:

@@ -96,7 +96,10 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
     "cert_global": ("INTEGER", "1 when the answer is certified globally optimal (gap within tolerance), 0 when "
                                "not, NULL when not certified"),
     "trusted": ("INTEGER", "1 when the answer can be vouched for by the rule of handeye_bench.verdict (check "
-                           "passed, certified global, or a closed form), 0 when not (NULL for the debug hooks)"),
+                           "passed, certified global, a closed form, or a backend without duals confirmed by "
+                           "a second backend's task: bench.trust), 0 when not (NULL for the debug hooks)"),
+    "confirmed_by": ("TEXT", "the backend whose task on the same instance confirmed an answer without duals "
+                             "(bench.trust), else NULL"),
     "build_s": ("REAL", "median over repeats: problem construction (s)"),
     "solve_s": ("REAL", "median over repeats: solver-reported solve time (s)"),
     "total_s": ("REAL", "median over repeats: wall time data → X (s)"),
@@ -113,7 +116,7 @@ TASK_COLUMNS: dict[str, tuple[str, str]] = {
 }
 
 #: Nullable columns added to an existing store on opening (older stores lack them; NULL there).
-ADDED_COLUMNS = ("cert_lower_bound", "cert_gap", "cert_global", "trusted")
+ADDED_COLUMNS = ("cert_lower_bound", "cert_gap", "cert_global", "trusted", "confirmed_by")
 
 #: Columns that must be identical between runs of the same task (resume, executors, worker counts).
 ACCURACY_COLUMNS = ("task_id", "status", "ok", "e_R_fro", "e_R_deg", "e_t_abs", "e_t_rel",
@@ -351,6 +354,28 @@ def load_scaling(store: str | Path) -> pd.DataFrame | None:
         if not have:
             return None
         return pd.read_sql_query("SELECT * FROM scaling", db)
+
+
+# --- the coverage study's table (bench.coverage: one row per dataset; the report's coverage section) -------
+
+def save_coverage(store: str | Path, df: pd.DataFrame) -> None:
+    """Replace the store's ``coverage`` table with ``df`` (:data:`bench.coverage.COLUMNS`)."""
+    try:
+        with closing(sqlite3.connect(store, timeout=30.0)) as db:
+            with db:
+                df.to_sql("coverage", db, if_exists="replace", index=False)
+            checkpoint(db)
+    except sqlite3.DatabaseError as exc:
+        raise HandEyeError(f"{store}: cannot store the coverage study ({exc})") from None
+
+
+def load_coverage(store: str | Path) -> pd.DataFrame | None:
+    """The ``coverage`` table of a store, or None when the store has none."""
+    with open_readonly(store) as db:
+        have = db.execute("SELECT name FROM sqlite_master WHERE type='table' AND name='coverage'").fetchone()
+        if not have:
+            return None
+        return pd.read_sql_query("SELECT * FROM coverage", db)
 
 
 def results_checksum(tasks: pd.DataFrame) -> str:

@@ -67,6 +67,8 @@ def expand(cfg: Config) -> list[Task]:
     tasks: list[Task] = []
     seen: set[str] = set()
     for study in cfg.studies:
+        if study.kind == "coverage":  # no tasks: bench.coverage runs it (calibrate with the bootstrap)
+            continue
         combos = []  # (method, family, solver, profile)
         for mname in study.methods:
             family, m = _method_info(mname)

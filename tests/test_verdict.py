@@ -197,4 +197,4 @@ def test_coverage_study_prints_its_table(capsys):
 
     coverage.main(["--datasets", "4", "--resamples", "20"])
     out = capsys.readouterr().out
-    assert "| σ (rad / m) | datasets |" in out and out.count("\n| 0.") == 3
+    assert "| source | group | datasets |" in out and out.count("\n| synthetic | σ = 0.") == 3

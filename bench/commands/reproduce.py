@@ -26,6 +26,7 @@ import pandas as pd
 from handeye_bench.bench.backend_bench import ALL, reproduce_test_set, run_test_set
 from handeye_bench.bench.backend_bench_page import write_pages
 from handeye_bench.bench.config import load_config
+from handeye_bench.bench.coverage import reproduce as coverage_study
 from handeye_bench.bench.kinhec_solvers import kinhec_benchmark
 from handeye_bench.bench.parquet import export
 from handeye_bench.bench.progress import Phase
@@ -105,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
           f"in {s.wall_s:.1f} s -> {store}")
     if not args.no_scaling:
         _scaling(store, SCALING_QUICK if args.quick else SCALING_FULL, args.progress)
+    coverage_study(store, cfg, args.workers, args.kinhec, args.progress)  # the config's coverage study, if any
     testsets = None
     if not args.no_test_sets:
         sizing = None if args.whole_test_sets else "quick" if args.quick else "main"

@@ -26,6 +26,8 @@ SINGLE_KINDS = {
     "real": "section 4 (real data) and C5",
     "real-windows": "section 4's windows and C5 (every window of n_poses poses)",
     "sensitivity-base": "the sensitivity study's default protocol (C1–C3 per condition)",
+    "coverage": "the coverage section (95 % intervals of X against the known truth; runs no tasks: "
+                "bench.coverage runs it)",
 }
 #: Kinds whose studies are labelled by their name: kind -> (prefix of the report name, what it shows).
 LABELLED_KINDS = {

@@ -91,7 +91,9 @@ def study(ctx: Ctx, where: str, name: str, st: dict, scenarios: dict, repeats: i
     opts = table(ctx, f"{where}.options", st.get("options", {}))
     form = table(ctx, f"{where}.formulation", st.get("formulation", {}))
     sweep = _sweep(ctx, where, st.get("sweep"), opts)
-    for m in kept_methods:
+    if kind == "coverage":  # runs no tasks: bench.coverage calibrates with the bootstrap (its own options)
+        _check_coverage(ctx, where, opts, [scenarios[s] for s in scen])
+    for m in kept_methods if kind != "coverage" else ():
         for variant in ([opts] if sweep is None else [{**opts, sweep[0]: v} for v in sweep[1]]):
             _check_options(ctx, where, m, variant, form, tl)
     mk = number(ctx, f"{where}.min_kappa", st.get("min_kappa", 0.05), lo=0.0)
@@ -120,6 +122,23 @@ def _sweep(ctx: Ctx, where: str, raw, opts: dict) -> tuple[str, tuple[float, ...
     if len(set(vals)) != len(vals):
         ctx.fail(f"{where}.sweep.{name}", "duplicate values")
     return name, vals
+
+
+#: Options of a study of kind ``coverage`` (bench.coverage.CoverageSpec): name -> smallest value.
+COVERAGE_OPTIONS = {"resamples": 2, "seed": 0, "bootstrap_seed": 0, "kinhec_per_track": 1}
+
+
+def _check_coverage(ctx: Ctx, where: str, opts: dict, scens: list) -> None:
+    """A coverage study: integer options of :data:`COVERAGE_OPTIONS` only, synthetic scenarios only."""
+    for k, v in opts.items():
+        if k not in COVERAGE_OPTIONS:
+            ctx.fail(f"{where}.options.{k}", f"option {k!r} does not apply to a coverage study (known: "
+                                             f"{', '.join(COVERAGE_OPTIONS)})")
+        integer(ctx, f"{where}.options.{k}", v, lo=COVERAGE_OPTIONS[k])
+    for sc in scens:
+        if sc.kind != "synthetic":
+            ctx.fail(f"{where}.scenarios", f"scenario {sc.name!r} is not synthetic: a coverage study needs the "
+                                           "known truth of synthetic data (KinHEC comes from reproduce --kinhec)")
 
 
 def _check_options(ctx: Ctx, where: str, method: str, opts: dict, form: dict, time_limit: float) -> None:

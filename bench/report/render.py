@@ -19,6 +19,7 @@ from handeye_bench.bench.parquet import ReportTables, report_tables
 from handeye_bench.bench.store import load_runs, load_tasks, results_checksum
 
 from . import choice, claims, figures, pareto, protocol, sensitivity, summary
+from . import coverage as coverage_report
 from . import outliers as outlier_report
 from .markdown import fmt, table
 from .paper import TABLE_I_S, label
@@ -48,7 +49,7 @@ def render(store: str | Path, out: str | Path, step=None, testsets: str | Path |
     # sections select rows by study kind: give each task its kind's report name (the checksum first: it
     # is of the stored rows)
     data = ReportTables(by_kind(data.tasks, data.runs), data.runs, data.scaling,
-                        data.checksum or results_checksum(data.tasks))
+                        data.checksum or results_checksum(data.tasks), data.coverage)
     tasks, runs, scaling = data.tasks, data.runs, data.scaling
     md: list[str] = []
     curves = summary.fig2_curves(tasks, wrong_basin_deg=claims.WRONG_BASIN_DEG)
@@ -112,11 +113,12 @@ def render(store: str | Path, out: str | Path, step=None, testsets: str | Path |
     md += outlier_report.section(outliers)
     step("scaling")
     md += _scaling_section(scaling, out)
+    md += coverage_report.section(data.coverage)
     if kinhec is not None:  # KinHEC's leaderboard with our methods (bench/kinhec_solvers.py)
         md += leaderboard_section(kinhec)
     missing = [] if testsets is not None else _missing_testsets(runs, store)
     md += _skipped_section(runs if ts_runs is None else pd.concat([runs, ts_runs], ignore_index=True), scaling,
-                           [*missing, *_other_studies(tasks, runs)])
+                           [*missing, *_other_studies(tasks, runs), *coverage_report.skipped(data.coverage)])
     md += _env_section(data)
     path = out / "report.md"
     path.write_text("\n".join(md) + "\n", encoding="utf-8")
