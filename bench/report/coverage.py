@@ -4,8 +4,9 @@ Rendered from the store's ``coverage`` table (one row per dataset, written by :m
 config's study of kind ``coverage``). Per source and group it shows the datasets, those calibrate refused,
 and the fraction of the calibrated ones whose true X lies within each interval, with the Clopper–Pearson
 95 % interval of that fraction for the two radii (0/1 per dataset), and the median ratio of the error to
-the radius (above 1: the interval missed). The band a 95 % interval should meet is
-:data:`BAND`; a row outside it is marked.
+the radius (above 1: the interval missed). The band a 95 % interval should meet is :data:`BAND`; a
+fraction outside it is marked **outside** when its whole Clopper–Pearson interval misses the band, else
+"too few datasets to tell".
 """
 
 from __future__ import annotations
@@ -29,17 +30,23 @@ def _frac(hits: float | None, n: int) -> str:
     if hits is None or n == 0:
         return "–"
     ci = binomtest(round(hits * n), n).proportion_ci(0.95)
-    mark = "" if BAND[0] <= hits <= BAND[1] else " **outside**"
+    if BAND[0] <= hits <= BAND[1]:
+        mark = ""
+    elif ci.high < BAND[0] or ci.low > BAND[1]:  # the whole interval of the fraction misses the band
+        mark = " **outside**"
+    else:
+        mark = " (outside, too few datasets to tell)"
     return f"{hits:.3f} [{ci.low:.3f}, {ci.high:.3f}]{mark}"
 
 
 def section(df: pd.DataFrame | None) -> list[str]:
-    md = [f"## Uncertainty of X: coverage of the {LEVEL:.0%} intervals", ""]
+    pct = f"{100 * LEVEL:.0f} %"
+    md = [f"## Uncertainty of X: coverage of the {pct} intervals", ""]
     if df is None or df.empty:
         return md + ["No coverage rows in this store (the config has no study of kind `coverage`).", ""]
     first = df.iloc[0]
     syn = df[df["source"] == SYNTHETIC]
-    seeds = f"{int(syn['seed'].min())}–{int(syn['seed'].max())}" if len(syn) else "–"
+    seeds = ", ".join(f"{int(g['seed'].min())}–{int(g['seed'].max())}" for _, g in syn.groupby("sigma")) or "–"
     md += [f"`calibrate(method={first['method']!r}, bootstrap={int(first['resamples'])}, "
            f"bootstrap_seed={int(first['bootstrap_seed'])})` on every dataset: a bootstrap over the motions, "
            "centred on the bootstrap mean and widened by √(n / (n − 6)) (`handeye_bench/uncertainty.py`). "
@@ -49,9 +56,12 @@ def section(df: pd.DataFrame | None) -> list[str]:
            f"the `calibrate --demo` protocol (eye-in-hand, {int(syn['n_motions'].iloc[0]) + 1 if len(syn) else '–'} "
            f"poses, noise σ rad and σ_t m on every pose), dataset seeds {seeds} (level k, dataset i: seed + "
            "100000·k + i). KinHEC: each sequence's keyframe motions against KinHEC's ground truth. Datasets "
-           f"that calibrate refuses (κ_t, the data doctor) are counted apart. Band of a {LEVEL:.0%} interval on "
-           f"these sizes: [{BAND[0]}, {BAND[1]}]; the radii show the Clopper–Pearson 95 % interval of the "
-           "fraction.", ""]
+           f"that calibrate refuses (κ_t, the data doctor) are counted apart. Band of a {pct} interval on "
+           f"these sizes: [{BAND[0]:.2f}, {BAND[1]:.2f}]; the radii show the Clopper–Pearson 95 % interval of the "
+           "fraction (**outside**: the whole interval misses the band). KinHEC's tracks noise, motion and pnp "
+           "have random errors only; the others add systematic ones (clock offsets, an unknown monocular "
+           "scale, uncalibrated robot kinematics, gross outliers), which bias X by more than a bootstrap over "
+           "the motions can see: the intervals are for random errors.", ""]
     rows = [(r.source, r.group, r.datasets, r.refused, _frac(r.rotation, r.calibrated),
              _frac(r.translation, r.calibrated), fmt(r.rotation_axes, 3), fmt(r.translation_axes, 3),
              fmt(r.error_radius_deg, 2), fmt(r.error_radius_mm, 2)) for r in summarise(df).itertuples(index=False)]

@@ -77,6 +77,11 @@ def test_bad_coverage_options_are_one_error(tmp_path, opts, extra, match):
         _cfg(tmp_path, opts, extra)
 
 
+def test_a_second_coverage_study_is_refused(tmp_path):
+    with pytest.raises(HandEyeError, match="kind 'coverage' is already the kind of study 'other-coverage'"):
+        _cfg(tmp_path, extra=COV.format(opts="{}").replace('"uncertainty"', '"other-coverage"'))
+
+
 def test_a_coverage_study_on_a_dataset_scenario_is_refused(tmp_path):
     p = tmp_path / "c.toml"
     text = (BASE + COV.format(opts="{}")).replace('scenarios = ["cov"]', 'scenarios = ["rec"]')
@@ -115,14 +120,17 @@ def test_study_rows_do_not_depend_on_the_workers_and_render_as_a_section(tmp_pat
     back = load_coverage(store)
     pd.testing.assert_frame_equal(back, one, check_dtype=False)
     md = "\n".join(section.section(back))
-    assert "bootstrap=10" in md and "19000–119001" in md and "| synthetic | σ = 0.05 | 2 | 0 |" in md
+    assert "bootstrap=10" in md and "seeds 19000–19001, 119000–119001 " in md
+    assert "| synthetic | σ = 0.05 | 2 | 0 |" in md
     assert "KinHEC sequences: not run" in md and section.skipped(back)[0][2] == section.KINHEC_HINT
     assert section.section(None)[-2].startswith("No coverage rows")
 
 
-def test_fraction_cell_marks_a_value_outside_the_band():
-    assert section._frac(0.95, 200).startswith("0.950 [0.910, 0.976]")
-    assert "**outside**" in section._frac(0.5, 4) and "**outside**" in section._frac(1.0, 40)
+def test_fraction_cell_marks_a_value_outside_the_band_only_when_its_interval_misses_it():
+    assert section._frac(0.95, 200) == "0.950 [0.910, 0.976]"
+    assert section._frac(0.5, 100).endswith("**outside**") and section._frac(1.0, 400).endswith("**outside**")
+    assert section._frac(0.5, 4).endswith("(outside, too few datasets to tell)")
+    assert section._frac(1.0, 40).endswith("(outside, too few datasets to tell)")
     assert "outside" not in section._frac(0.95, 40)
 
 

@@ -34,3 +34,33 @@ def test_the_paper_matrix_task_counts_in_the_readme_are_the_expansions() -> None
 
 #: Backends that only an optional extra installs ([sedumi], [sdpa], [moreau], [mosek]).
 EXTRA_BACKENDS = {"sedumi", "sdpa", "moreau", "mosek", "cvxpy-sdpa", "cvxpy-mosek"}
+
+
+def _readme_coverage() -> dict[str, tuple[str, str]]:
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| synthetic σ = ([\d.]+) \| (\d+) \| ([^|]+?) \| ([^|]+?) \|", readme, flags=re.M)
+    assert len(rows) == 3, "the README no longer has the synthetic coverage rows in the checked form"
+    return {s: (rot, trans) for s, n, rot, trans in rows}
+
+
+@pytest.mark.slow
+def test_the_readme_coverage_protocol_is_the_paper_configs_coverage_study() -> None:
+    from handeye_bench.bench.coverage import spec_of
+
+    spec = spec_of(load_config("paper"))
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    assert f"{spec.datasets} seeded synthetic datasets per noise level" in readme
+    assert f"{spec.n_poses} poses" in readme and f"`{spec.method}`, {spec.resamples} resamples" in readme
+    assert f"dataset seeds {spec.seed} + 100000·level + i" in readme
+    assert sorted(_readme_coverage()) == sorted(f"{s:g}" for s in spec.sigmas)
+
+
+def test_the_readme_coverage_numbers_are_the_reference_reports() -> None:
+    """The README's synthetic coverage rows against the committed reference report's coverage section
+    (rendered by ``reproduce`` from the same study); skipped until the reference has that section."""
+    report = (REPO / "reports" / "report.md").read_text(encoding="utf-8")
+    got = dict((s, (rot, trans)) for s, rot, trans in re.findall(
+        r"^\| synthetic \| σ = ([\d.]+) \| \d+ \| \d+ \| ([^|]+?) \| ([^|]+?) \|", report, flags=re.M))
+    if not got:
+        pytest.skip("the reference report predates the coverage section (regenerate reports/)")
+    assert _readme_coverage() == got
