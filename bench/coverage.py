@@ -10,8 +10,9 @@ rotation, and of translation, whose true value lies in its interval). Two source
   poses, rotation noise σ rad and translation noise σ_t m on every pose) at each σ of the study's
   scenario; dataset i of level k has the seed ``seed + 100000 · k + i``;
 - **KinHEC**: every sequence of a KinHEC folder (``kinhec generate --tier smoke --out DATA``; the
-  ``[kinhec]`` extra), its keyframe motions chained into eye-in-hand poses, against KinHEC's ground truth
-  X, with the first ``kinhec_per_track`` sequences of each track.
+  ``[kinhec]`` extra; ``reproduce --kinhec DATA``, or ``kinhec/`` under the data root), its keyframe
+  motions chained into eye-in-hand poses, against KinHEC's ground truth X, with the first
+  ``kinhec_per_track`` sequences of each track.
 
 A study of kind ``coverage`` in a config declares it (docs/configs.md): its scenario gives the levels,
 the datasets per level (``trials``) and the poses; its single method is calibrated; ``options`` holds
@@ -44,6 +45,7 @@ from handeye_bench.formulations.geometry import geodesic_deg
 from scipy.spatial.transform import Rotation
 
 import handeye_bench
+from handeye_bench.pose_files import resolve_dataset
 from handeye_bench.uncertainty import DEFAULT_BOOTSTRAP, DEFAULT_BOOTSTRAP_SEED, LEVEL
 
 #: Rotation noise (rad; translation noise the same number in metres) of the three levels (CLI default).
@@ -180,12 +182,12 @@ def run_study(spec: CoverageSpec, workers: int = 1, kinhec_index: Path | None = 
 
 def reproduce(store: Path, cfg, workers: int, kinhec_dir: str | None, progress: bool | None) -> None:
     """``reproduce``'s coverage step: the config's coverage study (none: nothing) into ``store``'s
-    ``coverage`` table, with the KinHEC sequences of ``kinhec_dir`` when given; skipped when the stored
-    table is that of the same study (resume)."""
+    ``coverage`` table, with the KinHEC sequences of :func:`kinhec_index`; skipped when the stored table
+    is that of the same study (resume)."""
     spec = spec_of(cfg)
     if spec is None:
         return
-    index = Path(kinhec_dir) / kinhec.INDEX if kinhec_dir is not None and kinhec.available() else None
+    index = kinhec_index(kinhec_dir)
     have = load_coverage(store)
     if have is not None and _same(have, spec, index):
         return
@@ -196,6 +198,16 @@ def reproduce(store: Path, cfg, workers: int, kinhec_dir: str | None, progress: 
         df = run_study(spec, workers, index)
     save_coverage(store, df)
     print(f"coverage: {len(df)} datasets in {time.perf_counter() - t0:.1f} s -> {store}")
+
+
+def kinhec_index(kinhec_dir: str | None) -> Path | None:
+    """The KinHEC index the coverage study reads: ``kinhec_dir``'s (``reproduce --kinhec DATA``), else the
+    data root's ``kinhec/`` folder (``--data DIR`` / ``$HANDEYE_DATASETS``, where the ``kinhec`` test set
+    reads it) when it holds one; None without the kinhec package or without a folder."""
+    if not kinhec.available():
+        return None
+    index = Path(kinhec_dir) / kinhec.INDEX if kinhec_dir is not None else resolve_dataset(f"kinhec/{kinhec.INDEX}")
+    return index if index.is_file() else None
 
 
 def _same(have: pd.DataFrame, spec: CoverageSpec, index: Path | None) -> bool:

@@ -22,7 +22,8 @@ from .markdown import fmt, table
 #: The coverage a 95 % interval should show on these sample sizes (issue 19's acceptance band).
 BAND = (0.90, 0.99)
 KINHEC_HINT = ("pip install 'handeye-bench[kinhec]', `kinhec generate --tier smoke --out DATA`, then "
-               "`handeye-bench reproduce --kinhec DATA`")
+               "`handeye-bench reproduce --kinhec DATA` (or put DATA as `kinhec/` under --data DIR or "
+               "$HANDEYE_DATASETS)")
 
 
 def _frac(hits: float | None, n: int) -> str:
@@ -77,5 +78,5 @@ def skipped(df: pd.DataFrame | None) -> list[tuple[str, str, str]]:
     """The Skipped section's row for a coverage study without its KinHEC part."""
     if df is None or df.empty or (df["source"] == KINHEC).any():
         return []
-    return [("coverage study: KinHEC sequences", "no KinHEC folder given (or the kinhec package is missing)",
+    return [("coverage study: KinHEC sequences", "no KinHEC folder found (or the kinhec package is missing)",
              KINHEC_HINT)]

@@ -176,3 +176,14 @@ def test_kinhec_sequences_are_covered_against_kinhecs_truth(kinhec_folder):
     assert groups[-3:] == [coverage.RANDOM_GROUP, coverage.SYSTEMATIC_GROUP, coverage.ALL_GROUP]
     md = "\n".join(section.section(df))
     assert "| KinHEC | noise | 2 |" in md and "not run" not in md and section.skipped(df) == []
+
+
+@pytest.mark.slow
+def test_the_kinhec_part_reads_the_given_folder_or_the_data_roots(kinhec_folder, tmp_path, monkeypatch):
+    index = kinhec_folder / "sequences.parquet"
+    assert coverage.kinhec_index(str(kinhec_folder)) == index
+    assert coverage.kinhec_index(str(tmp_path)) is None  # no index there
+    monkeypatch.setenv("HANDEYE_DATASETS", str(kinhec_folder.parent))  # DATA put as kinhec/ under the root
+    assert coverage.kinhec_index(None) == index
+    monkeypatch.setenv("HANDEYE_DATASETS", str(tmp_path))
+    assert coverage.kinhec_index(None) is None
