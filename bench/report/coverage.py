@@ -44,7 +44,8 @@ def section(df: pd.DataFrame | None) -> list[str]:
     pct = f"{100 * LEVEL:.0f} %"
     md = [f"## Uncertainty of X: coverage of the {pct} intervals", ""]
     if df is None or df.empty:
-        return md + ["No coverage rows in this store (the config has no study of kind `coverage`).", ""]
+        return md + ["No coverage rows in this store: `handeye-bench reproduce` computes a config's study of kind "
+                     "`coverage` (docs/configs.md); `run` does not.", ""]
     first = df.iloc[0]
     syn = df[df["source"] == SYNTHETIC]
     seeds = ", ".join(f"{int(g['seed'].min())}–{int(g['seed'].max())}" for _, g in syn.groupby("sigma")) or "–"
