@@ -63,7 +63,9 @@ def section(df: pd.DataFrame | None) -> list[str]:
            "fraction (**outside**: the whole interval misses the band). KinHEC's tracks noise, motion and pnp "
            "have random errors only; the others add systematic ones (clock offsets, an unknown monocular "
            "scale, uncalibrated robot kinematics, gross outliers), which bias X by more than a bootstrap over "
-           "the motions can see: the intervals are for random errors.", ""]
+           "the motions can see: the intervals are for random errors. An L∞ answer (`linf-*`) is set by its few "
+           "worst motions, and on long sequences the bootstrap understates its spread (error/radius above the "
+           "synthetic rows'; README, Uncertainty of X).", ""]
     rows = [(r.source, r.group, r.datasets, r.refused, _frac(r.rotation, r.calibrated),
              _frac(r.translation, r.calibrated), fmt(r.rotation_axes, 3), fmt(r.translation_axes, 3),
              fmt(r.error_radius_deg, 2), fmt(r.error_radius_mm, 2)) for r in summarise(df).itertuples(index=False)]
