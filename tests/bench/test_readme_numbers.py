@@ -6,6 +6,7 @@ import re
 
 import pytest
 from handeye_bench.bench.config import load_config
+from handeye_bench.bench.coverage import spec_of
 from handeye_bench.bench.tasks import expand
 
 from handeye_bench.methods import METHODS
@@ -45,8 +46,6 @@ def _readme_coverage() -> dict[str, tuple[str, str]]:
 
 @pytest.mark.slow
 def test_the_readme_coverage_protocol_is_the_paper_configs_coverage_study() -> None:
-    from handeye_bench.bench.coverage import spec_of
-
     spec = spec_of(load_config("paper"))
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     assert f"{spec.datasets} seeded synthetic datasets per noise level" in readme
