@@ -28,6 +28,8 @@ SINGLE_KINDS = {
     "sensitivity-base": "the sensitivity study's default protocol (C1–C3 per condition)",
     "geometry": "the motion-geometry section: every method's accuracy per scenario (small motions, large "
                 "translations, few and many poses)",
+    "coverage": "the coverage section (95 % intervals of X against the known truth; runs no tasks: "
+                "bench.coverage runs it)",
 }
 #: Kinds whose studies are labelled by their name: kind -> (prefix of the report name, what it shows).
 LABELLED_KINDS = {
