@@ -77,6 +77,13 @@ def test_without_the_package_reproduce_skips_kinhec_with_a_note(absent, tmp_path
     assert not (tmp_path / ks.RESULTS).exists()
 
 
+def test_without_the_package_no_tier_is_generated_and_a_given_folder_is_passed_through(absent, tmp_path) -> None:
+    with ks.kinhec_tier(None) as folder:
+        assert folder is None
+    with ks.kinhec_tier(tmp_path) as folder:
+        assert folder == tmp_path
+
+
 def test_a_folder_that_is_not_kinhecs_is_refused_before_any_work(tmp_path, capsys) -> None:
     assert main(["reproduce", "--quick", "--out", str(tmp_path / "out"), "--kinhec", str(tmp_path)]) == 2
     err = capsys.readouterr().err
