@@ -74,7 +74,9 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
 
     Stacks whose matrices are all rotations to 1e-9 (max |R Rᵀ − I| ≤ 1e-9, det > 0) skip scipy's
     orthogonalisation where scipy offers that (``assume_valid``, scipy ≥ 1.17); anything else goes through
-    scipy's full path, which orthogonalises first.
+    scipy's full path, which orthogonalises first (on a scipy whose ``from_matrix`` does not, e.g. 1.14, the
+    stack is projected onto SO(3) by :func:`project_so3` first: Markley's method alone is ~1e-7 off the nearest
+    rotation for matrices 3e-7 off orthonormal).
     """
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
@@ -87,6 +89,8 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
             q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
         return q.reshape(*shape, 4)
     valid = _rotation_error(flat) <= _VALID_ROTATION_TOL  # (NaN: scipy's full path)
+    if not valid and not _SCIPY_ORTHOGONALISES:
+        flat = project_so3(flat)
     q = Rotation.from_matrix(flat, **(_ASSUME_VALID if valid else {})).as_quat()[:, _WXYZ]
     # canonical_quat in place (q is this function's own array): negating the rows with w < 0 gives the
     # bits of q * (±1)
@@ -236,6 +240,16 @@ def project_so3(M: np.ndarray) -> np.ndarray:
     D = np.ones(M.shape[:-2] + (3,))
     D[..., 2] = d
     return (U * D[..., None, :]) @ Vt
+
+
+def _scipy_orthogonalises() -> bool:
+    """Whether this scipy's ``Rotation.from_matrix`` returns the nearest rotation of a matrix that is not one
+    (scipy ≥ 1.17 orthogonalises first; older ones apply Markley's method to the raw matrix): a feature test."""
+    M = np.array([[1.0, 0.02, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    return bool(np.abs(Rotation.from_matrix(M).as_matrix() - project_so3(M)).max() < 1e-12)
+
+
+_SCIPY_ORTHOGONALISES = _scipy_orthogonalises()
 
 
 def make_transform(R: np.ndarray, t: np.ndarray) -> np.ndarray:

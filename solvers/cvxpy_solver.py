@@ -79,10 +79,12 @@ OPTIONS: dict[str, OptionNames] = {
     # the native backend records such an overrun as time_limit, which a route cannot: through CVXPY the
     # limit is not sent, and the solve says so ("time_limit ignored").
     "DAQP": OptionNames(("primal_tol", "dual_tol"), (), None, ("iter_limit",)),
-    # CVXPY's CVXOPT interface names the iteration cap max_iters; its own KKT solver ("chol") failed on 2
-    # of 9 SOCPs at ``high`` where its "robust" (LDL) one and native CVXOPT solve them (measured): the
-    # tolerance profiles use "robust".
-    "CVXOPT": OptionNames(("abstol", "feastol"), ("reltol",), None, ("max_iters",),
+    # CVXPY's CVXOPT interface takes an iteration cap (max_iters), but turns CVXOPT's "reached it" into a
+    # SolverError it cannot tell from a failure (measured: max_iter=1 gave "error"), so the route declares
+    # none: max_iter is ignored and the solve says so. Its own KKT solver ("chol") failed on 2 of 9 SOCPs
+    # at ``high`` where its "robust" (LDL) one and native CVXOPT solve them (measured): the tolerance
+    # profiles use "robust".
+    "CVXOPT": OptionNames(("abstol", "feastol"), ("reltol",), None, (),
                           extra_high=(("kktsolver", "robust"),), extra_low=(("kktsolver", "robust"),)),
     # Moreau's native names (solvers/moreau_solver.py) plus the active-set method's primal_tol (NESTED)
     "MOREAU": OptionNames(("tol_feas", "tol_gap_abs", "primal_tol"), ("tol_gap_rel",), "time_limit", ("max_iter",),

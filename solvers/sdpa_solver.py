@@ -8,10 +8,12 @@ for SDPAP (the full matrix, column-major), written from the canonical scaled low
 dual ``c + Aᵀy = 0`` with the same y (PSD blocks read back as svec of the dual matrix).
 
 Tolerances: ``epsilonStar`` (relative gap and feasibility of the iterates) gets the profile's absolute
-tolerance (SDPA has no absolute target; its default is 1e-7), ``epsilonDash`` the same; ``maxIteration``
-the iteration cap; no time limit. SDPA reports its own solve time (``timeinfo``); ``setup_s`` is the
-conversion. SDPA prints warnings ("Strange behavior ...") from C++ to the standard output; they are sent
-to /dev/null around the call so that ``--json`` output stays parseable.
+tolerance (SDPA has no absolute target; its default is 1e-7), ``epsilonDash`` the same; no iteration cap
+(SDPAP reports no iteration count, and a stop at ``maxIteration`` ends "noINFO" or "pdFEAS" as a failure does,
+so the cap could not be reported as such: ``max_iter`` is ignored and the solve says so); no time limit.
+SDPA reports its own solve time (``timeinfo``); ``setup_s`` is the conversion. SDPA prints warnings
+("Strange behavior ...") from C++ to the standard output; they are sent to /dev/null around the call so that
+``--json`` output stays parseable.
 """
 
 from __future__ import annotations
@@ -31,8 +33,9 @@ from .profiles import native_options
 
 NAME = "sdpa"
 #: SDPA: epsilonStar (relative gap and iterate feasibility) and epsilonDash (feasibility), both relative;
-#: it has no absolute target, so both receive the profile's absolute tolerance; no time limit.
-OPTIONS = OptionNames(("epsilonStar", "epsilonDash"), (), None, ("maxIteration",))
+#: it has no absolute target, so both receive the profile's absolute tolerance; no time limit; no iteration cap
+#: that could be reported (module doc: sdpa-python 0.2-0.2.3 give max_iter=1 "noINFO" and no iteration count).
+OPTIONS = OptionNames(("epsilonStar", "epsilonDash"), (), None, ())
 
 # SDPAP phase values (sdpainfo["phasevalue"])
 _STATUS = {"pdOPT": "optimal", "pdFEAS": "inaccurate", "pFEAS": "inaccurate", "dFEAS": "inaccurate",
@@ -88,9 +91,6 @@ def solve(data: ConicProblem, settings: Settings) -> Solution:
     raw = str(info.get("phasevalue", "noINFO"))
     status = _STATUS.get(raw, "error")
     iters = info.get("iteration")
-    cap = opts.get("maxIteration")
-    if status == "inaccurate" and cap is not None and iters is not None and int(iters) >= int(cap):
-        status = "max_iter"
     z = np.asarray(x.toarray() if sp.issparse(x) else x, dtype=float).reshape(-1)
     yf = np.asarray(y.toarray() if sp.issparse(y) else y, dtype=float).reshape(-1)
     yc = np.zeros(data.m)

@@ -77,6 +77,8 @@ def with_outliers(m: Motions, share: float, angle_rad: tuple[float, float], t_si
     rng = np.random.default_rng([seed, 1])  # a stream apart from the one that drew the motions
     k = int(round(share * m.n))
     idx = np.sort(rng.choice(m.n, size=k, replace=False))
+    if not k:  # nothing to corrupt (scipy < 1.15 cannot build an empty Rotation)
+        return Motions(m.RA.copy(), m.tA.copy(), m.RB.copy(), m.tB.copy())
     axes = rng.normal(size=(k, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
     turn = Rotation.from_rotvec(axes * rng.uniform(*angle_rad, size=k)[:, None]).as_matrix()

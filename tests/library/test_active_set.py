@@ -125,7 +125,7 @@ def test_unknown_strategy_refused():
 # The lean native path the active set and the benchmarks rely on: same numbers as the plain formulas.
 
 def test_quaternions_match_scipy_on_every_path():
-    from handeye_bench.formulations.geometry import CHUNK, dq_from_rt, hamilton, quat_from_matrix
+    from handeye_bench.formulations.geometry import CHUNK, dq_from_rt, hamilton, project_so3, quat_from_matrix
     from scipy.spatial.transform import Rotation
 
     rng = np.random.default_rng(3)
@@ -134,8 +134,8 @@ def test_quaternions_match_scipy_on_every_path():
     ref *= np.where(ref[:, :1] < 0, -1.0, 1.0)
     np.testing.assert_allclose(quat_from_matrix(R), ref, atol=1e-13)
     np.testing.assert_allclose(quat_from_matrix(R[:7]), ref[:7], atol=1e-13)  # small path
-    noisy = R[:7] + 1e-6 * rng.normal(size=(7, 3, 3))  # not a rotation: scipy orthogonalises
-    ref_noisy = Rotation.from_matrix(noisy).as_quat(scalar_first=True)
+    noisy = R[:7] + 1e-6 * rng.normal(size=(7, 3, 3))  # not a rotation: the nearest rotation's quaternion
+    ref_noisy = Rotation.from_matrix(project_so3(noisy)).as_quat(scalar_first=True)  # (scipy < 1.17 does not project)
     ref_noisy *= np.where(ref_noisy[:, :1] < 0, -1.0, 1.0)
     np.testing.assert_allclose(quat_from_matrix(noisy), ref_noisy, atol=1e-13)
     t = rng.normal(size=(len(R), 3))

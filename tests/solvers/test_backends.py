@@ -332,7 +332,7 @@ def test_iteration_cap_gives_failure_record(name: str) -> None:
         pytest.skip(f"{name} has no iteration cap option")
     data = some_data(name)
     sol = solvers.solve(data.conic, name, Settings("high", max_iter=1))
-    assert sol.status in FAILED, (sol.status, sol.raw_status)
+    assert sol.status == "max_iter", (sol.status, sol.raw_status, sol.message)  # the cap, said as such
     assert not sol.ok
 
 
