@@ -91,7 +91,8 @@ def _native(name: str) -> Backend | None:
 def _route(solver: str) -> Backend:
     name = cvxpy_solver.PREFIX + solver.lower()
     def build() -> Backend:
-        return cvxpy_solver.route(solver, route_options(solver))
+        native = _native_of(solver)
+        return cvxpy_solver.route(solver, route_options(solver), None if native is None else native.accuracy)
 
     return _ROUTES.get_or_build(name, build)
 
@@ -104,9 +105,16 @@ def route_options(solver: str) -> OptionNames | None:
     key = solver.upper()
     if key in cvxpy_solver.OPTIONS:
         return cvxpy_solver.OPTIONS[key]
-    native_name = cvxpy_solver.NATIVE_BACKEND_OF.get(key, key.lower())
-    native = _native(native_name) if native_name is not None else None
+    native = _native_of(key)
     return native.options if native is not None else None
+
+
+def _native_of(solver: str) -> Backend | None:
+    """The native backend of CVXPY solver ``solver``: the registered backend named ``solver`` lower-cased,
+    or the one :data:`cvxpy_solver.NATIVE_BACKEND_OF` names (None where there is none)."""
+    key = solver.upper()
+    native_name = cvxpy_solver.NATIVE_BACKEND_OF.get(key, key.lower())
+    return _native(native_name) if native_name is not None else None
 
 
 def registry() -> dict[str, Backend]:

@@ -22,7 +22,7 @@ from handeye_bench.formulations.psd import row_order
 
 from .base import Settings, Solution, dist_version
 from .cache import BoundedCache, borrow, memo
-from .declaration import Backend, OptionNames, ReusePolicy
+from .declaration import Accuracy, Backend, OptionNames, ReusePolicy
 from .profiles import native_options
 
 NAME = "clarabel"
@@ -165,4 +165,7 @@ def _solve_psd(problem: ConicProblem, settings: Settings, t0: float) -> Solution
 BACKEND = Backend(
     name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP", "SDP"}), version=version, solve=solve, options=OPTIONS,
     setup_reported=False,  # no setup time in its info: setup_s is the measured constructor wall
-    reuse=REUSE, distribution="clarabel", description="Clarabel interior point (Rust), LP/SOCP/QP/SDP")
+    reuse=REUSE, distribution="clarabel", description="Clarabel interior point (Rust), LP/SOCP/QP/SDP",
+    # tightest: gap ≈ 1e-13 on the battery's SOCPs (the default SOCP backend: the battery's reference point)
+    accuracy=Accuracy(tight_options={"tol_feas": 1e-11, "tol_gap_abs": 1e-11, "tol_gap_rel": 0.0,
+                                     "tol_ktratio": 1e-11}))

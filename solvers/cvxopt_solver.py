@@ -24,7 +24,7 @@ from handeye_bench.formulations.conic import ConicProblem
 from handeye_bench.formulations.psd import full_form
 
 from .base import Settings, Solution, dist_version
-from .declaration import Backend, OptionNames
+from .declaration import Accuracy, Backend, OptionNames
 from .profiles import native_options
 
 NAME = "cvxopt"
@@ -123,4 +123,8 @@ BACKEND = Backend(
     # monolithic linf-dq (measured, wall per solve): 0.56 s at N = 10³, 16 s at N = 10⁴, so the scaling
     # study's monolithic rows stop at 10³ (its active-set rows run on the whole grid)
     max_monolithic=1000,
-    distribution="cvxopt", description="CVXOPT primal-dual interior point (Python/C), LP/SOCP/QP/SDP")
+    distribution="cvxopt", description="CVXOPT primal-dual interior point (Python/C), LP/SOCP/QP/SDP",
+    # tightest = ``high`` (no tight_options): conelp ends in "ValueError: math domain error" below
+    # abstol = feastol = 1e-9 on 6 of the battery's 9 SOCPs at 1e-11, and ``high`` leaves t 2.9e-5 (relative)
+    # from the reference (dq, seed 0; SeDuMi, comparable, is within 1e-5 only with eps = 1e-12); measured
+    accuracy=Accuracy(tight_t_rel=5e-5))

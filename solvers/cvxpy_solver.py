@@ -38,7 +38,7 @@ from . import mosek_solver
 from .base import Settings, Solution, dist_version
 from .cache import BoundedCache, memo
 from .cvxopt_solver import refuse_unknown
-from .declaration import Backend, OptionNames
+from .declaration import Accuracy, Backend, OptionNames
 from .profiles import native_options
 
 PREFIX = "cvxpy-"
@@ -72,6 +72,28 @@ NATIVE_BACKEND_OF: dict[str, str | None] = {"PROXQP": "proxsuite", "ECOS_BB": "e
 IGNORES_UNKNOWN: dict[str, str] = {
     s: f"CVXPY's {s} interface drops unknown keyword arguments" for s in ("QOCO", "PROXQP", "DAQP", "SDPA")} | {
     s: "CVXOPT's GLPK interface behind CVXPY drops unknown options" for s in ("GLPK", "GLPK_MI")}
+#: What the error record of an unknown option names where it is not the option (Backend.unknown_option_error):
+#: CVXPY's SCIPY interface refuses any keyword outside its ``scipy_options`` table and names the table.
+UNKNOWN_OPTION_ERROR: dict[str, str] = {"SCIPY": "scipy_options"}
+#: What the shared backend battery holds a route to beyond its native backend's tightest options and
+#: tight-solve tolerance (which a route inherits: same solver, same names): ``Accuracy`` fields per solver,
+#: each measured.
+ROUTE_ACCURACY: dict[str, dict[str, object]] = {
+    # CVXPY lifts ½‖Fz‖² to w = Fz with P = I; SCS then stalls at its 1e5-iteration cap with z within
+    # 1e-9 of Clarabel but ‖Pz + c‖∞ ≈ 3e-8 > 1e-8 (measured on l2-kron, seed 0).
+    "SCS": {"qp_check_shortfall": "SCS on CVXPY's lifted QP stops at max_iters with dual residual ~3e-8 > 1e-8"},
+    # Moreau 0.4.1 through CVXPY: its `auto` algorithm (CVXPY gives no way to choose IPM) solves the lifted
+    # QP in 1 iteration with z within 1e-6 of the KKT point but dual residual ~9e-7 > 1e-8, and t 1.2e-6
+    # (relative) from the KKT point (measured on l2-kron, seed 0); the native moreau backend (IPM) passes.
+    "MOREAU": {"qp_check_shortfall": "Moreau's auto algorithm on CVXPY's lifted QP leaves dual residual ~9e-7 > 1e-8",
+               "qp_tol": 1e-5},
+    # HiGHS 1.16's QP solver: "claims optimality, but with ... primal infeasibilities" ~6e-8 > 1e-9 →
+    # "Solve error" on l2-dq / l2-screw, noise-free (measured, seed 0).
+    "HIGHS": {"qp_noise_free_shortfall": "HiGHS QP reports a solve error at primal feasibility 1e-9"},
+    # OSQP (first order) cannot bring the degenerate element-wise LP to 1e-9; it stops at its iteration cap
+    # (1e4 by default: primal residual 1.4e-4; with 1e5 iterations still 6.6e-5, objective off by 3e-6).
+    "OSQP": {"lp_shortfall": "OSQP (first order) stops at its iteration cap on the degenerate LP at high"},
+}
 #: Option names of a CVXPY route where they differ from its native backend's (the other routes use the
 #: native backend's declared names: CVXPY forwards options to the solver under the same names).
 OPTIONS: dict[str, OptionNames] = {
@@ -399,14 +421,18 @@ def distribution_of(solver: str) -> str | None:
     return _DIST.get(solver.upper())
 
 
-def route(solver: str, options: OptionNames | None = None) -> Backend:
+def route(solver: str, options: OptionNames | None = None, native: Accuracy | None = None) -> Backend:
     """The declaration of CVXPY solver ``solver`` as backend ``cvxpy-<solver>``: the problem classes CVXPY
     sends it (finding them imports CVXPY), ``options`` (the native backend's names; default: :data:`OPTIONS`
-    or none)."""
+    or none), and its accuracy: the tightest options and tight-solve tolerance of ``native`` (its native
+    backend's, where it has one) with :data:`ROUTE_ACCURACY` over them."""
     solver = solver.upper()
     r = _Route(solver, PREFIX + solver.lower(), options or OPTIONS.get(solver, OptionNames()))
+    inherited = {} if native is None else {"tight_options": native.tight_options, "tight_t_rel": native.tight_t_rel}
     return Backend(name=r.name, problem_classes=classes_for(solver), version=r.version, solve=r.solve,
                    options=r.options, native=False, certifies_infeasibility=False,
                    description=f"{solver} through CVXPY (DPP, compiled once per shape)",
                    nondeterministic=NONDETERMINISTIC.get(solver, ""),
-                   ignores_unknown_options=IGNORES_UNKNOWN.get(solver, ""))
+                   ignores_unknown_options=IGNORES_UNKNOWN.get(solver, ""),
+                   unknown_option_error=UNKNOWN_OPTION_ERROR.get(solver, ""),
+                   accuracy=Accuracy(**(inherited | ROUTE_ACCURACY.get(solver, {}))))

@@ -22,7 +22,7 @@ from handeye_bench.formulations.conic import Cones, ConicProblem
 from . import fast_paths
 from .base import Settings, Solution, dist_version
 from .cache import memo
-from .declaration import Backend, OptionNames
+from .declaration import Accuracy, Backend, OptionNames
 from .profiles import native_options
 from .row_split import split_arrays
 
@@ -81,4 +81,5 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
 BACKEND = Backend(
     name=NAME, problem_classes=frozenset({"LP", "SOCP"}), version=version, solve=solve, options=OPTIONS,
     setup_reported=True,  # setup_s is ECOS info["timing"]["tsetup"]
-    distribution="ecos", description="ECOS interior point (C), LP/SOCP")
+    distribution="ecos", description="ECOS interior point (C), LP/SOCP",
+    accuracy=Accuracy(tight_options={"feastol": 1e-12, "abstol": 1e-12, "reltol": 1e-14, "max_iters": 300}))

@@ -26,7 +26,7 @@ from handeye_bench.formulations.conic import ConicProblem
 
 from .base import Settings, Solution, dist_version
 from .clarabel_solver import _STATUS as CLARABEL_STATUS
-from .declaration import Backend, OptionNames
+from .declaration import Accuracy, Backend, OptionNames
 from .profiles import native_options
 
 NAME = "moreau"
@@ -83,4 +83,6 @@ def solve(problem: ConicProblem, settings: Settings) -> Solution:
 BACKEND = Backend(
     name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP"}), version=version, solve=solve, options=OPTIONS,
     setup_reported=True, certifies_infeasibility=True, distribution="moreau",
-    description="Moreau batched conic interior point (Rust, on Clarabel.rs; CPU build), LP/SOCP/QP")
+    description="Moreau batched conic interior point (Rust, on Clarabel.rs; CPU build), LP/SOCP/QP",
+    accuracy=Accuracy(tight_options={"tol_feas": 1e-11, "tol_gap_abs": 1e-11, "tol_gap_rel": 1e-16,
+                                     "tol_ktratio": 1e-11}))

@@ -40,7 +40,7 @@ from handeye_bench.formulations.conic import ConicProblem
 from . import fast_paths
 from .base import Settings, Solution, dist_version
 from .cache import memo
-from .declaration import Backend, OptionNames, ReusePolicy
+from .declaration import Accuracy, Backend, OptionNames, ReusePolicy
 from .profiles import native_options
 from .row_split import split_plan
 
@@ -125,4 +125,5 @@ BACKEND = Backend(
     setup_reported=True,  # setup_s is QOCO solution.setup_time_sec
     reuse=REUSE,
     certifies_infeasibility=False,  # a problem without solution ends at the iteration cap or an error
-    distribution="qoco", description="QOCO interior point for SOCPs with a quadratic objective (C), LP/SOCP/QP")
+    distribution="qoco", description="QOCO interior point for SOCPs with a quadratic objective (C), LP/SOCP/QP",
+    accuracy=Accuracy(tight_options={"abstol": 1e-12, "reltol": 0.0, "max_iters": 300}))

@@ -24,7 +24,7 @@ from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, dist_version
 from .cache import memo
-from .declaration import Backend, OptionNames
+from .declaration import Accuracy, Backend, OptionNames
 from .profiles import native_options
 
 NAME = "scs"
@@ -92,4 +92,5 @@ BACKEND = Backend(
     name=NAME, problem_classes=frozenset({"LP", "SOCP", "QP", "SDP"}), version=version, solve=solve,
     options=OPTIONS, setup_reported=True,  # setup_s is SCS info["setup_time"]
     max_monolithic=1000,  # first order, slowest monolithic growth in N: the scaling rows stay ≤ ~5 s
-    distribution="scs", description="SCS splitting conic solver (first order, C), LP/SOCP/QP/SDP")
+    distribution="scs", description="SCS splitting conic solver (first order, C), LP/SOCP/QP/SDP",
+    accuracy=Accuracy(tight_options={"eps_abs": 1e-12}))

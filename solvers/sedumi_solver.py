@@ -23,7 +23,7 @@ from handeye_bench.formulations.conic import Cones, ConicProblem
 
 from .base import Settings, Solution, dist_version
 from .cache import memo
-from .declaration import Backend, OptionNames
+from .declaration import Accuracy, Backend, OptionNames
 from .profiles import native_options
 
 NAME = "sedumi"
@@ -86,4 +86,5 @@ BACKEND = Backend(
     name=NAME, problem_classes=frozenset({"LP", "SOCP"}), version=version, solve=solve, options=OPTIONS,
     cost="heavy",  # the Python port: ~100× a native interior point per solve
     distribution="sedumipy", description="SeDuMi (the paper's solver) through sedumipy, LP/SOCP",
-    ignores_unknown_options="SeDuMi ignores unknown fields of pars (MATLAB-struct semantics)")
+    ignores_unknown_options="SeDuMi ignores unknown fields of pars (MATLAB-struct semantics)",
+    accuracy=Accuracy(tight_options={"eps": 1e-12}))  # within 1e-5 of the reference in t only with 1e-12

@@ -15,7 +15,8 @@ from functools import cache
 import numpy as np
 import pytest
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import ConicProblem, formulation, linf_socp, motions_from_poses
+from handeye_bench.formulations import ConicProblem, HandEyeProblem, formulation, l2_qp, linf_socp, motions_from_poses
+from handeye_bench.solvers import clarabel_solver, declaration
 from handeye_bench.solvers.base import Settings
 
 from handeye_bench import solvers
@@ -49,8 +50,6 @@ def same_bits(a, b) -> bool:
 def sweep(name: str, problems: list[ConicProblem], options: dict, profiles=PROFILES, seed: int = 0) -> int:
     """Every problem solved fresh, then in two random orders with reuse on; asserts the bits agree and
     returns how many solves really reused a solver."""
-    from handeye_bench.solvers import clarabel_solver
-
     reused = 0
     rng = np.random.default_rng(seed)
     for profile in profiles:
@@ -147,3 +146,63 @@ def test_clarabel_reuse_sweep_over_every_camodocal_window(form: str) -> None:
     probs = [window(form, lo) for lo in range(28)] + [seeded(form, s, seed) for s in (0.0, 0.001, 0.01, 0.1)
                                                       for seed in (0, 1)]
     assert sweep("clarabel", probs, {"equilibrate_enable": False}, seed=1) > 0
+
+
+# ------------------------------------------------------------------------- Clarabel's reuse, small problems
+
+
+@cache
+def small_socp(form: str, seed: int) -> HandEyeProblem:
+    """10 motions, σ_r = 0.01 rad, σ_t = 0.001 m (the backend battery's instances)."""
+    return linf_socp(formulation(form).build(synthetic_motions(10, 0.01, 0.001, seed=seed).motions))
+
+
+@cache
+def small_qp(form: str, seed: int) -> HandEyeProblem:
+    return l2_qp(formulation(form).build(synthetic_motions(10, 0.01, 0.001, seed=seed).motions))
+
+
+def test_clarabel_reuse_keys_on_options_and_drops_failures() -> None:
+    """A kept solver serves only the same options; a failed solve is not kept (QOCO, which used to be the
+    reusing backend here, never reuses: above)."""
+    data = small_socp("dq", 0)
+    off = {"equilibrate_enable": False}
+    clarabel_solver.CACHE.clear()
+    solvers.solve(data.conic, "clarabel", Settings("high", options=off))
+    assert "reused" not in solvers.solve(data.conic, "clarabel", Settings("low", options=off)).message
+    assert "reused" in solvers.solve(data.conic, "clarabel", Settings("high", options=off)).message
+    capped = solvers.solve(data.conic, "clarabel", Settings("high", max_iter=1, options=off))
+    assert capped.status == "max_iter"
+    again = solvers.solve(data.conic, "clarabel", Settings("high", max_iter=1, options=off))
+    assert "reused" not in again.message  # a failed solve is not kept
+
+
+def test_clarabel_reuses_only_without_equilibration() -> None:
+    """Clarabel's update keeps the first data's equilibration: no reuse by default; with equilibration off
+    the updated solver is reused and gives the bits of a fresh one, in any order."""
+    items = [small_socp(form, seed) for form in ("dq", "kron") for seed in (0, 1, 2)]
+    items += [small_qp("dq", s) for s in (0, 1, 2)]
+    clarabel_solver.CACHE.clear()
+    for d in items[:3]:
+        assert "reused" not in solvers.solve(d.conic, "clarabel", Settings()).message
+    assert len(clarabel_solver.CACHE) == 0
+    off = Settings(options={"equilibrate_enable": False})
+    fresh = [solvers.solve(d.conic, "clarabel", Settings(options=off.options, reuse=False)) for d in items]
+    reused = 0
+    for i in [*np.random.default_rng(3).permutation(len(items)), *range(len(items))]:
+        sol = solvers.solve(items[i].conic, "clarabel", off)
+        reused += "reused" in sol.message
+        assert np.array_equal(sol.z, fresh[i].z), i
+        assert np.array_equal(sol.y, fresh[i].y), i
+        assert sol.iterations == fresh[i].iterations, i
+    assert reused >= 2 * len(items) - 3  # one fresh solver per structure (dq, kron, QP)
+
+
+def test_large_problems_are_not_kept(monkeypatch) -> None:
+    data = small_socp("dq", 1)
+    monkeypatch.setattr(declaration, "MAX_NNZ", data.conic.A.nnz - 1)
+    clarabel_solver.CACHE.clear()
+    off = Settings(options={"equilibrate_enable": False})
+    for _ in range(2):
+        assert "reused" not in solvers.solve(data.conic, "clarabel", off).message
+    assert len(clarabel_solver.CACHE) == 0
