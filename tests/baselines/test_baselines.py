@@ -121,7 +121,7 @@ def test_hd_matches_its_own_cost_definition():
     assert est.constraint_violation < 1e-8
 
 
-@pytest.mark.parametrize("name", ["nlp-kron", "nlp-dq", "nlp-screw"])
+@pytest.mark.parametrize("name", [f"nlp-{f.name}" for f in REGISTRY])
 def test_nlp_uses_the_formulation_blocks_and_manifold(name):
     s = synthetic_motions(10, 0.02, 0.002, seed=1)
     est = estimate(s.motions, name)

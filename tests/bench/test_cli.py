@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from handeye_bench.bench.cli import main
 from handeye_bench.bench.synthetic import synthetic_poses
+from handeye_bench.formulations import REGISTRY
 from handeye_bench.formulations.geometry import make_transform
 from scipy.spatial.transform import Rotation
 
@@ -26,7 +27,7 @@ def run_json(capsys, *argv):
 
 
 @pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
-@pytest.mark.parametrize("method", ["linf-kron", "linf-dq", "linf-screw"])
+@pytest.mark.parametrize("method", [f"linf-{f.name}" for f in REGISTRY])
 def test_noise_free_recovery_through_cli(tmp_path, capsys, setup, method):
     p = synthetic_poses(10, 0.0, 0.0, seed=6, setup=setup)
     f = write_csv(tmp_path / "poses.csv", p.hand, p.eye)

@@ -101,10 +101,11 @@ def test_check_rejects_a_slack_or_a_dual_with_one_negative_eigenvalue():
     assert residual_check(data, svec(good), None, Settings()).primal_res < 1e-12
 
 
-@pytest.mark.parametrize("name", SDP_BACKENDS + ["cvxpy-scs", "cvxpy-cvxopt", "sdpa", "cvxpy-sdpa"])
+@pytest.mark.parametrize("name", sorted({*SDP_BACKENDS, "cvxpy-sdpa", *(  # every registered SDP backend
+    name for name, b in solvers.registry().items() if "SDP" in b.problem_classes)}))
 def test_every_sdp_backend_solves_the_eigenvalue_sdp(name):
     if not solvers.is_available(name):
-        pytest.skip(f"{name} is not installed (optional extra [sdpa])")
+        pytest.skip(f"{name} is not installed (an optional extra: [sdpa], [mosek])")
     data, C = _eig_problem()
     sol = solvers.solve(data, name, Settings(PROFILE_OF.get(name.removeprefix("cvxpy-"), "default")))
     assert sol.status == "optimal" and sol.check.success, sol.check.reason

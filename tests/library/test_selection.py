@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from handeye_bench.baselines.formulation_nlp import l2_start
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.formulations import formulation, linf_socp, motions_from_poses
+from handeye_bench.formulations import REGISTRY, formulation, linf_socp, motions_from_poses
 from handeye_bench.formulations.errors import DegenerateMotionError, HandEyeError
 from handeye_bench.formulations.motions import Motions
 from handeye_bench.formulations.selection import select_motions
@@ -46,7 +46,7 @@ def test_support_removes_the_outliers_and_reaches_the_threshold(method):
     assert np.linalg.norm(est.R - s.R_X) < 0.01 < np.linalg.norm(full.R - s.R_X)
 
 
-@pytest.mark.parametrize("method", ["linf-kron", "linf-dq", "linf-screw"])
+@pytest.mark.parametrize("method", [f"linf-{f.name}" for f in REGISTRY])
 def test_batch_empties_the_set_in_one_step_and_says_so(method):
     # docs/mathematics.md §6: the minimax solution spreads the outlier error, so every residual exceeds e at once
     m, _ = _with_outliers()

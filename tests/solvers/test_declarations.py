@@ -7,9 +7,9 @@ from __future__ import annotations
 import pytest
 from handeye_bench.bench import env_info, scaling, tasks, timing
 from handeye_bench.formulations.errors import HandEyeError
-from handeye_bench.solvers import clarabel_solver, ecos_solver, profiles
+from handeye_bench.solvers import clarabel_solver, cvxpy_solver, ecos_solver, profiles
 from handeye_bench.solvers.base import Settings
-from handeye_bench.solvers.declaration import Backend, OptionNames
+from handeye_bench.solvers.declaration import HIGH_T_REL, Accuracy, Backend, OptionNames
 
 from handeye_bench import solvers
 
@@ -82,3 +82,47 @@ def test_a_registered_backend_joins_no_heavy_study_unasked():
         assert (scaling.default_solvers(), timing.native_socp_backends()) == before
     finally:
         solvers.unregister("light-socp-test")
+
+
+def test_accuracy_facts_are_typed_and_validated():
+    """``Backend.accuracy`` (what the backend battery expects of a backend) takes a mapping or pairs, stays
+    hashable, and refuses a tolerance outside (0, 1e-3] or a fact that is not a string, naming the field."""
+    acc = Accuracy(tight_options={"eps": 1e-12}, tight_t_rel=5e-5)
+    assert acc.tight_options == (("eps", 1e-12),) and acc.tight == {"eps": 1e-12} and hash(acc)
+    assert Accuracy(tight_options=(("eps", 1e-12),)) == acc.__class__(tight_options={"eps": 1e-12})
+    assert Accuracy().tight == {} and Accuracy().high_t_rel == HIGH_T_REL
+    bad = {"tight_t_rel": 0.0, "high_t_rel": 1.0, "qp_tol": float("nan"), "tight_options": [("eps",)],
+           "lp_shortfall": None, "qp_check_shortfall": 3}
+    for field, value in bad.items():
+        with pytest.raises(ValueError, match=f"Accuracy.{field} must be"):
+            Accuracy(**{field: value})
+    with pytest.raises(ValueError, match="Accuracy.qp_tol must be a number"):
+        Accuracy(qp_tol=True)
+    with pytest.raises(ValueError, match="'x': accuracy must be an Accuracy, got dict"):
+        Backend(name="x", problem_classes=frozenset({"QP"}), version=lambda: "1", solve=lambda p, s: None,
+                accuracy={"qp_tol": 1e-5})
+    with pytest.raises(ValueError, match="'x': cost must be one of"):
+        Backend(name="x", problem_classes=frozenset({"QP"}), version=lambda: "1", solve=lambda p, s: None,
+                cost="medium")
+
+
+def test_every_declaration_states_its_accuracy_and_routes_inherit_their_native_backends():
+    """Every registered backend (installed or not) carries an ``Accuracy``; a CVXPY route takes its native
+    backend's tightest options and tight-solve tolerance (same solver, same names), with its own measured
+    shortfalls (``cvxpy_solver.ROUTE_ACCURACY``) over them; the route of a solver with no native backend
+    is held to the defaults."""
+    reg = solvers.registry()
+    assert all(isinstance(b.accuracy, Accuracy) for b in reg.values())
+    for name, b in reg.items():
+        if not name.startswith(cvxpy_solver.PREFIX):
+            continue
+        solver = name.removeprefix(cvxpy_solver.PREFIX).upper()
+        native = solvers._native_of(solver)
+        expected = Accuracy(**({} if native is None else {"tight_options": native.accuracy.tight_options,
+                                                          "tight_t_rel": native.accuracy.tight_t_rel})
+                            | cvxpy_solver.ROUTE_ACCURACY.get(solver, {}))
+        assert b.accuracy == expected, name
+        assert b.unknown_option_error == cvxpy_solver.UNKNOWN_OPTION_ERROR.get(solver, "")
+    assert reg["cvxpy-clarabel"].accuracy.tight == clarabel_solver.BACKEND.accuracy.tight != {}
+    assert reg["cvxpy-ecos"].accuracy.tight == ecos_solver.BACKEND.accuracy.tight != {}
+    assert reg["cvxpy-scs"].accuracy.qp_check_shortfall and not solvers.backend("scs").accuracy.qp_check_shortfall

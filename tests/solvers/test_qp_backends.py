@@ -1,6 +1,7 @@
-"""The QP backends called through their own APIs (OSQP, PIQP, DAQP, HiGHS) against Clarabel on the L2
-problems, per profile; the sign of their duals; their refusal of SOCPs. Real solvers, no mocks (the
-parametrised tests of tests/solvers/test_backends.py cover them too, since they are registered)."""
+"""The QP-only native backends (OSQP, PIQP, DAQP, HiGHS, ProxSuite, ...: the registry's) called through
+their own APIs against the default QP backend on the L2 problems, per profile; the sign of their duals;
+their refusal of SOCPs. Real solvers, no mocks (the shared battery, tests/solvers/test_backends.py, covers
+them too, since they are registered)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from handeye_bench.solvers.verify import residual_check
 
 from handeye_bench import solvers
 
-NEW_QP = [n for n in ("osqp", "piqp", "daqp", "highs") if n in solvers.available_solvers]
+#: The installed native backends that take QPs only (the registry's; ProxSuite is one of them).
+NEW_QP = [b.name for b in solvers.BACKENDS if b.problem_classes == {"QP"} and b.name in solvers.available_solvers]
 
 
 @cache
@@ -28,13 +30,13 @@ def qp(form: str, seed: int, halfspace: bool = False):
 
 @pytest.mark.parametrize("profile", ["high", "low"])
 @pytest.mark.parametrize("name", NEW_QP)
-def test_agrees_with_clarabel_to_the_profile_tolerance(name: str, profile: str) -> None:
-    """z within 10·(tol + tol·|z|) of Clarabel's ``high`` answer, the check passes, objectives match."""
+def test_agrees_with_the_default_qp_backend_to_the_profile_tolerance(name: str, profile: str) -> None:
+    """z within 10·(tol + tol·|z|) of the default QP backend's ``high`` answer, the check passes, objectives match."""
     tol = Settings(profile).check_tolerance
     for form in ("kron", "dq", "screw"):
         for seed in (0, 1):
             data = qp(form, seed)
-            ref = solvers.solve(data, "clarabel", Settings("high"))
+            ref = solvers.solve(data, solvers.default_solver("QP"), Settings("high"))
             sol = solvers.solve(data, name, Settings(profile))
             assert sol.status == "optimal" and sol.verified, (form, seed, sol.status, sol.check)
             bound = 10 * (max(tol.abs, 1e-8) + tol.rel * np.abs(ref.z).max())
