@@ -140,20 +140,29 @@ class Source:
         return out
 
 
-def violations(source: str, module: str, is_package: bool = False) -> list[str]:
-    """Imports of ``source`` (the text of ``module``) that run against the layers."""
+def layer_violations(module: str, imports: list[tuple[int, str, bool]]) -> list[str]:
+    """The imports of ``module`` (as :func:`_imports` lists them) that run against the layers."""
     own = layer_of(module)
     return [f"{module}:{line} imports {target} ({own} may not import {layer_of(target)})"
-            for line, target, _ in _imports(ast.parse(source), module, is_package, frozenset())
-            if layer_of(target) is not None and layer_of(target) not in ALLOWED[own]]
+            for line, target, _ in imports if layer_of(target) is not None and layer_of(target) not in ALLOWED[own]]
+
+
+def violations(source: str, module: str, is_package: bool = False) -> list[str]:
+    """Imports of ``source`` (the text of ``module``) that run against the layers."""
+    return layer_violations(module, _imports(ast.parse(source), module, is_package, frozenset()))
+
+
+def not_optional(imports: list[tuple[int, str, bool]]) -> list[tuple[int, str]]:
+    """(line, module) of the imports inside functions that :data:`OPTIONAL_IMPORTS` does not allow."""
+    return [(line, target) for line, target, inner in imports
+            if inner and target.split(".")[0] not in OPTIONAL_IMPORTS]
 
 
 def function_level_imports(source: str, module: str, is_package: bool = False,
                            known: frozenset[str] = frozenset()) -> list[tuple[int, str]]:
     """(line, module) of the imports inside functions of ``source`` that :data:`OPTIONAL_IMPORTS` does not
     allow."""
-    return [(line, target) for line, target, inner in _imports(ast.parse(source), module, is_package, known)
-            if inner and target.split(".")[0] not in OPTIONAL_IMPORTS]
+    return not_optional(_imports(ast.parse(source), module, is_package, known))
 
 
 def cycles(graph: dict[str, set[str]]) -> list[frozenset[str]]:
@@ -213,14 +222,16 @@ def test_every_layer_is_found(repo):
 
 
 def test_dependencies_point_one_way(repo):
-    found = [v for m, (src, pkg) in repo.texts.items() for v in violations(src, m, pkg)]
+    # the imports parsed once by the fixture (``violations`` parses a text; its tests are below)
+    found = [v for m, imps in repo.imports.items() for v in layer_violations(m, imps)]
     assert found == []
 
 
 def test_the_library_never_imports_the_benchmark(repo):
     lib = [m for m in repo.texts if layer_of(m) == LIBRARY]
     assert "handeye_bench.calibration" in lib and "handeye_bench.methods" in lib
-    assert [(m, t) for m in lib for t in repo.graph()[m] if layer_of(t) == "bench"] == []
+    graph = repo.graph()
+    assert [(m, t) for m in lib for t in graph[m] if layer_of(t) == "bench"] == []
 
 
 def test_no_import_cycle(repo):
@@ -228,9 +239,8 @@ def test_no_import_cycle(repo):
 
 
 def test_no_function_level_import_but_optional_dependencies(repo):
-    known = frozenset(repo.texts)
     found = [f"{m}:{line} imports {t} inside a function"
-             for m, (src, pkg) in repo.texts.items() for line, t in function_level_imports(src, m, pkg, known)
+             for m, imps in repo.imports.items() for line, t in not_optional(imps)
              if (m, t) not in KNOWN_FUNCTION_IMPORTS_ISSUE_20]
     assert found == []
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 from handeye_bench.bench.config import load_config
+from handeye_bench.bench.executors import isolated, process_pool
 from handeye_bench.bench.runner import run
 from handeye_bench.bench.store import ACCURACY_COLUMNS, load_runs, load_tasks
 
@@ -184,7 +185,10 @@ def test_dask_external_cluster_kills_a_hang(tmp_path, hooks_pool):
     assert load_runs(tmp_path / "d.sqlite").scheduler.iloc[-1] == cluster.scheduler_address
 
 
-def test_rerun_failed(tmp_path):
+def test_rerun_failed(tmp_path, monkeypatch):
+    # workers forked from this process (they inherit its imports): what is tested is the runner's
+    # skip/rerun bookkeeping, and starting the forkserver (~3-5 s) is exercised by the slow tests above
+    monkeypatch.setattr(process_pool, "process_starter", lambda: isolated.process_starter("fork"))
     text = HOOKS.replace('"debug-hang", "debug-crash", "debug-raise", "linf-dq", "tsai"',
                          '"debug-raise", "tsai"')
     cfg = load_config(write(tmp_path, text))

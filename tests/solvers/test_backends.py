@@ -36,6 +36,10 @@ from tests.conftest import REPO
 
 FORMS = ("kron", "dq", "screw")
 SEEDS = (0, 1, 2)
+#: Seed 0 runs in the README's fast set for every backend and form; the other seeds of the same checks run
+#: in the slow set (CI runs both), so nothing is checked less, and a change that breaks a backend shows in
+#: the fast set already.
+SEED = [0, *(pytest.param(s, marks=pytest.mark.slow) for s in SEEDS[1:])]
 NOISE = {"sigma_r": 0.01, "sigma_t": 0.001}
 AVAILABLE = solvers.available_solvers
 
@@ -107,63 +111,63 @@ def t_rel(t: np.ndarray, t_ref: np.ndarray) -> float:
 # ---------------------------------------------------------------------------------------------------- SOCP
 
 
+@pytest.mark.parametrize("seed", SEED)
 @pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("name", SOCP)
-def test_socp_high_agrees_and_verifies(name: str, form: str) -> None:
+def test_socp_high_agrees_and_verifies(name: str, form: str, seed: int) -> None:
     """At ``high`` every SOCP backend passes the check and matches the reference: ‖ΔR‖_F ≤ 1e-5,
     ‖Δt‖/‖t‖ ≤ its declared ``high_t_rel`` (``declaration.HIGH_T_REL`` says why not 1e-5)."""
-    for seed in SEEDS:
-        data = socp(form, seed)
-        sol = solvers.solve(data.conic, name, Settings("high"))
-        assert sol.status == "optimal", (seed, sol.status, sol.raw_status, sol.message)
-        assert sol.verified, (seed, sol.check)
-        R, t = data.recover(sol.z)
-        R_ref, t_ref = reference(form, seed)
-        assert np.linalg.norm(R - R_ref) <= 1e-5, seed
-        assert t_rel(t, t_ref) <= accuracy(name).high_t_rel, seed
-        assert math.isclose(sol.objective, sol.check.primal_objective, rel_tol=1e-6, abs_tol=1e-9)
+    data = socp(form, seed)
+    sol = solvers.solve(data.conic, name, Settings("high"))
+    assert sol.status == "optimal", (seed, sol.status, sol.raw_status, sol.message)
+    assert sol.verified, (seed, sol.check)
+    R, t = data.recover(sol.z)
+    R_ref, t_ref = reference(form, seed)
+    assert np.linalg.norm(R - R_ref) <= 1e-5, seed
+    assert t_rel(t, t_ref) <= accuracy(name).high_t_rel, seed
+    assert math.isclose(sol.objective, sol.check.primal_objective, rel_tol=1e-6, abs_tol=1e-9)
 
 
+@pytest.mark.parametrize("seed", SEED)
 @pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("name", SOCP)
-def test_socp_tight_agrees(name: str, form: str) -> None:
+def test_socp_tight_agrees(name: str, form: str, seed: int) -> None:
     """With each backend's declared tightest options the answers agree to 1e-5 in R (Frobenius) and to its
     declared ``tight_t_rel`` (1e-5 unless it cannot get there) in t (relative)."""
-    for seed in SEEDS:
-        data = socp(form, seed)
-        sol = solvers.solve(data.conic, name, Settings("high", options=accuracy(name).tight))
-        assert sol.ok, (seed, sol.status, sol.raw_status)
-        R, t = data.recover(sol.z)
-        R_ref, t_ref = reference(form, seed)
-        assert np.linalg.norm(R - R_ref) <= 1e-5, seed
-        assert t_rel(t, t_ref) <= accuracy(name).tight_t_rel, (seed, t_rel(t, t_ref))
+    data = socp(form, seed)
+    sol = solvers.solve(data.conic, name, Settings("high", options=accuracy(name).tight))
+    assert sol.ok, (seed, sol.status, sol.raw_status)
+    R, t = data.recover(sol.z)
+    R_ref, t_ref = reference(form, seed)
+    assert np.linalg.norm(R - R_ref) <= 1e-5, seed
+    assert t_rel(t, t_ref) <= accuracy(name).tight_t_rel, (seed, t_rel(t, t_ref))
 
 
+@pytest.mark.parametrize("seed", SEED)
 @pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("name", SOCP)
-def test_socp_low_within_low_tolerance(name: str, form: str) -> None:
+def test_socp_low_within_low_tolerance(name: str, form: str, seed: int) -> None:
     """At ``low`` the answers move, but the independent residuals stay within 10 × 1e-3."""
-    for seed in SEEDS:
-        data = socp(form, seed)
-        sol = solvers.solve(data.conic, name, Settings("low"))
-        assert sol.ok, (seed, sol.status, sol.raw_status)
-        assert sol.verified, (seed, sol.check)
-        assert sol.check.tolerance.abs == 1e-3
-        R, _ = data.recover(sol.z)
-        assert np.linalg.norm(R - reference(form, seed)[0]) < 1e-1  # same basin, looser answer
+    data = socp(form, seed)
+    sol = solvers.solve(data.conic, name, Settings("low"))
+    assert sol.ok, (seed, sol.status, sol.raw_status)
+    assert sol.verified, (seed, sol.check)
+    assert sol.check.tolerance.abs == 1e-3
+    R, _ = data.recover(sol.z)
+    assert np.linalg.norm(R - reference(form, seed)[0]) < 1e-1  # same basin, looser answer
 
 
+@pytest.mark.parametrize("seed", SEED[:2])
 @pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("name", SOCP)
-def test_socp_noise_free_recovers_x(name: str, form: str) -> None:
-    for seed in SEEDS[:2]:
-        data = socp(form, seed, noisy=False)
-        sol = solvers.solve(data.conic, name, Settings("high"))
-        assert sol.ok, (seed, sol.status, sol.raw_status)
-        R, t = data.recover(sol.z)
-        truth = motions(seed, noisy=False)
-        assert np.linalg.norm(R - truth.R_X) <= 1e-6
-        assert np.linalg.norm(t - truth.t_X) <= 1e-6
+def test_socp_noise_free_recovers_x(name: str, form: str, seed: int) -> None:
+    data = socp(form, seed, noisy=False)
+    sol = solvers.solve(data.conic, name, Settings("high"))
+    assert sol.ok, (seed, sol.status, sol.raw_status)
+    R, t = data.recover(sol.z)
+    truth = motions(seed, noisy=False)
+    assert np.linalg.norm(R - truth.R_X) <= 1e-6
+    assert np.linalg.norm(t - truth.t_X) <= 1e-6
 
 
 # ------------------------------------------------------------------------------------------------------ QP
@@ -179,25 +183,25 @@ def kkt_solution(problem: HandEyeProblem) -> np.ndarray:
     return np.linalg.solve(K, np.concatenate([-data.c, data.b]))[:n]
 
 
+@pytest.mark.parametrize("seed", SEED[:2])
 @pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("name", QP)
-def test_qp_agrees_with_kkt(name: str, form: str) -> None:
+def test_qp_agrees_with_kkt(name: str, form: str, seed: int) -> None:
     """L2 (QP) answers of every QP backend equal the closed-form KKT solution (and so each other), to its
     declared ``qp_tol``; optimal and verified unless its declaration gives a ``qp_check_shortfall``."""
-    for seed in SEEDS[:2]:
-        data = qp(form, seed)
-        z_star = kkt_solution(data)
-        sol = solvers.solve(data.conic, name, Settings("high"))
-        assert sol.z is not None, (seed, sol.status, sol.message)
-        tol = accuracy(name).qp_tol
-        assert np.max(np.abs(sol.z - z_star)) <= tol * max(1.0, np.max(np.abs(z_star))), seed
-        R, t = data.recover(sol.z)
-        R_ref, t_ref = data.recover(z_star)
-        assert np.linalg.norm(R - R_ref) <= tol and t_rel(t, t_ref) <= tol, seed
-        if accuracy(name).qp_check_shortfall and not sol.verified:
-            continue  # declared, with the measurement; agreement still asserted
-        assert sol.status == "optimal", (seed, sol.status, sol.raw_status)
-        assert sol.verified, (seed, sol.check)
+    data = qp(form, seed)
+    z_star = kkt_solution(data)
+    sol = solvers.solve(data.conic, name, Settings("high"))
+    assert sol.z is not None, (seed, sol.status, sol.message)
+    tol = accuracy(name).qp_tol
+    assert np.max(np.abs(sol.z - z_star)) <= tol * max(1.0, np.max(np.abs(z_star))), seed
+    R, t = data.recover(sol.z)
+    R_ref, t_ref = data.recover(z_star)
+    assert np.linalg.norm(R - R_ref) <= tol and t_rel(t, t_ref) <= tol, seed
+    if accuracy(name).qp_check_shortfall and not sol.verified:
+        return  # declared, with the measurement; agreement still asserted
+    assert sol.status == "optimal", (seed, sol.status, sol.raw_status)
+    assert sol.verified, (seed, sol.check)
 
 
 @pytest.mark.parametrize("name", QP)
