@@ -8,10 +8,9 @@ import sys
 import warnings
 
 import numpy as np
-from handeye_bench.bench.commands.argtypes import seed
+from handeye_bench.bench.commands.argtypes import add_option_argument, declared_options, seed
 from handeye_bench.bench.commands.doctor import add_fix_arguments, fixes_of
 from handeye_bench.bench.synthetic import synthetic_poses
-from handeye_bench.formulations import formulation
 from handeye_bench.formulations.errors import DegenerateMotionError, HandEyeError
 from handeye_bench.formulations.geometry import geodesic_deg
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA
@@ -19,7 +18,7 @@ from handeye_bench.solvers.base import PROFILES
 
 from handeye_bench.calibration import Calibration, request
 from handeye_bench.calibration import run as calibrate_poses
-from handeye_bench.methods import METHODS, get_method
+from handeye_bench.methods import METHODS
 from handeye_bench.pose_files import FORMATS, load_poses
 from handeye_bench.uncertainty import DEFAULT_BOOTSTRAP, DEFAULT_BOOTSTRAP_SEED
 
@@ -58,9 +57,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "this (default %(default)s)")
     p.add_argument("--refit-t", action="store_true",
                    help="linf-kron/l2-kron/nlp-kron: re-solve t after projecting R (not in the paper)")
-    p.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
-                   help="a build option of the method's formulation or an option of the method itself, by its "
-                        "declared name (e.g. gauge=false for *-dq, max_iter=50 for hd); repeatable")
+    add_option_argument(p)
     p.add_argument("--certify", action=argparse.BooleanOptionalAction, default=None,
                    help="hd, zs, nlp-*: certify the answer (default on): the Lagrange-multiplier test, and the "
                         "SDP relaxation of the same cost when that test is inconclusive; --no-certify turns "
@@ -111,27 +108,6 @@ def _request(args: argparse.Namespace):
     options.update(bootstrap=args.bootstrap, bootstrap_seed=args.bootstrap_seed)
     return request(setup=args.setup, method=args.method, solver=args.solver, profile=args.profile,
                    pairs=args.pairs, min_kappa=args.min_kappa, **options)
-
-
-def declared_options(method: str, pairs: list[str]) -> dict[str, object]:
-    """``--option NAME=VALUE`` → {name: value}, each value read by the declared option of that name (of the
-    method's formulation, else of the method; :meth:`OptionSpec.from_text`). A name neither declares is
-    passed on as text, and refused by the validation naming the options the method takes."""
-    m = get_method(method)
-    specs = {s.name: (s, f"formulation {m.formulation!r}") for s in formulation(m.formulation).options} \
-        if m.formulation else {}
-    specs.update({s.name: (s, f"method {method!r}") for s in m.params if s.name not in specs})
-    out: dict[str, object] = {}
-    for pair in pairs:
-        name, eq, text = pair.partition("=")
-        name = name.strip()
-        if not eq or not name:
-            raise HandEyeError(f"--option {pair!r}: write NAME=VALUE")
-        if name in out:
-            raise HandEyeError(f"--option {name}: given twice")
-        spec = specs.get(name)
-        out[name] = spec[0].from_text(text, spec[1]) if spec is not None else text
-    return out
 
 
 def run(args: argparse.Namespace) -> int:

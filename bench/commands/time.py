@@ -11,7 +11,12 @@ from __future__ import annotations
 import argparse
 import json
 
-from handeye_bench.bench.commands.argtypes import seed
+from handeye_bench.bench.commands.argtypes import (
+    add_option_argument,
+    declared_options,
+    formulation_and_method_options,
+    seed,
+)
 from handeye_bench.bench.timing import DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, time_method
 from handeye_bench.formulations.errors import HandEyeError
 from handeye_bench.solvers.base import PROFILES, Settings
@@ -36,6 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sigma-t", type=float, default=DEFAULT_SIGMA_T, metavar="M",
                    help="translation noise (default %(default)s m)")
     p.add_argument("--profile", default="default", choices=tuple(PROFILES))
+    add_option_argument(p)
     p.add_argument("--memory", action="store_true", help="also measure peak memory (one extra, untimed run)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -49,9 +55,11 @@ def run(args: argparse.Namespace) -> int:
     sr, st = (args.sigma, args.sigma) if args.sigma is not None else (args.sigma_r, args.sigma_t)
     if sr < 0 or st < 0:
         raise HandEyeError("noise levels must be >= 0")
+    extra = formulation_and_method_options(args.method, declared_options(args.method, args.option))
     rec = time_method(args.method, solver=args.solver, strategy=args.strategy, motions=args.motions,
                       repeats=args.repeats, warmup=args.warmup, seed=args.seed, sigma_r=sr, sigma_t=st,
-                      settings=Settings(args.profile), memory=args.memory)
+                      settings=Settings(args.profile), memory=args.memory,
+                      extra=extra)
     if args.json:
         print(json.dumps(rec, default=_jsonable))
         return 0

@@ -129,11 +129,30 @@ def test_option_passes_a_declared_option_like_the_api(capsys):
     (["--option", "gauge"], "--option 'gauge': write NAME=VALUE"),
     (["--option", "gauge=true", "--option", "gauge=false"], "--option gauge: given twice"),
     (["--method", "linf-dq", "--option", "prior=1,0,0"], "option 'prior' of formulation 'dq' must be 4"),
+    # the command's own settings have their flags: never a second way in (was a TypeError traceback / ignored)
+    (["--option", "setup=eye-to-hand"], "option 'setup' does not apply to method 'linf-dq' (its options: "),
+    (["--option", "method=hd"], "option 'method' does not apply to method 'linf-dq'"),
+    (["--option", "bootstrap=5"], "option 'bootstrap' does not apply to method 'linf-dq'"),
+    (["--method", "opencv-park", "--option", "x=1"], "option 'x' does not apply to method 'opencv-park' (it takes "
+                                                      "no options)"),
 ])
-def test_option_refuses_bad_input_in_one_line(capsys, argv, words):
-    assert main(["calibrate", "--demo", *argv]) == 2
+@pytest.mark.parametrize("command", ["calibrate", "time"])
+def test_option_refuses_bad_input_in_one_line(capsys, argv, words, command):
+    """Every command that runs a method takes ``--option`` the same way, and refuses the same way."""
+    head = ["--demo"] if command == "calibrate" else ["--repeats", "1", *([] if "--method" in argv else
+                                                                          ["--method", "linf-dq"])]
+    assert main([command, *head, *argv]) == 2
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_time_passes_a_declared_option(capsys):
+    """``time --option`` reaches the timed method: hd capped at one iteration stops at its cap."""
+    def status(*argv: str) -> str:
+        assert main(["time", "--method", "hd", "--repeats", "1", "--warmup", "0", "--json", *argv]) == 0
+        return json.loads(capsys.readouterr().out)["status"]
+
+    assert status() == "optimal" and status("--option", "max_iter=1") == "max_iter"
 
 
 @pytest.mark.slow

@@ -129,6 +129,15 @@ BAD = [
     (GOOD.replace('name = "a"', 'name = "a"\noptions = { start = "moon" }'),
      "study[0] 'a': start (--start): unknown start 'moon'"),
     (GOOD.replace('"linf-dq"]', '"debug-hang"]'), "unknown method 'debug-hang'"),  # test hook off
+    # formulation and method options, generically by their declared names (the --option of the CLI)
+    (GOOD.replace('["linf-kron", "linf-dq"]', '["linf-dq"]\nformulation = { gauge = "maybe" }'),
+     "study[0] 'a': option 'gauge' of formulation 'dq' must be true or false"),
+    (GOOD.replace('["linf-kron", "linf-dq"]', '["linf-dq"]\nformulation = { weight = 2.0 }'),
+     "study[0] 'a': option 'weight' does not apply to formulation 'dq'"),
+    (GOOD.replace('["linf-kron", "linf-dq"]', '["hd"]\noptions = { max_iter = 1.5 }'),
+     "study[0] 'a': option 'max_iter' of method 'hd' must be an integer"),
+    (GOOD.replace('["linf-kron", "linf-dq"]', '["hd"]\noptions = { maxiter = 5 }'),
+     "study[0] 'a': option 'maxiter' does not apply to method 'hd'"),
     (GOOD + '[[scenario]]\nname = "r"\nkind = "dataset"\npath = "nowhere/poses.json"\n',
      "scenario[1] 'r'.path: dataset file not found"),
     (GOOD.replace("sigma = [0.0, 0.05]", "sigma = 'x'"), "sigma: must be a finite number"),
@@ -204,3 +213,16 @@ def test_datasets_prefix_uses_the_shipped_recordings_unless_overridden(tmp_path,
     assert resolve_data_path("@datasets/extra.json", tmp_path / "c.toml") == mine / "extra.json"  # add
     assert resolve_data_path("@datasets/camodocal/TransformPairsInput.yml", tmp_path / "c.toml") == \
         shipped_root() / "camodocal" / "TransformPairsInput.yml"  # the rest stays shipped
+
+
+def test_a_study_passes_any_declared_formulation_or_method_option_to_its_tasks(tmp_path):
+    """The ``formulation`` and ``options`` tables of a study take every declared option by name (as
+    ``calibrate --option`` does), typed, into each task's inputs (so into its id and its run)."""
+    text = GOOD.replace('["linf-kron", "linf-dq"]', '["linf-dq"]\nformulation = { gauge = false }')
+    tasks = expand(cfg_of(text, tmp_path))
+    assert tasks and all(t.inputs["formulation"] == {"gauge": False} for t in tasks)
+    plain = expand(cfg_of(GOOD.replace('["linf-kron", "linf-dq"]', '["linf-dq"]'), tmp_path, "p.toml"))
+    assert {t.task_id for t in tasks}.isdisjoint(t.task_id for t in plain)  # the option is part of the task
+    hd = expand(cfg_of(GOOD.replace('["linf-kron", "linf-dq"]', '["hd"]\noptions = { max_iter = 50 }'), tmp_path,
+                       "h.toml"))
+    assert all(t.inputs["options"] == {"max_iter": 50} for t in hd)
