@@ -12,25 +12,13 @@ from handeye_bench.solvers.base import Settings
 
 from handeye_bench import solvers
 from tests.bench.test_cbf import _first_problem
+from tests.conftest import tiny_config, write_config
 
 mosek = pytest.importorskip("mosek", reason="the [mosek] extra is not installed")
 LICENSED = mosek_solver.unavailable_reason() is None
 
-STUDY = """
-[[scenario]]
-name = "s"
-kind = "synthetic"
-sigma = [0.01]
-sigma_t_factor = 0.1
-n_motions = 10
-trials = 1
-
-[[study]]
-name = "b"
-kind = "backends"
-methods = ["linf-dq"]
-solvers = ["clarabel", "mosek"]
-"""
+BACKENDS_STUDY = {"name": "b", "kind": "backends", "methods": ["linf-dq"], "solvers": ["clarabel", "mosek"]}
+STUDY = tiny_config(BACKENDS_STUDY)
 
 
 @pytest.mark.skipif(LICENSED, reason="a MOSEK licence is present here")
@@ -45,9 +33,7 @@ def test_without_a_licence_mosek_is_not_available_with_the_reason(tmp_path) -> N
     sol = mosek_solver.solve(_first_problem("small", "linf-dq"), Settings())
     assert sol.status == "error" and sol.message == "not available: no MOSEK licence"
     # a study skips it with the reason; without skip_unavailable it is one error naming it
-    p = tmp_path / "c.toml"
-    p.write_text(STUDY.replace('solvers = ["clarabel", "mosek"]', 'solvers = ["clarabel", "mosek"]\n'
-                                                                   "skip_unavailable = true"))
+    p = write_config(tmp_path, tiny_config({**BACKENDS_STUDY, "skip_unavailable": True}))
     cfg = load_config(p)
     assert cfg.studies[0].solvers == ("clarabel",)
     assert cfg.skipped == ("study 'b': solver 'mosek' not available: no MOSEK licence",)

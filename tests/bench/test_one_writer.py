@@ -19,30 +19,10 @@ from handeye_bench.bench.store_lock import writer_lock
 from handeye_bench.bench.tasks import expand
 from handeye_bench.formulations.errors import HandEyeError
 
-SLEEPY = """
-[run]
-name = "sleepy"
-seed = 1
-warmup = false
-time_limit = 120.0
+from tests.conftest import tiny_config
 
-[debug]
-enabled = true
-
-[[scenario]]
-name = "s"
-kind = "synthetic"
-sigma = [0.01]
-sigma_t_factor = 0.1
-n_motions = 10
-trials = 1
-
-[[study]]
-name = "s"
-kind = "fig2"
-methods = ["debug-sleep"]
-options = { seconds = 60 }
-"""
+SLEEPY = tiny_config({"name": "s", "kind": "fig2", "methods": ["debug-sleep"], "options": {"seconds": 60}},
+                     run={"name": "sleepy", "seed": 1, "warmup": False, "time_limit": 120.0}, debug=True)
 
 CLI = (sys.executable, "-m", "handeye_bench.bench.cli")
 
@@ -124,25 +104,8 @@ def test_a_terminated_run_stores_nothing_for_its_running_task_and_frees_the_stor
         pass
 
 
-TINY = """
-[run]
-name = "quick"
-seed = 1
-warmup = false
-
-[[scenario]]
-name = "s"
-kind = "synthetic"
-sigma = [0.01]
-sigma_t_factor = 0.1
-n_motions = 10
-trials = 2
-
-[[study]]
-name = "fig2"
-kind = "fig2"
-methods = ["park"]
-"""
+TINY = tiny_config({"name": "fig2", "kind": "fig2", "methods": ["park"]},
+                   run={"name": "quick", "seed": 1, "warmup": False}, trials=2)
 
 
 @pytest.mark.slow

@@ -10,25 +10,10 @@ import sys
 import pytest
 from handeye_bench.bench.progress import Phase, TaskProgress, duration, mode
 
-TINY = """
-[run]
-name = "tiny"
-seed = 1
-warmup = false
+from tests.conftest import tiny_config
 
-[[scenario]]
-name = "s"
-kind = "synthetic"
-sigma = [0.01]
-sigma_t_factor = 0.1
-n_motions = 10
-trials = 3
-
-[[study]]
-name = "s"
-kind = "fig2"
-methods = ["park", "tsai"]
-"""
+TINY = tiny_config({"name": "s", "kind": "fig2", "methods": ["park", "tsai"]},
+                   run={"name": "tiny", "seed": 1, "warmup": False}, trials=3)
 
 
 def test_without_a_terminal_progress_is_plain_lines(capsys) -> None:

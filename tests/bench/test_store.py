@@ -15,19 +15,10 @@ from handeye_bench.bench.task_record import failure_record
 from handeye_bench.bench.tasks import expand
 from handeye_bench.formulations.errors import HandEyeError
 
-from tests.conftest import REPO
+from tests.conftest import REPO, tiny_config
 
-CONFIG = """
-[run]
-seed = 3
-[[scenario]]
-name = "s"
-sigma = [0.0, 0.05]
-trials = 4
-[[study]]
-name = "a"
-methods = ["linf-dq", "tsai"]
-"""
+CONFIG = tiny_config({"name": "a", "methods": ["linf-dq", "tsai"]}, run={"seed": 3},
+                     scenario={"name": "s", "sigma": [0.0, 0.05], "trials": 4})
 
 
 @pytest.fixture(scope="module")
