@@ -31,14 +31,17 @@ def run_json(capsys, *argv):
 def test_noise_free_recovery_through_cli(tmp_path, capsys, setup, method):
     p = synthetic_poses(10, 0.0, 0.0, seed=6, setup=setup)
     f = write_csv(tmp_path / "poses.csv", p.hand, p.eye)
-    out = run_json(capsys, str(f), "--setup", setup, "--method", method, "--profile", "high")
+    # the bootstrap (100 solves) once, on the first formulation; it has its own tests (test_option_effects.py)
+    boot = [] if (method, setup) == (f"linf-{REGISTRY[0].name}", "eye-in-hand") else ["--bootstrap", "0"]
+    out = run_json(capsys, str(f), "--setup", setup, "--method", method, "--profile", "high", *boot)
     X = np.asarray(out["X"])
     assert np.linalg.norm(X[:3, :3] - p.X_true[:3, :3]) <= 1e-6
     assert np.linalg.norm(X[:3, 3] - p.X_true[:3, 3]) / np.linalg.norm(p.X_true[:3, 3]) <= 1e-6
     for key in ("method", "solver", "status", "n_motions", "objective", "residuals", "kappa", "setup", "timings"):
         assert key in out
     assert out["n_motions"] == 9 and len(out["residuals"]) == 9 and max(out["residuals"]) < 1e-7
-    assert set(out["timings"]) == {"build_s", "solve_s", "total_s", "check_s", "bootstrap_s"}  # check_s: the check
+    # check_s: the check; bootstrap_s only where the bootstrap ran
+    assert set(out["timings"]) == {"build_s", "solve_s", "total_s", "check_s"} | (set() if boot else {"bootstrap_s"})
     if setup == "eye-to-hand":
         np.testing.assert_allclose(out["target_in_hand"], p.target_in_hand, atol=1e-6)
     else:
@@ -51,7 +54,7 @@ def test_demo_runs_without_input(capsys):
 
 
 def test_moveit_linf_dq_matches_reference(capsys, moveit_file):
-    out = run_json(capsys, str(moveit_file), "--setup", "eye-to-hand", "--method", "linf-dq")
+    out = run_json(capsys, str(moveit_file), "--setup", "eye-to-hand", "--method", "linf-dq", "--bootstrap", "0")
     X = np.asarray(out["X"])
     assert np.linalg.norm(X[:3, 3] - MOVEIT_T) / np.linalg.norm(MOVEIT_T) < 0.01
     angle = np.degrees(Rotation.from_matrix(MOVEIT_R.T @ X[:3, :3]).magnitude())

@@ -1,6 +1,7 @@
 """The data doctor: each mistake found and named on data built with it, not found on the same data without it;
 the corrections it suggests (PoseFixes and the calibrate flags) undo the mistakes; the hook refuses; CLI exits."""
 
+import functools
 import json
 
 import numpy as np
@@ -102,18 +103,19 @@ def test_implausible_translations_are_refused_and_plausible_ones_are_not():
 
 
 def test_calibrate_refuses_a_mistake_unless_ignored_and_applies_fixes():
+    calibrate = functools.partial(handeye_bench.calibrate, bootstrap=0)  # X is the point, not its intervals
     s = synthetic_poses(11, 0.002, 0.001, SEED)
     eye_mm = s.eye.copy()
     eye_mm[:, :3, 3] *= 1000.0
     with pytest.raises(DataMistakeError, match="eye translations look like millimetres .*: pass --eye-unit mm"):
-        handeye_bench.calibrate(s.hand, eye_mm)
-    assert handeye_bench.calibrate(s.hand, eye_mm, ignore_doctor=True).ok
-    fixed = handeye_bench.calibrate(s.hand, eye_mm, fixes=PoseFixes(eye_unit="mm"))
-    clean = handeye_bench.calibrate(s.hand, s.eye)
+        calibrate(s.hand, eye_mm)
+    assert calibrate(s.hand, eye_mm, ignore_doctor=True).ok
+    fixed = calibrate(s.hand, eye_mm, fixes=PoseFixes(eye_unit="mm"))
+    clean = calibrate(s.hand, s.eye)
     assert np.allclose(fixed.X, clean.X, atol=1e-9)
     with pytest.raises(DataMistakeError, match="inverted-hand"):
-        handeye_bench.calibrate(invert_transform(s.hand), s.eye)
-    assert np.allclose(handeye_bench.calibrate(invert_transform(s.hand), s.eye, fixes=PoseFixes(invert_hand=True)).X,
+        calibrate(invert_transform(s.hand), s.eye)
+    assert np.allclose(calibrate(invert_transform(s.hand), s.eye, fixes=PoseFixes(invert_hand=True)).X,
                        clean.X, atol=1e-9)
 
 
@@ -174,5 +176,5 @@ def test_warnings_reach_the_caller_and_do_not_refuse():
     d = diagnose(s.hand, eye)
     assert d.ok and d.codes("warning") == ("outlier-sample",) and d.findings[0].samples == (6,)
     with pytest.warns(UserWarning, match="data doctor: outlier-sample: sample.s. 6 "):
-        assert handeye_bench.calibrate(s.hand, eye).ok
+        assert handeye_bench.calibrate(s.hand, eye, bootstrap=0).ok
     assert diagnose(s.hand, s.eye).codes("warning") == ()

@@ -22,13 +22,14 @@ def poses():
 
 
 def test_same_arguments_same_request_and_same_answer() -> None:
-    a = request(method="linf-dq", solver="clarabel", check=False, gauge=True)
-    assert request(method="linf-dq", solver="clarabel", check=False, gauge=True) is a
+    a = request(method="linf-dq", solver="clarabel", check=False, gauge=True, bootstrap=0)
+    assert request(method="linf-dq", solver="clarabel", check=False, gauge=True, bootstrap=0) is a
     assert isinstance(a.options, ValidOptions) and a.options.method == "linf-dq"
-    assert request(method="linf-dq", solver="clarabel", check=True, gauge=True) is not a
+    assert request(method="linf-dq", solver="clarabel", check=True, gauge=True, bootstrap=0) is not a
+    assert request(method="linf-dq", solver="clarabel", check=False, gauge=True) is not a  # bootstrap on
     hand, eye = poses()
     fresh = calibration._request("eye-in-hand", "linf-dq", "clarabel", "default", False, "consecutive",
-                                 calibration.DEFAULT_MIN_KAPPA, {"gauge": True})
+                                 calibration.DEFAULT_MIN_KAPPA, {"gauge": True, "bootstrap": 0})
     assert np.array_equal(run(a, hand, eye).X, run(fresh, hand, eye).X)
 
 
