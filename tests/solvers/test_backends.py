@@ -91,7 +91,7 @@ def accuracy(name: str) -> Accuracy:
     return solvers.backend(name).accuracy
 
 
-#: The reference point of the SOCP tests: the default SOCP backend at its tightest (Clarabel: gap ≈ 1e-13).
+#: The reference point of the SOCP tests: the default SOCP backend with its declared tightest options.
 REFERENCE = solvers.default_solver("SOCP")
 
 
@@ -259,7 +259,7 @@ def test_lp_objective_agrees(name: str) -> None:
 
 def some_data(name: str) -> HandEyeProblem:
     classes = solvers.backend(name).problem_classes
-    if classes == {"SDP"}:  # an SDP-only backend (SDPA): the relaxation of nlp-dq's cost
+    if classes == {"SDP"}:  # an SDP-only backend: the relaxation of nlp-dq's cost
         decl = formulation("dq")
         return shor(formulation_qcqp(decl.build(motions(0).motions), decl.encode))
     return socp("dq", 0) if "SOCP" in classes else qp("dq", 0) if "QP" in classes else lp("dq", 0)
@@ -324,8 +324,8 @@ def test_raising_solver_gives_error_record(name: str) -> None:
     sol = solvers.solve(some_data(name).conic, name, Settings(options={"no_such_option_xyz": 1}))
     decl = solvers.backend(name)
     if decl.ignores_unknown_options:  # declared: the option is dropped, the normal answer
-        assert sol.status in ("optimal", "inaccurate") and sol.verified, (sol.status, sol.message)  # SDPA: often
-        # "inaccurate" (double precision)
+        assert sol.status in ("optimal", "inaccurate") and sol.verified, (sol.status, sol.message)  # a double-
+        # precision SDP solver often ends "inaccurate"
     else:
         named = decl.unknown_option_error or "no_such_option_xyz"
         assert sol.status == "error" and named in sol.message, (sol.status, sol.message)
@@ -375,9 +375,8 @@ print(" ".join(out))
 
 @pytest.mark.slow
 def test_native_backends_are_bit_reproducible_across_processes() -> None:
-    """The same input gives the same bits in fresh processes (the store's accuracy columns rely on it;
-    ProxQP's dense backend did not, see solvers/proxsuite_solver.py), for every native backend that does
-    not declare ``nondeterministic``."""
+    """The same input gives the same bits in fresh processes (the store's accuracy columns rely on it),
+    for every native backend that does not declare itself ``nondeterministic``."""
     runs = {subprocess.run([sys.executable, "-c", _SAME_BITS, *SAME_BITS], capture_output=True, text=True,
                            cwd=REPO, check=True).stdout.strip() for _ in range(4)}
     assert len(runs) == 1, runs
