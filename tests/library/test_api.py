@@ -82,8 +82,9 @@ def test_api_on_the_real_recording_matches_the_cli(capsys, moveit_file):
 
 def test_check_false_skips_only_the_independent_check():
     p = demo("eye-in-hand")
-    on = handeye_bench.calibrate(p.hand, p.eye)
-    off = handeye_bench.calibrate(p.hand, p.eye, check=False)
+    # a short bootstrap (10 resamples, not 100): that it still runs without the check is the point here
+    on = handeye_bench.calibrate(p.hand, p.eye, bootstrap=10)
+    off = handeye_bench.calibrate(p.hand, p.eye, check=False, bootstrap=10)
     assert on.X.tolist() == off.X.tolist()
     assert on.estimate.check is not None and on.timings.check_s > 0
     assert off.estimate.check is None and off.timings.check_s is None
