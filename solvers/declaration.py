@@ -126,6 +126,10 @@ class Accuracy:
     - ``lp_shortfall``: why the solver cannot bring the element-wise LP to ``high``; it must then stop
       with ``max_iter`` or ``inaccurate`` and fail the check (so a stale declaration fails the battery).
       "" = its LP objective must match the default LP backend's to 1e-7.
+    - ``qp_inequality_shortfall``: why the solver takes no inequality rows in a QP (e.g. one KKT solve of
+      an equality-constrained QP); on the half-space normalisation (one nonnegative row) it must then
+      return an ``error`` record with a message, never an answer. "" = it must answer there, with a dual
+      y ≥ 0 on that row.
 
     Every number must lie in (0, 1e-3]; a bad value raises ``ValueError`` naming the field.
     """
@@ -137,6 +141,7 @@ class Accuracy:
     qp_check_shortfall: str = ""
     qp_noise_free_shortfall: str = ""
     lp_shortfall: str = ""
+    qp_inequality_shortfall: str = ""
 
     def __post_init__(self) -> None:
         pairs = tuple(self.tight_options.items() if isinstance(self.tight_options, Mapping)
@@ -147,7 +152,7 @@ class Accuracy:
         object.__setattr__(self, "tight_options", pairs)
         for name in ("tight_t_rel", "high_t_rel", "qp_tol"):
             _in_range("Accuracy", name, getattr(self, name))
-        for name in ("qp_check_shortfall", "qp_noise_free_shortfall", "lp_shortfall"):
+        for name in ("qp_check_shortfall", "qp_noise_free_shortfall", "lp_shortfall", "qp_inequality_shortfall"):
             if not isinstance(getattr(self, name), str):
                 raise ValueError(f"Accuracy.{name} must be a string (why), got {getattr(self, name)!r}")
 

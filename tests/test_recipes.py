@@ -106,6 +106,20 @@ def test_the_copy_runs_the_copy(tree):
     assert r.stdout.strip().startswith(str(tree / "site"))
 
 
+def test_the_new_backend_passes_the_shared_backend_battery(tree):
+    """The recipe's backend is a registered declaration like any other: the battery
+    (tests/solvers/test_backends.py) runs it against what its declaration says, unchanged."""
+    site = tree / "site"
+    if not (site / "tests").exists():
+        shutil.copytree(tree / "tests", site / "tests")
+    argv = ["tests/solvers/test_backends.py", "-q", "-p", "no:cacheprovider", "-m", "not slow", "-k", "kkt-numpy"]
+    r = subprocess.run([sys.executable, "-m", "pytest", *argv], cwd=site, capture_output=True, text=True,
+                       env={**os.environ, "PYTHONPATH": str(site)}, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    counts = re.search(r"(\d+) passed", r.stdout)
+    assert counts and int(counts.group(1)) >= 6 and "failed" not in r.stdout, r.stdout[-2000:]
+
+
 def test_the_new_backend_and_formulation_calibrate(tree):
     listed = cli(tree, "solvers", "--json")
     assert listed.returncode == 0 and "kkt-numpy" in listed.stdout

@@ -226,11 +226,15 @@ def test_qp_noise_free_recovers_x(name: str) -> None:
 
 @pytest.mark.parametrize("name", QP)
 def test_qp_with_inequality_rows(name: str) -> None:
-    """The half-space normalisation q̂ᵀq ≥ 1 gives a nonnegative row; it is active, so the KKT answer holds."""
+    """The half-space normalisation q̂ᵀq ≥ 1 gives a nonnegative row; it is active, so the KKT answer holds
+    (a backend whose declaration gives a ``qp_inequality_shortfall`` must refuse it with an error record)."""
     blocks = formulation("dq").build(motions(0).motions, normalisation="halfspace")
     data = l2_qp(blocks)
     eq = l2_qp(formulation("dq").build(motions(0).motions))
     sol = solvers.solve(data.conic, name, Settings("high"))
+    if accuracy(name).qp_inequality_shortfall:
+        assert sol.status == "error" and sol.z is None and sol.message, (sol.status, sol.message)
+        return
     assert sol.z is not None, sol.status
     z_star = kkt_solution(eq)
     assert np.max(np.abs(sol.z - z_star)) <= 1e-5

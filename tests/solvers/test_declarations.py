@@ -92,7 +92,7 @@ def test_accuracy_facts_are_typed_and_validated():
     assert Accuracy(tight_options=(("eps", 1e-12),)) == acc.__class__(tight_options={"eps": 1e-12})
     assert Accuracy().tight == {} and Accuracy().high_t_rel == HIGH_T_REL
     bad = {"tight_t_rel": 0.0, "high_t_rel": 1.0, "qp_tol": float("nan"), "tight_options": [("eps",)],
-           "lp_shortfall": None, "qp_check_shortfall": 3}
+           "lp_shortfall": None, "qp_check_shortfall": 3, "qp_inequality_shortfall": b"x"}
     for field, value in bad.items():
         with pytest.raises(ValueError, match=f"Accuracy.{field} must be"):
             Accuracy(**{field: value})
