@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from handeye_bench.bench.cli import main
 from handeye_bench.bench.synthetic import synthetic_poses
+from handeye_bench.formulations import REGISTRY
 from handeye_bench.formulations.geometry import make_transform
 from scipy.spatial.transform import Rotation
 
@@ -26,18 +27,21 @@ def run_json(capsys, *argv):
 
 
 @pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
-@pytest.mark.parametrize("method", ["linf-kron", "linf-dq", "linf-screw"])
+@pytest.mark.parametrize("method", [f"linf-{f.name}" for f in REGISTRY])
 def test_noise_free_recovery_through_cli(tmp_path, capsys, setup, method):
     p = synthetic_poses(10, 0.0, 0.0, seed=6, setup=setup)
     f = write_csv(tmp_path / "poses.csv", p.hand, p.eye)
-    out = run_json(capsys, str(f), "--setup", setup, "--method", method, "--profile", "high")
+    # the bootstrap (100 solves) once, on the first formulation; it has its own tests (test_option_effects.py)
+    boot = [] if (method, setup) == (f"linf-{REGISTRY[0].name}", "eye-in-hand") else ["--bootstrap", "0"]
+    out = run_json(capsys, str(f), "--setup", setup, "--method", method, "--profile", "high", *boot)
     X = np.asarray(out["X"])
     assert np.linalg.norm(X[:3, :3] - p.X_true[:3, :3]) <= 1e-6
     assert np.linalg.norm(X[:3, 3] - p.X_true[:3, 3]) / np.linalg.norm(p.X_true[:3, 3]) <= 1e-6
     for key in ("method", "solver", "status", "n_motions", "objective", "residuals", "kappa", "setup", "timings"):
         assert key in out
     assert out["n_motions"] == 9 and len(out["residuals"]) == 9 and max(out["residuals"]) < 1e-7
-    assert set(out["timings"]) == {"build_s", "solve_s", "total_s", "check_s", "bootstrap_s"}  # check_s: the check
+    # check_s: the check; bootstrap_s only where the bootstrap ran
+    assert set(out["timings"]) == {"build_s", "solve_s", "total_s", "check_s"} | (set() if boot else {"bootstrap_s"})
     if setup == "eye-to-hand":
         np.testing.assert_allclose(out["target_in_hand"], p.target_in_hand, atol=1e-6)
     else:
@@ -50,7 +54,7 @@ def test_demo_runs_without_input(capsys):
 
 
 def test_moveit_linf_dq_matches_reference(capsys, moveit_file):
-    out = run_json(capsys, str(moveit_file), "--setup", "eye-to-hand", "--method", "linf-dq")
+    out = run_json(capsys, str(moveit_file), "--setup", "eye-to-hand", "--method", "linf-dq", "--bootstrap", "0")
     X = np.asarray(out["X"])
     assert np.linalg.norm(X[:3, 3] - MOVEIT_T) / np.linalg.norm(MOVEIT_T) < 0.01
     angle = np.degrees(Rotation.from_matrix(MOVEIT_R.T @ X[:3, :3]).magnitude())
@@ -128,11 +132,30 @@ def test_option_passes_a_declared_option_like_the_api(capsys):
     (["--option", "gauge"], "--option 'gauge': write NAME=VALUE"),
     (["--option", "gauge=true", "--option", "gauge=false"], "--option gauge: given twice"),
     (["--method", "linf-dq", "--option", "prior=1,0,0"], "option 'prior' of formulation 'dq' must be 4"),
+    # the command's own settings have their flags: never a second way in (was a TypeError traceback / ignored)
+    (["--option", "setup=eye-to-hand"], "option 'setup' does not apply to method 'linf-dq' (its options: "),
+    (["--option", "method=hd"], "option 'method' does not apply to method 'linf-dq'"),
+    (["--option", "bootstrap=5"], "option 'bootstrap' does not apply to method 'linf-dq'"),
+    (["--method", "opencv-park", "--option", "x=1"], "option 'x' does not apply to method 'opencv-park' (it takes "
+                                                      "no options)"),
 ])
-def test_option_refuses_bad_input_in_one_line(capsys, argv, words):
-    assert main(["calibrate", "--demo", *argv]) == 2
+@pytest.mark.parametrize("command", ["calibrate", "time"])
+def test_option_refuses_bad_input_in_one_line(capsys, argv, words, command):
+    """Every command that runs a method takes ``--option`` the same way, and refuses the same way."""
+    head = ["--demo"] if command == "calibrate" else ["--repeats", "1", *([] if "--method" in argv else
+                                                                          ["--method", "linf-dq"])]
+    assert main([command, *head, *argv]) == 2
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_time_passes_a_declared_option(capsys):
+    """``time --option`` reaches the timed method: hd capped at one iteration stops at its cap."""
+    def status(*argv: str) -> str:
+        assert main(["time", "--method", "hd", "--repeats", "1", "--warmup", "0", "--json", *argv]) == 0
+        return json.loads(capsys.readouterr().out)["status"]
+
+    assert status() == "optimal" and status("--option", "max_iter=1") == "max_iter"
 
 
 @pytest.mark.slow
