@@ -397,17 +397,21 @@ def _starts_section(starts: pd.DataFrame, certified: pd.DataFrame) -> list[str]:
 
 
 def _certified_section(counts: pd.DataFrame) -> list[str]:
-    """The fits of studies with ``certify = true``: certified global optima and certified local minima."""
+    """The fits of studies with ``certify = true``: certified global, and not certified global (the
+    certificate's bound stays below the cost: that proves "not global" where the relaxation is tight, never
+    "a local minimum")."""
     if counts.empty:
         return ["No study of this run recorded SDP certificates (`certify = true`).", ""]
-    rows = [(r.study, r.method, r.start or "(default)", r.sigma, int(r.certified), int(r["global"]), int(r.local))
-            for _, r in counts.iterrows()]
+    rows = [(r.study, r.method, r.start or "(default)", r.sigma, int(r.certified), int(r["global"]),
+             int(r.not_global)) for _, r in counts.iterrows()]
     return ["**SDP certificates** (docs/mathematics.md §11; the rule is in `handeye_bench/certify.py`): per study, "
             "method, start and σ, "
-            "the fits certified globally optimal for their own cost, and those whose gap to the relaxation's "
-            "lower bound proves a local minimum. C6 uses them where they exist.", "",
-            table(["study", "method", "start", "σ (rad)", "certified fits", "global optimum", "local minimum"],
-                  rows, digits=3), ""]
+            "the fits certified globally optimal for their own cost, and those not certified global (gap above "
+            "tolerance: the lower bound does not reach the cost; with a tight relaxation the fit is not the "
+            "global minimum). The certificate does not show that such a fit is a local minimum. "
+            "C6 uses them where they exist.", "",
+            table(["study", "method", "start", "σ (rad)", "certified fits", "certified global",
+                   "not certified global"], rows, digits=3), ""]
 
 
 def _same_trials(a: pd.DataFrame, b: pd.DataFrame) -> bool:

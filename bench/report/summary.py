@@ -447,14 +447,17 @@ def cold_start_table(tasks: pd.DataFrame) -> pd.DataFrame:
 
 def certified_counts(tasks: pd.DataFrame) -> pd.DataFrame:
     """Per study, method, start and σ: fits with an SDP certificate (studies with ``certify = true``), how
-    many were certified globally optimal and how many ended in a certified local minimum (a gap above the
-    rule's tolerance, :mod:`handeye_bench.certify`). Empty when the store holds no certificate."""
+    many were certified globally optimal (``global``) and how many were not (``not_global``: a gap above the
+    rule's tolerance, :mod:`handeye_bench.certify`; the bound does not reach the cost, which proves the fit
+    is not the global minimum where the relaxation is tight, and says nothing about it being a local
+    minimum). Empty when the store holds no certificate."""
     if tasks.empty or "cert_global" not in tasks or tasks["cert_global"].isna().all():
         return pd.DataFrame()
     df = tasks[tasks["cert_global"].notna()].copy()
     df["start"] = df["start"].fillna("")
     df["sigma"] = df["sigma"].astype(float)
     g = df.groupby(["study", "method", "start", "sigma"], dropna=False)["cert_global"]
-    out = g.agg(certified="size", global_=lambda v: int((v == 1).sum()), local=lambda v: int((v == 0).sum()))
+    out = g.agg(certified="size", global_=lambda v: int((v == 1).sum()),
+                not_global=lambda v: int((v == 0).sum()))
     return out.reset_index().rename(columns={"global_": "global"})
 
