@@ -8,8 +8,10 @@ and a primal value ``p = cᵀz`` whose constraints are off by ε can sit above t
 the dual (measured: SCS at its default accuracy passed the check with p 4.8e-6 above a feasible cost), so
 ℓ comes from the dual: with ``y_z`` the dual of the zero rows ``tr(E_k Z) = b_k`` and
 ``S = M + Σ_k y_k E_k`` (= smat(c + A_zᵀ y_z)), every feasible Z has ``tr(M Z) ≥ −bᵀy_z + λ_min(S) tr Z``,
-so ``ℓ = min(p, −bᵀy_z + min(λ_min(S), 0) · tr Z)`` with tr Z taken at the solver's Z (for a rank-one
-Z, |w|² of the optimum). For a point with cost f:
+so ``ℓ = min(p, −bᵀy_z + min(λ_min(S), 0) · tr Z)``. For the [h; R; t] costs (hd, zs, nlp-kron) t is
+eliminated from S by its Schur complement and tr Z_cc = 4 is fixed by the constraints, so ℓ holds for
+every feasible Z (rigorous); for the dual-quaternion costs tr Z is taken at the solver's Z, rigorous only
+where λ_min(S) ≥ 0 (docs/mathematics.md §11.4; :func:`_dual_bound`). For a point with cost f:
 
     gap = f − ℓ,   relative_gap = gap / max(|f|, 1e-12),
     global  ⇔  the relaxation's answer passed the independent check (solvers.verify) and
@@ -49,7 +51,7 @@ from handeye_bench.formulations.psd import smat
 from handeye_bench.formulations.qcqp import QCQP, shor
 from handeye_bench.formulations.result import Certificate, Estimate, failed
 from handeye_bench.formulations.sdp import formulation_qcqp
-from handeye_bench.kkt import kkt_bound
+from handeye_bench.kkt import constrained, fixed_trace, kkt_bound, schur
 from handeye_bench.options import MethodOptions
 from handeye_bench.solvers.base import Settings, Solution
 from handeye_bench.solvers.verify import SLACK
@@ -128,19 +130,27 @@ def lower_bound(problem: QCQP, solver: str | None = None, settings: Settings | N
     if sol.ok:
         value = float(data.conic.c @ sol.z)
         if sol.y is not None and np.all(np.isfinite(sol.y)):
-            value = min(value, _dual_bound(data.conic, sol.y, smat(sol.z[: data.n_x])))
+            value = min(value, _dual_bound(data.conic, sol.y, smat(sol.z[: data.n_x]), problem))
     return Bound(value, sol, data, problem)
 
 
-def _dual_bound(data, y: np.ndarray, Z: np.ndarray) -> float:
+def _dual_bound(data, y: np.ndarray, Z: np.ndarray, problem: QCQP) -> float:
     """The Lagrangian bound of the zero-row dual y_z (module docstring): for every feasible Z,
-    ``tr(M Z) = tr(S Z) − b_zᵀ y_z`` with ``S = smat(c + A_zᵀ y_z)``, so ``−b_zᵀ y_z + min(λ_min(S), 0) ·
-    tr Z`` bounds the relaxation from below; tr Z is taken at the solver's Z (|w|² of the optimum)."""
+    ``tr(M Z) = tr(S Z) − b_zᵀ y_z`` with ``S = smat(c + A_zᵀ y_z)``. The variables no constraint touches
+    (t of the [h; R; t] costs) are eliminated from S by its Schur complement S̃ (``tr(SZ) ≥ tr(S̃ Z_cc)``,
+    :func:`handeye_bench.kkt.schur`), and where the constraints fix ``tr Z_cc`` (:func:`~handeye_bench.kkt.fixed_trace`:
+    4 for h² = 1 and RᵀR = I) the bound ``−b_zᵀ y_z + min(λ_min(S̃), 0) · tr Z_cc`` holds for every feasible
+    Z, however large its t block (docs/mathematics.md §11.4). Otherwise (the dual-quaternion costs) tr Z is
+    taken at the solver's Z: the bound then holds over the Z with that trace or less (|t| ≤ |t| of the
+    solver's point, up to the relaxation), which is rigorous only where λ_min(S) ≥ 0."""
     k = data.cones.zero
     yz = y[:k]
     S = smat(data.c + data.A[:k].T @ yz)
-    lam_min = float(np.linalg.eigvalsh(S)[0])
-    return -float(data.b[:k] @ yz) + min(lam_min, 0.0) * float(np.trace(Z))
+    c = constrained(problem.E)
+    lam_min = float(np.linalg.eigvalsh(schur(S, c))[0])
+    fixed = fixed_trace(problem.E, problem.b, c)
+    trace = float(np.trace(Z)) if fixed is None else fixed
+    return -float(data.b[:k] @ yz) + min(lam_min, 0.0) * trace
 
 
 def gap_tolerance(settings: Settings, cost: float) -> float:

@@ -10,11 +10,14 @@ Carlone & Dellaert 2015): one eigenvalue problem of size n instead of an SDP sol
 
 Variables no constraint touches (the translation of HD's, ZS's and the kron costs) are eliminated first
 by their Schur complement, ``M̃ = M_cc − M_cu M_uu⁺ M_uc`` (the minimum over them of the cost, for
-given constrained variables c): the constraints of those costs (h² = 1 and ``RᵀR = I``) then fix
-``|w_c|² = h² + ‖R‖_F² = 4`` on the manifold and ``tr Z_cc = 4`` in the relaxation, so the bound
-``λᵀb + min(λ_min(S̃), 0) · |ŵ_c|²`` is exact. For the dual-quaternion costs every variable is
-constrained and ``|ŵ|² = 1 + |q'|²`` is the point's own (the same approximation as the SDP dual bound
-of ``certify``, which takes tr Z at the solver's Z).
+given constrained variables c; exact because M ⪰ 0). When the constraints fix ``|w_c|²`` — some
+combination ``Σ_k α_k E_k`` restricted to c is the identity, so ``|w_c|² = αᵀb`` on the manifold and
+``tr Z_cc = αᵀb`` in the relaxation (:func:`fixed_trace`; h² = 1 and ``RᵀR = I`` give 1 + 3 = 4) —
+the bound ``λᵀb + min(λ_min(S̃), 0) · αᵀb`` holds for **every** feasible point, however large its t
+(rigorous, docs/mathematics.md §11.4). For the dual-quaternion costs every variable is constrained and
+nothing fixes ``|w|² = 1 + |q'|² = 1 + |t|²/4``: where λ_min(S) ≥ 0 the bound is λᵀb and rigorous; where
+λ_min(S) < 0 the point's own ``|ŵ|²`` is used, so the bound holds over the points with
+``|t| ≤ T = 2·sqrt(|ŵ|² − 1)`` = |t̂| only (:attr:`KKTBound.t_max`; the answer satisfies it).
 
 The bound is valid for whatever λ comes out; the least-squares choice only decides whether it is tight.
 When it is not (``λ_min(S̃)`` clearly negative: a non-global point, or a λ that redundant constraints
@@ -32,25 +35,53 @@ from handeye_bench.formulations.qcqp import QCQP
 
 @dataclass(frozen=True)
 class KKTBound:
-    """``value`` = λᵀb + min(λ_min, 0)·|ŵ_c|² (a lower bound on the QCQP's global minimum, cost units),
-    ``lambda_min`` = λ_min(S̃), ``stationarity`` = ‖M̃ŵ_c − Σλ_k E_k ŵ_c‖∞ (how far ŵ is from a KKT
-    point; a diagnostic), ``multipliers`` = λ."""
+    """``value`` = λᵀb + min(λ_min, 0)·W (a lower bound on the QCQP's global minimum, cost units; W =
+    :func:`fixed_trace` where the constraints fix |w_c|², else the point's |ŵ|²), ``lambda_min`` = λ_min(S̃),
+    ``stationarity`` = ‖M̃ŵ_c − Σλ_k E_k ŵ_c‖∞ (how far ŵ is from a KKT point; a diagnostic),
+    ``multipliers`` = λ, ``rigorous`` = whether the bound holds for every feasible point (λ_min ≥ 0 or |w_c|²
+    fixed by the constraints); when not, it holds for the points with ``|w|² ≤ W`` only."""
 
     value: float
     lambda_min: float
     stationarity: float
     multipliers: np.ndarray
+    rigorous: bool = True
+
+
+def constrained(E: np.ndarray) -> np.ndarray:
+    """Mask of the variables some constraint touches (the rest, c's complement, is eliminated)."""
+    return np.any(E != 0.0, axis=(0, 1))
+
+
+def fixed_trace(E: np.ndarray, b: np.ndarray, c: np.ndarray) -> float | None:
+    """``αᵀb`` when ``Σ_k α_k E_k[c, c] = I`` has a solution α (then ``|w_c|² = αᵀb`` for every feasible w
+    and ``tr Z_cc = αᵀb`` for every feasible Z of the relaxation), None when the constraints do not fix it.
+    The residual test is relative to 1e-10 (the E_k have entries ±1 and ±½)."""
+    Ec = E[:, c][:, :, c]
+    A = Ec.reshape(len(b), -1).T
+    target = np.eye(int(c.sum())).reshape(-1)
+    alpha = np.linalg.lstsq(A, target, rcond=None)[0]
+    if np.abs(A @ alpha - target).max(initial=0.0) > 1e-10:
+        return None
+    return float(alpha @ b)
+
+
+def schur(S: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``S_cc − S_cu S_uu⁺ S_uc`` (S itself when every variable is constrained). For S = M − Σλ_k E_k the
+    u blocks are M's (no E_k touches u), and M ⪰ 0 puts M_uc in the range of M_uu, so for every w
+    ``wᵀSw ≥ w_cᵀ S̃ w_c`` and for every Z ⪰ 0 ``tr(SZ) ≥ tr(S̃ Z_cc)``."""
+    if c.all():
+        return S
+    u = ~c
+    out = S[np.ix_(c, c)] - S[np.ix_(c, u)] @ np.linalg.pinv(S[np.ix_(u, u)]) @ S[np.ix_(u, c)]
+    return 0.5 * (out + out.T)
 
 
 def kkt_bound(problem: QCQP, w: np.ndarray) -> KKTBound:
     """The multiplier bound of the point ``w`` (module docstring; ``w`` = ``problem.lift(R, t)``)."""
     M, E, b = problem.M, problem.E, problem.b
-    c = np.any(E != 0.0, axis=(0, 1))  # the variables some constraint touches
-    if c.all():
-        Mt = M
-    else:
-        u = ~c
-        Mt = M[np.ix_(c, c)] - M[np.ix_(c, u)] @ np.linalg.pinv(M[np.ix_(u, u)]) @ M[np.ix_(u, c)]
+    c = constrained(E)
+    Mt = schur(M, c)
     Ec = E[:, c][:, :, c]
     wc = np.asarray(w, dtype=float)[c]
     G = np.einsum("kij,j->ik", Ec, wc)  # column k: E_k ŵ_c
@@ -59,5 +90,8 @@ def kkt_bound(problem: QCQP, w: np.ndarray) -> KKTBound:
     S = Mt - np.einsum("k,kij->ij", lam, Ec)
     S = 0.5 * (S + S.T)
     lam_min = float(np.linalg.eigvalsh(S)[0])
-    value = float(lam @ b) + min(lam_min, 0.0) * float(wc @ wc)
-    return KKTBound(value, lam_min, float(np.abs(rhs - G @ lam).max(initial=0.0)), lam)
+    fixed = fixed_trace(E, b, c)
+    W = float(wc @ wc) if fixed is None else fixed
+    value = float(lam @ b) + min(lam_min, 0.0) * W
+    return KKTBound(value, lam_min, float(np.abs(rhs - G @ lam).max(initial=0.0)), lam,
+                    rigorous=fixed is not None or lam_min >= 0.0)

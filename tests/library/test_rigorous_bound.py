@@ -1,0 +1,123 @@
+"""The certificate's lower bound is rigorous for the [h; R; t] costs (hd, zs, nlp-kron): the translation,
+which no constraint touches, is eliminated by its Schur complement and the constraints fix tr Z_cc = 4, so
+the λ_min correction needs no bound on t (docs/mathematics.md §11.4). Tested on data built for each
+outcome: the bound never exceeds a known global minimum, the SDP bound no longer moves with the solver's
+t block (the old rule's did), global answers still certify, and a wrong-basin answer is still refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
+from handeye_bench.formulations.motions import motions_from_poses
+from handeye_bench.formulations.psd import smat
+from handeye_bench.formulations.qcqp import shor
+
+from handeye_bench.certify import _dual_bound, certify, fast_certificate, lower_bound, relaxation
+from handeye_bench.kkt import constrained, fixed_trace, kkt_bound, schur
+from handeye_bench.methods import estimate, parse
+
+RT = ["hd", "zs", "nlp-kron"]
+
+
+def _motions(seed: int, sigma: float):
+    return synthetic_motions(10, sigma, sigma, seed).motions
+
+
+@pytest.mark.parametrize("method", RT)
+def test_the_constraints_fix_the_trace_of_the_constrained_block(method):
+    problem = relaxation(method, _motions(0, 0.01))
+    c = constrained(problem.E)
+    assert c.sum() == 10 and not c[10:].any()  # h and R constrained, t free
+    assert fixed_trace(problem.E, problem.b, c) == pytest.approx(4.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("method", ["nlp-dq", "nlp-screw"])
+def test_nothing_fixes_the_norm_of_a_dual_quaternion(method):
+    problem = relaxation(method, _motions(0, 0.01))
+    c = constrained(problem.E)
+    assert c.all() and fixed_trace(problem.E, problem.b, c) is None
+
+
+def test_the_schur_complement_is_a_lower_bound_of_the_quadratic_form():
+    rng = np.random.default_rng(3)
+    G = rng.standard_normal((20, 13))
+    S = G.T @ G - np.diag(np.r_[np.full(10, 2.0), np.zeros(3)])  # indefinite on c, PSD on u
+    c = np.r_[np.ones(10, bool), np.zeros(3, bool)]
+    St = schur(S, c)
+    for _ in range(20):
+        w = rng.standard_normal(13)
+        assert w @ S @ w >= w[c] @ St @ w[c] - 1e-9
+        # the minimum over the free block is attained: equality at the minimiser
+    wc = rng.standard_normal(10)
+    wu = -np.linalg.pinv(S[10:, 10:]) @ S[10:, :10] @ wc
+    w = np.r_[wc, wu]
+    assert w @ S @ w == pytest.approx(wc @ St @ wc)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", RT)
+def test_both_bounds_stay_below_the_global_minimum(method):
+    """(a) On noise-free and noisy data, the SDP bound and the multiplier bound of several points (the
+    answer, and points perturbed in R and by up to 10 in t) lie below the global minimum: the cost of the
+    sdp-* answer, certified global."""
+    rng = np.random.default_rng(11)
+    for seed, sigma in ((0, 0.0), (1, 0.01), (2, 0.05), (3, 0.1)):
+        m = _motions(seed, sigma)
+        problem = relaxation(method, m)
+        est = estimate(m, f"sdp-{method.removeprefix('nlp-')}", parse(f"sdp-{method.removeprefix('nlp-')}"))
+        assert est.certificate.is_global
+        opt = est.certificate.cost
+        assert est.certificate.lower_bound <= opt + 1e-12
+        for scale in (0.0, 0.1, 10.0):
+            t = est.t + scale * rng.standard_normal(3)
+            b = kkt_bound(problem, problem.lift(est.R, t))
+            assert b.rigorous and b.value <= opt + 1e-9, (seed, scale, b.value, opt)
+
+
+@pytest.mark.parametrize("method", RT)
+def test_the_sdp_dual_bound_is_independent_of_the_trace_of_t(method):
+    """The SDP path's bound does not change when the solver's Z is replaced by one with a huge t block
+    (the old rule multiplied λ_min(S) by tr Z, which that would change)."""
+    m = _motions(5, 0.05)
+    problem = relaxation(method, m)
+    bound = lower_bound(problem)
+    data = shor(problem)
+    Z = smat(bound.solution.z[: data.n_x])
+    Zbig = Z.copy()
+    Zbig[10:, 10:] += 1e6 * np.eye(3)
+    y, k = bound.solution.y, data.conic.cones.zero
+    a = _dual_bound(data.conic, y, Z, problem)
+    assert a == _dual_bound(data.conic, y, Zbig, problem)
+    # (b) the old rule, −bᵀy + min(λ_min(S), 0)·tr Z at the solver's Z, moves with the t block: it was a
+    # bound only over the Z whose trace does not exceed the solver's
+    S = smat(data.conic.c + data.conic.A[:k].T @ y[:k])
+    lam_min = min(float(np.linalg.eigvalsh(S)[0]), 0.0)
+    old = -float(data.conic.b[:k] @ y[:k]) + lam_min * np.trace(Z)
+    if lam_min < 0:
+        assert -float(data.conic.b[:k] @ y[:k]) + lam_min * np.trace(Zbig) < old
+    assert a <= bound.problem.cost_at(*problem.decode_matrix(Z)) + 1e-9
+
+
+@pytest.mark.parametrize("method", RT)
+def test_global_answers_still_certify_and_a_wrong_basin_does_not(method):
+    """(b, c) The rigorous bound is tight enough: Daniilidis-started / default answers certify by both
+    paths; ZS from the identity in a wrong basin (seed 0 of tests/baselines, 180° off) is refused."""
+    m = _motions(1, 0.02)
+    opts = parse(method, start="daniilidis" if method in ("hd", "zs") else None)
+    est = estimate(m, method, opts)
+    assert certify(est, m, method).is_global
+    assert certify(est, m, method, fast=False).is_global
+
+
+def test_zs_from_the_identity_in_a_wrong_basin_is_not_certified():
+    """(c) Noise-free data, seed 5 eye-to-hand (tests/baselines): ZS from the identity converges ~180° from
+    X with cost > 1 while the truth costs 0. Neither path may certify it."""
+    p = synthetic_poses(11, 0.0, 0.0, seed=5, setup="eye-to-hand")
+    m = motions_from_poses(p.hand, p.eye, "eye-to-hand")
+    est = estimate(m, "zs", parse("zs", start="identity"))
+    assert est.objective > 1.0
+    fast = fast_certificate(relaxation("zs", m), est.R, est.t)
+    assert not fast.is_global and fast.kkt_lambda_min < 0
+    sdp = certify(est, m, "zs", fast=False)
+    assert not sdp.is_global and sdp.gap > 100 * sdp.tolerance and sdp.lower_bound <= 1e-6
