@@ -389,7 +389,7 @@ def c3(trials: pd.DataFrame) -> Verdict:
     return accuracy_claim("C3", trials)
 
 
-# --- C3 split: accuracy at the certified global optimum, and the wrong-basin rate ------------------------
+# --- C3 split: accuracy at the certified global optimum, and the not-global rate -------------------------
 
 
 def c3_split(trials: pd.DataFrame) -> tuple[Verdict, pd.DataFrame]:
@@ -399,8 +399,10 @@ def c3_split(trials: pd.DataFrame) -> tuple[Verdict, pd.DataFrame]:
     * the verdict of C3's inequalities on the trials where every nonlinear fit compared (HD, ZS) is
       certified globally optimal for its own cost (``cert_global`` = 1): a fit not certified global, or not
       certified, is a missing pair (counted);
-    * the table of each nonlinear method's fits: certified global, certified not global (a wrong basin:
-      the rate with its exact 95 % interval), without a certificate or without an answer.
+    * the table of each nonlinear method's fits: certified global, not certified global (gap above
+      tolerance; with the tight relaxation of these costs the fit is proven not global — Ipopt's converged
+      point in another basin — but not shown to be a local minimum; the rate with its exact 95 % interval),
+      without a certificate or without an answer.
 
     Returns (the verdict ``C3-global``, the table)."""
     st, ineq = ACCURACY_CLAIMS["C3"]
@@ -424,13 +426,13 @@ def c3_split(trials: pd.DataFrame) -> tuple[Verdict, pd.DataFrame]:
         glob = int((g["cert_global"] == 1).sum())
         wrong = int((g["cert_global"] == 0).sum())
         lo, hi = stats.proportion_interval(wrong, glob + wrong)
-        rows.append({"method": _name(m), "fits": n, "certified global": glob, "certified not global": wrong,
-                     "wrong-basin rate [95 %]": f"{wrong / max(glob + wrong, 1):.1%} [{lo:.1%}, {hi:.1%}]",
-                     "not certified": int((g["cert_global"].isna() & (g["ok"] == 1)).sum()),
+        rows.append({"method": _name(m), "fits": n, "certified global": glob, "not certified global": wrong,
+                     "not-global rate [95 %]": f"{wrong / max(glob + wrong, 1):.1%} [{lo:.1%}, {hi:.1%}]",
+                     "no certificate": int((g["cert_global"].isna() & (g["ok"] == 1)).sum()),
                      "no answer": int((g["ok"] != 1).sum())})
     table_ = pd.DataFrame(rows)
-    rates = "; ".join(f"{r['method']} wrong basin {r['certified not global']}/"
-                      f"{r['certified global'] + r['certified not global']}" for r in rows)
+    rates = "; ".join(f"{r['method']} not certified global {r['not certified global']}/"
+                      f"{r['certified global'] + r['not certified global']}" for r in rows)
     return Verdict(v.claim, statement, v.verdict, f"{v.evidence}; {rates} (those fits left out)", (),
                    v.parts, v.decided_by, headline=v.headline), table_
 

@@ -88,7 +88,10 @@ def render(store: str | Path, out: str | Path, step=None, testsets: str | Path |
     md += _ledger_section(ledger)
     if not c3_table.empty:
         md += ["**C3 split** (Fig. 2's trials, σ > 0): each nonlinear fit by its SDP certificate; C3-global "
-               "above judges C3 on the trials where HD and ZS are both certified globally optimal.", "",
+               "above judges C3 on the trials where HD and ZS are both certified globally optimal. \"Not certified "
+               "global\": the cost is more than the tolerance above the proven lower bound (with these tight "
+               "relaxations, proof that the fit is not the global minimum; not a proof that it is a local "
+               "minimum).", "",
                table(list(c3_table.columns), [tuple(r) for r in c3_table.itertuples(index=False)]), ""]
     md += choice.section(summary.windows_table(tasks), trials, times, summary.timing_table(tasks, all_solvers=True))
     md += protocol.section(tasks)

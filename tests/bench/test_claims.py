@@ -472,11 +472,11 @@ def test_c3_split_separates_the_wrong_basin_from_the_accuracy_at_the_optimum(tmp
     assert all(p.outcome == "reproduced" for p in claims.c3(trials).parts if p.label.endswith("e_R"))
     v, table = claims.c3_split(trials)
     assert v.claim == "C3-global" and v.verdict == "contradicted"
-    assert "ZS wrong basin 15/120" in v.evidence
+    assert "ZS not certified global 15/120" in v.evidence
     row = table.set_index("method").loc["ZS"]
     lo, hi = stats.proportion_interval(15, 120)
-    assert row["certified not global"] == 15 and row["wrong-basin rate [95 %]"] == f"12.5% [{lo:.1%}, {hi:.1%}]"
-    assert table.set_index("method").loc["HD", "certified not global"] == 0
+    assert row["not certified global"] == 15 and row["not-global rate [95 %]"] == f"12.5% [{lo:.1%}, {hi:.1%}]"
+    assert table.set_index("method").loc["HD", "not certified global"] == 0
     # no certificates: no split
     assert claims.c3_split(trials.assign(cert_global=np.nan))[0].verdict == "no data"
 
