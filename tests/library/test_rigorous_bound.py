@@ -12,6 +12,7 @@ from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
 from handeye_bench.formulations.motions import motions_from_poses
 from handeye_bench.formulations.psd import smat
 from handeye_bench.formulations.qcqp import shor
+from scipy.spatial.transform import Rotation
 
 from handeye_bench.certify import _dual_bound, certify, fast_certificate, lower_bound, relaxation
 from handeye_bench.kkt import constrained, fixed_trace, kkt_bound, schur
@@ -121,3 +122,35 @@ def test_zs_from_the_identity_in_a_wrong_basin_is_not_certified():
     assert not fast.is_global and fast.kkt_lambda_min < 0
     sdp = certify(est, m, "zs", fast=False)
     assert not sdp.is_global and sdp.gap > 100 * sdp.tolerance and sdp.lower_bound <= 1e-6
+
+
+def _hessian_on_so3_r3(cost, R, t, h=1e-4):
+    """Gradient and Hessian (central differences) of f(R exp([ω]×), t + δ) at (ω, δ) = 0."""
+    def f(v):
+        return cost(R @ Rotation.from_rotvec(v[:3]).as_matrix(), t + v[3:])
+    e = np.eye(6) * h
+    g = np.array([(f(e[i]) - f(-e[i])) / (2 * h) for i in range(6)])
+    H = np.array([[(f(e[i] + e[j]) - f(e[i] - e[j]) - f(-e[i] + e[j]) + f(-e[i] - e[j])) / (4 * h * h)
+                   for j in range(6)] for i in range(6)])
+    return g, 0.5 * (H + H.T)
+
+
+def test_the_wrong_basin_fit_is_a_strict_local_minimum_by_a_second_order_check():
+    """What the certificate cannot show, a second-order check does: at ZS's fit from the identity (seed 5,
+    noise-free, eye-to-hand; ~180° off, cost > 1, certified not global above) the gradient of ZS's cost on
+    SO(3) × R³ vanishes and its Hessian is positive definite — a strict local minimum. At the certified
+    global answer the same check passes too, and at a point 20° away it fails (gradient far from 0)."""
+    p = synthetic_poses(11, 0.0, 0.0, seed=5, setup="eye-to-hand")
+    m = motions_from_poses(p.hand, p.eye, "eye-to-hand")
+    problem = relaxation("zs", m)
+    est = estimate(m, "zs", parse("zs", start="identity"))
+    g, H = _hessian_on_so3_r3(problem.cost_at, est.R, est.t)
+    lam = np.linalg.eigvalsh(H)
+    assert np.abs(g).max() < 1e-5 * max(1.0, est.objective)
+    assert lam[0] > 1e-3 * lam[-1] > 0
+    good = estimate(m, "zs", parse("zs", start="daniilidis"))
+    g1, H1 = _hessian_on_so3_r3(problem.cost_at, good.R, good.t)
+    assert np.abs(g1).max() < 1e-6 and np.linalg.eigvalsh(H1)[0] > 0
+    moved = est.R @ Rotation.from_rotvec([0.35, 0.0, 0.0]).as_matrix()
+    g2, _ = _hessian_on_so3_r3(problem.cost_at, moved, est.t)
+    assert np.abs(g2).max() > 1e-2
