@@ -39,13 +39,16 @@ class KKTBound:
     :func:`fixed_trace` where the constraints fix |w_c|², else the point's |ŵ|²), ``lambda_min`` = λ_min(S̃),
     ``stationarity`` = ‖M̃ŵ_c − Σλ_k E_k ŵ_c‖∞ (how far ŵ is from a KKT point; a diagnostic),
     ``multipliers`` = λ, ``rigorous`` = whether the bound holds for every feasible point (λ_min ≥ 0 or |w_c|²
-    fixed by the constraints); when not, it holds for the points with ``|w|² ≤ W`` only."""
+    fixed by the constraints); when not, it holds for the points with ``|w|² ≤ W`` only, i.e. (for the
+    dual-quaternion costs, |w|² = 1 + |t|²/4) with ``|t| ≤ t_max = 2·sqrt(W − 1)`` (length unit of the data;
+    inf when rigorous)."""
 
     value: float
     lambda_min: float
     stationarity: float
     multipliers: np.ndarray
     rigorous: bool = True
+    t_max: float = float("inf")
 
 
 def constrained(E: np.ndarray) -> np.ndarray:
@@ -93,5 +96,6 @@ def kkt_bound(problem: QCQP, w: np.ndarray) -> KKTBound:
     fixed = fixed_trace(E, b, c)
     W = float(wc @ wc) if fixed is None else fixed
     value = float(lam @ b) + min(lam_min, 0.0) * W
-    return KKTBound(value, lam_min, float(np.abs(rhs - G @ lam).max(initial=0.0)), lam,
-                    rigorous=fixed is not None or lam_min >= 0.0)
+    rigorous = fixed is not None or lam_min >= 0.0
+    t_max = float("inf") if rigorous else 2.0 * float(np.sqrt(max(W - 1.0, 0.0)))
+    return KKTBound(value, lam_min, float(np.abs(rhs - G @ lam).max(initial=0.0)), lam, rigorous, t_max)

@@ -40,6 +40,26 @@ def test_nothing_fixes_the_norm_of_a_dual_quaternion(method):
     assert c.all() and fixed_trace(problem.E, problem.b, c) is None
 
 
+@pytest.mark.parametrize("method", ["nlp-dq", "nlp-screw"])
+def test_a_dual_quaternion_bound_states_the_translations_it_covers(method):
+    """Where λ_min < 0 the dq bound uses the point's |ŵ|²: it is flagged not rigorous and covers the X with
+    |t| ≤ t_max = 2·sqrt(|ŵ|² − 1) = |t̂| (the answer itself satisfies it); where λ_min ≥ 0 it is rigorous."""
+    m = _motions(6, 0.05)
+    problem = relaxation(method, m)
+    est = estimate(m, method, parse(method))
+    rng = np.random.default_rng(2)
+    seen = set()
+    for R, t in [(est.R, est.t)] + [(est.R @ Rotation.from_rotvec(0.3 * rng.standard_normal(3)).as_matrix(),
+                                     est.t + rng.standard_normal(3)) for _ in range(5)]:
+        b = kkt_bound(problem, problem.lift(R, t))
+        seen.add(b.rigorous)
+        if b.rigorous:
+            assert b.lambda_min >= 0 and b.t_max == np.inf
+        else:
+            assert b.lambda_min < 0 and b.t_max == pytest.approx(np.linalg.norm(t), rel=1e-9)
+    assert False in seen  # the perturbed points have λ_min < 0
+
+
 def test_the_schur_complement_is_a_lower_bound_of_the_quadratic_form():
     rng = np.random.default_rng(3)
     G = rng.standard_normal((20, 13))
