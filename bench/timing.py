@@ -242,21 +242,25 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str | None = None,
 
 
 def poses_to_x(hand: np.ndarray, eye: np.ndarray, solver: str, settings: Settings, check: bool,
-               method: str = "linf-dq") -> np.ndarray:
+               method: str = "linf-dq", doctor: bool = True) -> np.ndarray:
     """The user's call from poses to X: the public ``handeye_bench.calibrate`` (input validation, motions
-    from the eye-in-hand poses, the κ_t refusal of degenerate data, the conic problem, the solve and the
-    recovery); with ``check`` the independent residual check of the answer as well."""
-    return calibrate(hand, eye, method=method, solver=solver, profile=settings.profile, check=check).X
+    from the eye-in-hand poses, the data doctor unless ``doctor`` is False, the κ_t refusal of degenerate
+    data, the conic problem, the solve, the recovery and the per-motion residuals); with ``check`` the
+    independent residual check of the answer as well. The bootstrap of X's intervals is off
+    (``bootstrap=0``): it re-solves the problem 100 times by default, which is not poses → X."""
+    return calibrate(hand, eye, method=method, solver=solver, profile=settings.profile, check=check,
+                     bootstrap=0, ignore_doctor=not doctor).X
 
 
 def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int = 20) -> dict[str, Any]:
     """P1′ / P1″: poses → X (:func:`poses_to_x`, N motions from N + 1 poses) against ``cv2.calibrateHandEye``
     (Daniilidis) on the same poses (OpenCV's call including the lists of rotations and translations it
     takes). A first pass (``repeats`` // 4 rounds, no check) picks the fastest native SOCP backend; the
-    measured pass then runs OpenCV, that backend without the independent check (P1′) and with it (P1″) once
-    per round in a random order (seeded), and reports per call the medians of wall time and of the calling
-    thread's CPU time, and as ``ratio`` / ``ratio_with_check`` the **median of the per-round ratios** (each
-    round's two calls saw the same machine state), in wall and in CPU time."""
+    measured pass then runs OpenCV, that backend without the independent check (P1′), with it (P1″), and
+    P1′ without the data doctor (``+no-doctor``), once per round in a random order (seeded), and reports per
+    call the medians of wall time and of the calling thread's CPU time, and as ``ratio`` /
+    ``ratio_with_check`` / ``ratio_no_doctor`` the **median of the per-round ratios** (each round's calls saw
+    the same machine state), in wall and in CPU time."""
     import cv2
 
     motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
@@ -267,18 +271,21 @@ def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int
         return cv2.calibrateHandEye(list(hand[:, :3, :3]), list(hand[:, :3, 3]), list(eye[:, :3, :3]),
                                     list(eye[:, :3, 3]), method=cv2.CALIB_HAND_EYE_DANIILIDIS)
 
-    def ours(s: str, check: bool):
-        return lambda: poses_to_x(hand, eye, s, st, check)
+    def ours(s: str, check: bool, doctor: bool = True):
+        return lambda: poses_to_x(hand, eye, s, st, check, doctor=doctor)
 
     pick = _interleaved({s: ours(s, False) for s in native_socp_backends()}, max(repeats // 4, 10), warmup)
     best = min(pick, key=lambda k: pick[k]["wall_median_s"])
-    calls = {"opencv-daniilidis": opencv, best: ours(best, False), best + "+check": ours(best, True)}
+    calls = {"opencv-daniilidis": opencv, best: ours(best, False), best + "+check": ours(best, True),
+             best + "+no-doctor": ours(best, False, doctor=False)}
+    load = os.getloadavg()[0]
     med = _interleaved(calls, repeats, warmup, seed=seed)
-    ratio = {clock: med[best]["ratio_" + clock] for clock in ("wall", "cpu")}
-    with_check = {clock: med[best + "+check"]["ratio_" + clock] for clock in ("wall", "cpu")}
+    ratios = {name: {clock: med[key]["ratio_" + clock] for clock in ("wall", "cpu")}
+              for name, key in (("ratio", best), ("ratio_with_check", best + "+check"),
+                                ("ratio_no_doctor", best + "+no-doctor"))}
     return {"motions": n, "poses": n + 1, "repeats": repeats, "fastest": best,
-            "selection": {k: v["wall_median_s"] for k, v in pick.items()}, "calls": med,
-            "ratio": ratio, "ratio_with_check": with_check, "load_1min": os.getloadavg()[0]}
+            "selection": {k: v["wall_median_s"] for k, v in pick.items()}, "calls": med, **ratios,
+            "load_1min_before": load, "load_1min_after": os.getloadavg()[0]}
 
 
 def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int, seed: int = 0) -> dict[str, dict[str, float]]:
@@ -307,37 +314,45 @@ def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int, seed: int 
     return out
 
 
-def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
-    """The performance targets measured side by side in one run (``python -m handeye_bench.bench.timing``):
-    issue 7's P1–P3 and issue 15's P5 (poses → X against OpenCV, :func:`pose_level_ratio`)."""
-    out: dict[str, Any] = {"blas": blas_record()}
-    small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+#: The parts of :func:`measure_targets`, by the name ``--only`` takes.
+PARTS = ("P1", "P2", "pose", "P3_10k", "P3_1m")
 
+
+def measure_targets(repeats: int = 300, large: bool = True, only: tuple[str, ...] = PARTS) -> dict[str, Any]:
+    """The performance targets measured side by side in one run (``python -m handeye_bench.bench.timing``):
+    issue 7's P1–P3 and issue 15's P5 (poses → X against OpenCV, :func:`pose_level_ratio`, key
+    ``P1' P1'' poses → X``); ``only``: the parts of :data:`PARTS` to run."""
+    out: dict[str, Any] = {"blas": blas_record(), "load_1min": os.getloadavg()[0]}
     native = native_socp_backends()
-    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in native}
-    specs["opencv-daniilidis"] = ("opencv-daniilidis", MethodOptions())
-    specs["daniilidis"] = ("daniilidis", MethodOptions())
-    specs = {k: v for k, v in specs.items() if get_method(v[0]).available()}
-    p1 = side_by_side(specs, small, repeats)
-    out["P1"] = p1
-    if "opencv-daniilidis" in p1:
-        best = min((k for k in p1 if k.startswith("linf-dq")), key=lambda k: p1[k]["wall_median_s"])
-        out["P1_ratio"] = {"fastest": best,
-                           "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
-    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in native]
-    try:
-        import cv2  # noqa: F401
-    except ImportError:
-        out["P1' P1'' poses → X"] = "OpenCV is not installed (the [opencv] extra)"
-    else:
-        out["P1' P1'' poses → X"] = pose_level_ratio(repeats=repeats)
-    mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+    if "P1" in only:
+        small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+        specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in native}
+        specs["opencv-daniilidis"] = ("opencv-daniilidis", MethodOptions())
+        specs["daniilidis"] = ("daniilidis", MethodOptions())
+        specs = {k: v for k, v in specs.items() if get_method(v[0]).available()}
+        p1 = side_by_side(specs, small, repeats)
+        out["P1"] = p1
+        if "opencv-daniilidis" in p1:
+            best = min((k for k in p1 if k.startswith("linf-dq")), key=lambda k: p1[k]["wall_median_s"])
+            out["P1_ratio"] = {"fastest": best,
+                               "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
+    if "P2" in only:
+        out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in native]
+    if "pose" in only:
+        try:
+            import cv2  # noqa: F401
+        except ImportError:
+            out["P1' P1'' poses → X"] = "OpenCV is not installed (the [opencv] extra)"
+        else:
+            out["P1' P1'' poses → X"] = pose_level_ratio(repeats=repeats)
     default = solvers.default_solver("SOCP")
-    act = MethodOptions(solver=default, strategy=ActiveSet())
-    p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver=default)),
-                       "active-set": ("linf-dq", act)}, mid, repeats=3, warmup=1)
-    out["P3_10k"] = {**p3, "speedup": p3["monolithic"]["wall_median_s"] / p3["active-set"]["wall_median_s"]}
-    if large:
+    if "P3_10k" in only:
+        mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+        act = MethodOptions(solver=default, strategy=ActiveSet())
+        p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver=default)),
+                           "active-set": ("linf-dq", act)}, mid, repeats=3, warmup=1)
+        out["P3_10k"] = {**p3, "speedup": p3["monolithic"]["wall_median_s"] / p3["active-set"]["wall_median_s"]}
+    if large and "P3_1m" in only:
         out["P3_1m"] = time_method("linf-dq", solver=default, strategy="active-set", motions=1_000_000,
                                    repeats=5, memory=True)
     return out
@@ -350,8 +365,15 @@ def main(argv: list[str] | None = None) -> int:
                                             "JSON (minutes; the 1,000,000-motion P3 run needs a few GB of RAM)")
     p.add_argument("--no-large", dest="large", action="store_false",
                    help="leave out the 1,000,000-motion active-set run (P3_1m)")
+    p.add_argument("--only", action="append", choices=PARTS, metavar="PART",
+                   help=f"run only this part (repeatable; one of {', '.join(PARTS)}): 'pose' is P1' / P1'' "
+                        "(poses → X against OpenCV), P3_1m the exact L∞ at 10⁶ motions")
+    p.add_argument("--repeats", type=int, default=300, help="rounds per measurement (default 300)")
     args = p.parse_args(argv)
-    print(json.dumps(measure_targets(large=args.large), indent=1, default=str))
+    if args.repeats < 1:
+        p.error("--repeats must be >= 1")
+    only = tuple(args.only) if args.only else PARTS
+    print(json.dumps(measure_targets(repeats=args.repeats, large=args.large, only=only), indent=1, default=str))
     return 0
 
 

@@ -32,6 +32,15 @@ DEFAULT_THETA_MIN = 0.05
 def build(motions: Motions, theta_min: float = DEFAULT_THETA_MIN,
           normalisation: dualquat.Normalisation = "equality", gauge: bool = True,
           prior: np.ndarray | None = None) -> Blocks:
+    la, ma, lb, mb, kept = screws(motions, theta_min)
+    C = dualquat.screw_blocks(la[kept], ma[kept], lb[kept], mb[kept])
+    return dualquat.finish(NAME, C, kept, normalisation, gauge, prior)
+
+
+def screws(motions: Motions, theta_min: float) -> tuple[np.ndarray, ...]:
+    """(l_A, m_A, l_B, m_B, kept): the paired screws of every motion (:func:`plucker`) and the indices of
+    the motions whose θ_A and θ_B are both ≥ ``theta_min`` (rad); raises DegenerateMotionError when fewer
+    than 2 are kept (the one refusal of :func:`build` and :func:`screw_model`)."""
     a, ad, b, bd = motions.dual_quaternions
     la, ma, tha = plucker(a, ad)
     lb, mb, thb = plucker(b, bd)
@@ -40,8 +49,7 @@ def build(motions: Motions, theta_min: float = DEFAULT_THETA_MIN,
         raise DegenerateMotionError(
             f"formulation S needs at least 2 motions rotating by >= {theta_min:g} rad; "
             f"only {len(kept)} of {motions.n} do", n_motions=int(len(kept)))
-    C = dualquat.screw_blocks(la[kept], ma[kept], lb[kept], mb[kept])
-    return dualquat.finish(NAME, C, kept, normalisation, gauge, prior)
+    return la, ma, lb, mb, kept
 
 
 def plucker(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -64,12 +72,7 @@ def screw_model(motions: Motions, theta_min: float = DEFAULT_THETA_MIN,
                 normalisation: dualquat.Normalisation = "equality", gauge: bool = True,
                 prior: np.ndarray | None = None) -> ResidualModel:
     """Formulation S (same options and the same dropped motions as the monolithic :func:`build`)."""
-    a, ad, b, bd = motions.dual_quaternions
-    la, ma, tha = plucker(a, ad)
-    lb, mb, thb = plucker(b, bd)
-    kept = np.flatnonzero((tha >= theta_min) & (thb >= theta_min))
-    if len(kept) < 2:  # same refusal as the monolithic build
-        build(motions.subset(kept), theta_min=theta_min)
+    la, ma, lb, mb, kept = screws(motions, theta_min)
     groups = tuple(_pad(g[kept]) for g in (la, lb, ma, mb))
     return dualquat.screw_like_model(NAME, groups, kept, normalisation, gauge, prior)
 

@@ -37,7 +37,6 @@ from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, motions_from_p
 from handeye_bench.formulations.result import Certificate, Estimate
 from handeye_bench.formulations.status import usable
 from handeye_bench.methods import estimate, get_method, parse, user_residuals
-from handeye_bench.metrics import prediction_errors
 from handeye_bench.options import MethodOptions, ValidOptions
 from handeye_bench.options import min_kappa as check_min_kappa
 from handeye_bench.pose_files import MIN_POSES, UNIT_TOL, _check_transforms
@@ -363,13 +362,28 @@ def _verdict(req: Request, est: Estimate, cert: Certificate | None, motions) -> 
 
 def motion_errors(est: Estimate, motions) -> MotionErrors:
     """The per-motion residuals of ``est`` in degrees and mm (:class:`MotionErrors`)."""
-    e = prediction_errors(est.R, est.t, motions)
-    rot, trans = e["rot_deg"], e["trans_mm"]
+    rot, trans = _prediction_residuals(est.R, est.t, motions)
     poses = None if motions.pairs is None else np.asarray(motions.pairs)
     for a in (rot, trans, poses):
         if a is not None:
             a.flags.writeable = False
     return MotionErrors(rot, trans, poses)
+
+
+def _prediction_residuals(R_X: np.ndarray, t_X: np.ndarray, motions) -> tuple[np.ndarray, np.ndarray]:
+    """(rotation_deg, translation_mm) of :class:`MotionErrors`: the values of
+    :func:`handeye_bench.metrics.prediction_errors` (to rounding, ~1e-14°), in a few whole-array operations on
+    the 3×3 blocks instead of 4×4 transforms and a quaternion round trip (a fifth of a calibration at N = 10).
+
+    ``Â_i = X B_i X⁻¹``: R̂_i = R_X R_Bi R_Xᵀ, t̂_i = R_X t_Bi + t_X − R̂_i t_X; the angle of M_i = R̂_iᵀ R_Ai is
+    atan2(‖vee(M_i − M_iᵀ)‖, tr M_i − 1), accurate to rounding at every angle (no arccos near 0 or π)."""
+    R_hat = R_X @ motions.RB @ R_X.T
+    t_hat = motions.tB @ R_X.T + (t_X - R_hat @ t_X)
+    M = np.matmul(R_hat.swapaxes(1, 2), motions.RA).reshape(-1, 9)
+    vee = M[:, [7, 2, 3]] - M[:, [5, 6, 1]]  # (M21 − M12, M02 − M20, M10 − M01)
+    rot = np.degrees(np.arctan2(np.sqrt((vee * vee).sum(axis=1)), M[:, 0] + M[:, 4] + M[:, 8] - 1.0))
+    dt = motions.tA - t_hat
+    return rot, np.sqrt((dt * dt).sum(axis=1)) * 1000.0
 
 
 def _bootstrap(req: Request, motions, X_user: np.ndarray) -> Uncertainty | None:
