@@ -15,7 +15,7 @@ from functools import cache
 import numpy as np
 import pytest
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.bench.timing import fresh
+from handeye_bench.bench.timing import fresh, pose_level_ratio, poses_to_x
 from handeye_bench.formulations import formulation, linf_socp
 from handeye_bench.formulations.status import OK_STATUSES
 from handeye_bench.solvers.base import Settings
@@ -139,3 +139,27 @@ def test_scale_1m(benchmark, bench_large):
     benchmark.extra_info.update(rounds=est.rounds, working_set_size=est.active_set.working_set_size,
                                 lower_bound=est.lower_bound, upper_bound=est.upper_bound)
     assert np.isfinite(est.upper_bound)
+
+
+@pytest.mark.parametrize("check", [False, True], ids=["P1-prime", "P1-double-prime"])
+@pytest.mark.parametrize("solver", ["qoco", "ecos", "clarabel"])
+def test_poses_to_x(benchmark, solver, check):
+    """P1′ / P1″: the public ``calibrate`` from N + 1 = 11 poses (bootstrap off; ``bench.timing.poses_to_x``),
+    without and with the independent check; the OpenCV reference is ``baselines N=10`` / bench.timing's
+    paired ratio (``python -m handeye_bench.bench.timing --only pose``)."""
+    if not solvers.is_available(solver):
+        pytest.skip(f"{solver} is not installed")
+    benchmark.group = "poses-to-X N=10"
+    benchmark.name = f"calibrate[{solver}{' +check' if check else ''}]"
+    eye, hand = motions(10).absolute_poses()
+    X = benchmark(lambda: poses_to_x(hand, eye, solver, SETTINGS, check))
+    assert np.isfinite(X).all()
+
+
+def test_pose_level_ratio_reports_every_ratio():
+    """bench.timing's P1′ / P1″ measurement runs and names its ratios (a few rounds: not a timing)."""
+    pytest.importorskip("cv2")
+    out = pose_level_ratio(repeats=4, warmup=1)
+    for key in ("ratio", "ratio_with_check", "ratio_no_doctor"):
+        assert set(out[key]) == {"wall", "cpu"} and all(v > 0 for v in out[key].values())
+    assert out["fastest"] in out["selection"] and len(out["calls"]) == 4
