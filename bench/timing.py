@@ -22,6 +22,7 @@ import gc
 import json
 import os
 import time
+import timeit
 import tracemalloc
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
@@ -30,12 +31,14 @@ from typing import Any
 import numpy as np
 from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.formulations import formulation, linf_socp
-from handeye_bench.formulations.motions import Motions
+from handeye_bench.formulations.motions import Motions, motions_from_poses
 from handeye_bench.solvers.base import Settings
 from threadpoolctl import threadpool_info
 
+from handeye_bench import calibration as cal
 from handeye_bench import solvers
 from handeye_bench.calibration import calibrate
+from handeye_bench.doctor import refuse_mistakes
 from handeye_bench.methods import MethodOptions, estimate, get_method, parse, strategy_label
 from handeye_bench.options import ActiveSet
 
@@ -314,8 +317,61 @@ def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int, seed: int 
     return out
 
 
+def pose_breakdown(n: int = 10, solver: str = "ecos", repeats: int = 7, number: int = 200, seed: int = 0
+                   ) -> dict[str, float]:
+    """Where P1′'s time goes: each stage of ``calibrate(hand, eye, solver=solver, check=False, bootstrap=0)``
+    timed alone on the same N + 1 poses (µs of the calling thread's CPU, the minimum over ``repeats`` runs
+    of ``number`` calls: the least disturbed; stages are timed on their own inputs, so they need not add up to
+    the whole call exactly), beside OpenCV's Daniilidis and the whole call with and without the data doctor."""
+    import cv2
+
+    motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
+    eye, hand = motions.absolute_poses()
+    req = cal.request(solver=solver, check=False, bootstrap=0)
+    mo = motions_from_poses(hand, eye, "eye-in-hand", "consecutive")
+    decl = formulation("dq")
+    opts = dict(req.options.formulation)
+    blocks = decl.build(mo, **opts)
+    data = linf_socp(blocks)
+    st = req.options.settings
+    sol = solvers.solve(data.conic, solver, st, check=False)
+    est = estimate(fresh(mo), req.method, req.options)
+
+    def fresh_motions() -> Motions:
+        return Motions(mo.RA, mo.tA, mo.RB, mo.tB)
+
+    stages = {
+        "opencv-daniilidis": lambda: cv2.calibrateHandEye(
+            list(hand[:, :3, :3]), list(hand[:, :3, 3]), list(eye[:, :3, :3]), list(eye[:, :3, 3]),
+            method=cv2.CALIB_HAND_EYE_DANIILIDIS),
+        "calibrate (P1')": lambda: poses_to_x(hand, eye, solver, st, False),
+        "calibrate without the doctor": lambda: poses_to_x(hand, eye, solver, st, False, doctor=False),
+        "request (validated, cached)": lambda: cal.request(solver=solver, check=False, bootstrap=0),
+        "pose check": lambda: cal.check_poses(hand, eye),
+        "motions from poses": lambda: motions_from_poses(hand, eye, "eye-in-hand", "consecutive"),
+        "data doctor": lambda: refuse_mistakes(hand, eye, "eye-in-hand", mo, req.min_kappa, True),
+        "Motions validation": fresh_motions,
+        "kappa_t": lambda: fresh_motions().kappa,
+        "dual quaternions": lambda: fresh_motions().dual_quaternions,
+        "blocks (dq)": lambda: decl.build(mo, **opts),
+        "cone data (linf_socp)": lambda: linf_socp(blocks),
+        f"solve ({solver}, dispatched)": lambda: solvers.solve(data.conic, solver, st, check=False),
+        "recover + residuals": lambda: (data.recover(sol.z), blocks.residuals(sol.z)),
+        "estimate (kappa to X)": lambda: estimate(fresh_motions(), req.method, req.options),
+        "answer (verdict, X, motion errors)": lambda: cal._answer(req, est, mo, hand, eye),
+        "independent check (P1'')": lambda: solvers.attach_check(data.conic, sol, st),
+    }
+    out = {}
+    for name, f in stages.items():
+        f()
+        best = min(timeit.repeat(f, timer=time.thread_time, number=number, repeat=repeats))
+        out[name] = best / number * 1e6
+    out["load_1min"] = os.getloadavg()[0]
+    return out
+
+
 #: The parts of :func:`measure_targets`, by the name ``--only`` takes.
-PARTS = ("P1", "P2", "pose", "P3_10k", "P3_1m")
+PARTS = ("P1", "P2", "pose", "breakdown", "P3_10k", "P3_1m")
 
 
 def measure_targets(repeats: int = 300, large: bool = True, only: tuple[str, ...] = PARTS) -> dict[str, Any]:
@@ -345,6 +401,13 @@ def measure_targets(repeats: int = 300, large: bool = True, only: tuple[str, ...
             out["P1' P1'' poses → X"] = "OpenCV is not installed (the [opencv] extra)"
         else:
             out["P1' P1'' poses → X"] = pose_level_ratio(repeats=repeats)
+    if "breakdown" in only:
+        try:
+            import cv2  # noqa: F401
+        except ImportError:
+            out["P1' breakdown (us)"] = "OpenCV is not installed (the [opencv] extra)"
+        else:
+            out["P1' breakdown (us)"] = pose_breakdown()
     default = solvers.default_solver("SOCP")
     if "P3_10k" in only:
         mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
@@ -367,7 +430,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="leave out the 1,000,000-motion active-set run (P3_1m)")
     p.add_argument("--only", action="append", choices=PARTS, metavar="PART",
                    help=f"run only this part (repeatable; one of {', '.join(PARTS)}): 'pose' is P1' / P1'' "
-                        "(poses → X against OpenCV), P3_1m the exact L∞ at 10⁶ motions")
+                        "(poses → X against OpenCV), 'breakdown' where P1' spends its time, "
+                        "P3_1m the exact L∞ at 10⁶ motions")
     p.add_argument("--repeats", type=int, default=300, help="rounds per measurement (default 300)")
     args = p.parse_args(argv)
     if args.repeats < 1:
