@@ -102,14 +102,6 @@ def _owned(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _owned_csc(M: sp.csc_matrix) -> sp.csc_matrix:
-    """:func:`_owned` for the three arrays of a CSC matrix this module just built (handed over)."""
-    for a in (M.data, M.indices, M.indptr):
-        if a.base is None:
-            a.flags.writeable = False
-    return hand_over(M)
-
-
 @dataclass(frozen=True, eq=False)
 class _Structure:
     indices: np.ndarray
@@ -166,15 +158,45 @@ def l2_qp(blocks: Blocks) -> HandEyeProblem:
     """The L2 analogue ``min Σ‖C_i x − d_i‖²`` under the same linear rows (docs/mathematics.md §5), on z = x.
 
     ``P = 2 Σ C_iᵀC_i`` (full symmetric CSC; backends take the triangle they need), ``c = −2 Σ C_iᵀ d_i``,
-    ``offset = Σ‖d_i‖²``.
+    ``offset = Σ‖d_i‖²``. P and the rows' A are the CSC matrices scipy makes of the dense arrays (their
+    non-zeros, column by column), with the layout cached per shape and non-zero mask (:func:`_dense_csc`).
     """
     C, d = blocks.C, blocks.d
     n = blocks.n_vars
     P = 2.0 * np.einsum("nji,njk->ik", C, C)
     c = -2.0 * np.einsum("nji,nj->i", C, d)
     top, btop = _top_rows(blocks)
-    A = sp.csc_matrix(top) if len(btop) else sp.csc_matrix((0, n))
     cones = Cones(blocks.eq.k, blocks.ineq.k, ())
-    conic = ConicProblem(_owned(c), _owned_csc(A), _owned(btop), cones, P=_owned_csc(sp.csc_matrix(P)),
+    conic = ConicProblem(_owned(c), _dense_csc(top), _owned(btop), cones, P=_dense_csc(P),
                          offset=float(np.sum(d * d)))
     return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"l2-{blocks.name}")
+
+
+def _dense_csc(M: np.ndarray) -> sp.csc_matrix:
+    """``sp.csc_matrix(M)`` of a dense (k, n) array — the same index arrays and the same values, M's
+    non-zeros column by column — with the layout cached per shape and non-zero mask: one gather per call
+    instead of scipy's conversion and checks (handed over to the problem, like :func:`linf_socp`'s A)."""
+    st = _dense_structure(M.shape, (M != 0).tobytes())
+    A = copy.copy(st.template)
+    vals = M.reshape(-1).take(st.source)
+    vals.flags.writeable = False
+    A.data = vals
+    return hand_over(A)
+
+
+@lru_cache(maxsize=64)
+def _dense_structure(shape: tuple[int, int], mask: bytes) -> _Structure:
+    """CSC layout of the non-zeros ``mask`` (row-major bytes of a (k, n) bool array): sorted row indices
+    per column; ``source`` the row-major flat index of each entry."""
+    k, n = shape
+    cols, rows = np.nonzero(np.frombuffer(mask, dtype=bool).reshape(k, n).T)  # column-major order
+    indices = rows.astype(np.int32)
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(cols, minlength=n), out=indptr[1:])
+    source = rows * n + cols
+    for arr in (indices, indptr, source):
+        arr.flags.writeable = False
+    template = sp.csc_matrix((np.zeros(len(indices)), indices, indptr), shape=shape)
+    template.indices, template.indptr = indices, indptr
+    template.has_sorted_indices = True
+    return _Structure(indices, indptr, source, template, vouch(indptr, indices, shape))

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.formulations import formulation, l2_qp, linf_socp
+from handeye_bench.formulations.cone import _dense_csc
 from handeye_bench.solvers import fast_paths
 
 import handeye_bench
@@ -96,6 +98,26 @@ def test_l2_arrays_equal_the_reference_sums(name: str, opts: dict) -> None:
     top = np.vstack([blocks.eq.D, -blocks.ineq.D])
     np.testing.assert_array_equal(conic.A.toarray(), top)
     np.testing.assert_array_equal(conic.b, np.concatenate([blocks.eq.f, -blocks.ineq.f]))
+
+
+@pytest.mark.parametrize(("name", "opts"), CASES)
+def test_l2_matrices_are_scipys_conversion_with_the_layout_cached_per_shape(name: str, opts: dict) -> None:
+    first, second = blocks_of(name, 1, **opts), blocks_of(name, 2, **opts)
+    p, q = l2_qp(first).conic, l2_qp(second).conic
+    for blocks, conic in ((first, p), (second, q)):
+        P = 2.0 * np.einsum("nji,njk->ik", blocks.C, blocks.C)
+        for got, dense in ((conic.P, P), (conic.A, np.vstack([blocks.eq.D, -blocks.ineq.D]))):
+            ref = sp.csc_matrix(dense)  # what the problem held before the layout was cached: the same arrays
+            assert got.shape == ref.shape and got.indices.dtype == ref.indices.dtype
+            np.testing.assert_array_equal(got.indices, ref.indices)
+            np.testing.assert_array_equal(got.indptr, ref.indptr)
+            np.testing.assert_array_equal(got.data, ref.data)
+    assert p.P.indices is q.P.indices and p.P.indptr is q.P.indptr  # one cached layout ...
+    assert not np.array_equal(p.P.data, q.P.data)  # ... with each problem's own values
+    # an exact zero where the pattern allows a value leaves that entry out, as scipy's conversion does
+    zeroed = np.array(2.0 * np.einsum("nji,njk->ik", first.C, first.C))
+    zeroed[0, 1] = zeroed[1, 0] = 0.0
+    assert _dense_csc(zeroed).nnz == sp.csc_matrix(zeroed).nnz == p.P.nnz - 2
 
 
 @pytest.mark.parametrize("solver", [s for s in ("qoco", "ecos") if fast_paths.enabled(s)])
