@@ -98,17 +98,7 @@ def _empty_rows(n: int) -> LinearRows:
 
 
 def zero_rhs(n: int, r: int) -> np.ndarray:
-    """The (n, r) zeros of a homogeneous formulation's d (read-only; for small shapes one per shape, shared
-    by the blocks, so that a calibration does not allocate it; large ones are made afresh, not pinned)."""
-    if n * r <= 65_536:
-        return _shared_zeros(n, r)
-    d = np.zeros((n, r))
-    d.flags.writeable = False
-    return d
-
-
-@lru_cache(maxsize=64)
-def _shared_zeros(n: int, r: int) -> np.ndarray:
+    """The (n, r) zeros of a homogeneous formulation's d (read-only: the blocks keep it as it is)."""
     d = np.zeros((n, r))
     d.flags.writeable = False
     return d
