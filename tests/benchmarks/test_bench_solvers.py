@@ -15,7 +15,7 @@ from functools import cache
 import numpy as np
 import pytest
 from handeye_bench.bench.synthetic import synthetic_motions
-from handeye_bench.bench.timing import fresh, pose_level_ratio, poses_to_x
+from handeye_bench.bench.timing import fresh, pose_breakdown, pose_level_ratio, poses_to_x
 from handeye_bench.formulations import formulation, linf_socp
 from handeye_bench.formulations.status import OK_STATUSES
 from handeye_bench.solvers.base import Settings
@@ -163,3 +163,12 @@ def test_pose_level_ratio_reports_every_ratio():
     for key in ("ratio", "ratio_with_check", "ratio_no_doctor"):
         assert set(out[key]) == {"wall", "cpu"} and all(v > 0 for v in out[key].values())
     assert out["fastest"] in out["selection"] and len(out["calls"]) == 4
+
+
+def test_pose_breakdown_times_every_stage():
+    """bench.timing's P1′ breakdown (``--only breakdown``) runs every stage once and reports µs for each."""
+    pytest.importorskip("cv2")
+    out = pose_breakdown(repeats=1, number=1)
+    assert {"opencv-daniilidis", "calibrate (P1')", "data doctor", "dual quaternions",
+            "cone data (linf_socp)"} <= set(out)
+    assert all(v > 0 for k, v in out.items() if k != "load_1min")
