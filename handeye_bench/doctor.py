@@ -43,13 +43,14 @@ from handeye_bench.doctor_checks import (
     CHAINS,
     angles,
     best_next_axis,
-    both_sides,
     chain_fits,
+    finite_pitch_ratio,
     fit_chains,
     median,
     nan_median_rows,
     pair_invariants,
     pair_values,
+    pairs_of_both,
     partners,
     pitch_ratio,
     pose_dq,
@@ -308,8 +309,11 @@ class _Doctor:
 
     def _plausible_translations(self) -> None:
         """An error per side whose longest pose translation exceeds :data:`MAX_PLAUSIBLE_TRANSLATION_M`."""
-        for side, T in (("hand", self.hand), ("eye", self.eye)):
-            norms = np.linalg.norm(T[:, :3, 3], axis=1)
+        t = np.concatenate([self.hand[:, :3, 3], self.eye[:, :3, 3]])  # the working hand poses, then eye poses
+        both = np.sqrt(np.einsum("nk,nk->n", t, t))
+        if not both.max() > MAX_PLAUSIBLE_TRANSLATION_M:  # (the usual case: one test for both sides)
+            return
+        for side, norms in (("hand", both[:len(self.hand)]), ("eye", both[len(self.hand):])):
             k = int(np.argmax(norms))
             if norms[k] > MAX_PLAUSIBLE_TRANSLATION_M:
                 self.findings.append(Finding(
@@ -323,7 +327,7 @@ class _Doctor:
         self._all_pairs_ratio = self._given_angle = None
         n = len(self.i)
         th, d, left, right, w = pair_values(np.concatenate([self.qh, self.qe]), np.concatenate([self.qdh, self.qde]),
-                                            *both_sides(self.i, self.j, self.P))
+                                            *pairs_of_both(self.P))
         self.th, self.dh, self.te, self.de = th[:n], d[:n], th[n:], d[n:]
         self._vectors = (left[:n], right[:n], w[:n], left[n:], w[n:])
         self.scores, self.chain_res = fit_chains(*self._vectors)
@@ -408,7 +412,7 @@ class _Doctor:
         if ok.sum() < 3:
             return 0.0
         de, dh = self.de[ok], self.dh[ok]
-        self._all_pairs_ratio = pitch_ratio(de, dh)
+        self._all_pairs_ratio = finite_pitch_ratio(de, dh)
         return _rel_pitch(de, dh, _nearest_ratio(self._all_pairs_ratio))
 
     def _rotation_cost(self, qh, qdh, qe, qde, given: bool = False) -> float:
@@ -438,22 +442,31 @@ class _Doctor:
         dtheta = np.abs(self.te - self.th)
         axis = self.chain_res[int(np.argmin(self.scores))]
         bad = np.zeros(0, dtype=int)
-        z = zk = None
+        z = None
+        self._quiet = False  # no pair residual above SAMPLE_Z (so none above MOTION_Z either)
         for _ in range(2):  # the second pass measures the noise without the samples the first flagged
-            ok = np.ones(P, bool)
-            ok[bad] = False
-            use = ok[i] & ok[j]
-            if not use.any():
-                break
-            if ok.all() and self._given_angle is not None:  # the medians over all pairs, known already
-                s_theta = max(self._given_angle, ANGLE_FLOOR / 2)
-                s_axis = max(float(np.min(self.scores)), AXIS_FLOOR / 2)
-            else:
+            if not len(bad):  # the usual first pass: every sample, every pair
+                if self._given_angle is not None:  # the medians over all pairs, known already
+                    s_theta = max(self._given_angle, ANGLE_FLOOR / 2)
+                    s_axis = max(float(np.min(self.scores)), AXIS_FLOOR / 2)
+                else:
+                    s_theta = max(float(median(dtheta)), ANGLE_FLOOR / 2)
+                    s_axis = max(float(median(axis)), AXIS_FLOOR / 2)
+                z = np.maximum(dtheta / s_theta, axis / s_axis)
+                if not (z > SAMPLE_Z).any():  # a row's median exceeds SAMPLE_Z only if some value does
+                    self._quiet = True
+                    break
+                zk = median(z.reshape(P, -1), axis=1)
+            else:  # over each sample's unflagged partners
+                ok = np.ones(P, bool)
+                ok[bad] = False
+                use = ok[i] & ok[j]
+                if not use.any():
+                    break
                 s_theta = max(float(median(dtheta[use])), ANGLE_FLOOR / 2)
                 s_axis = max(float(median(axis[use])), AXIS_FLOOR / 2)
-            z = np.maximum(dtheta / s_theta, axis / s_axis)
-            # over each sample's unflagged partners (all of them in the usual first pass)
-            zk = median(z.reshape(P, -1), axis=1) if ok.all() else _row_median(np.where(ok[j], z, np.nan), P)
+                z = np.maximum(dtheta / s_theta, axis / s_axis)
+                zk = _row_median(np.where(ok[j], z, np.nan), P)
             flagged = np.flatnonzero(zk > SAMPLE_Z)
             if not len(flagged) or np.array_equal(flagged, bad):  # nothing (more) to measure without
                 bad = flagged
@@ -462,7 +475,7 @@ class _Doctor:
             if len(bad) > P // 3:  # most samples disagree: no pairing fault of a few samples explains it
                 bad = np.zeros(0, dtype=int)
                 break
-        self.pair_z, self.sample_z = z, zk
+        self.pair_z = z
         if not len(bad):
             return bad
         # how far each flagged sample is off in absolute terms (median over its unflagged partners): a pose paired
@@ -564,7 +577,7 @@ class _Doctor:
     # --- outlier motions ----------------------------------------------------------------------------------
 
     def _outlier_motions(self, bad: np.ndarray) -> None:
-        if self.pair_z is None or self.P < 4:
+        if self.pair_z is None or self.P < 4 or self._quiet:  # (quiet: no pair residual above SAMPLE_Z < MOTION_Z)
             return
         # the pair (k, k+1) is the first partner of sample k in both layouts of partners()
         W = len(self.i) // self.P
@@ -617,7 +630,11 @@ _UNIT_RATIOS = sorted({e / h for h in UNITS.values() for e in UNITS.values()})
 def _rel_pitch(d_e: np.ndarray, d_h: np.ndarray, k):
     """Median |d_e − k d_h| / median (|d_e| + |k d_h|): the pitch disagreement at unit ratio k (a float, or an
     array of them: one value each), scale-free."""
-    k = np.atleast_1d(np.asarray(k, dtype=float))[:, None]
+    if np.ndim(k) == 0:  # (calibrate's hook: one ratio; both medians from one sort)
+        kd = k * d_h
+        num, den = median(np.stack([np.abs(d_e - kd), np.abs(d_e) + np.abs(kd)]), axis=1)
+        return float(num / max(den, 1e-300))
+    k = np.asarray(k, dtype=float)[:, None]
     r = median(np.abs(d_e - k * d_h), axis=1) / np.maximum(median(np.abs(d_e) + np.abs(k * d_h), axis=1), 1e-300)
     return r if r.size > 1 else float(r[0])
 

@@ -48,6 +48,14 @@ def both_sides(i: np.ndarray, j: np.ndarray, P: int) -> tuple[np.ndarray, np.nda
     return np.concatenate([i, i + P]), np.concatenate([j, j + P])
 
 
+@lru_cache(maxsize=64)
+def pairs_of_both(P: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`both_sides` of :func:`partners` (P) (cached: shared by every call, read-only)."""
+    i, j = both_sides(*partners(P), P)
+    i.flags.writeable = j.flags.writeable = False
+    return i, j
+
+
 #: Each sample is compared with this many others (all of them in sessions of up to PARTNERS + 1 samples): the
 #: nearest in recording order, so that the cost grows linearly with the number of samples.
 PARTNERS = 16
@@ -218,14 +226,19 @@ def pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray) -> float:
     its median (the better-conditioned half; robust to a few bad pairs), or NaN when no pair has a pitch on both
     sides."""
     ok = np.isfinite(d_eye) & np.isfinite(d_hand)
-    a, b = d_eye[ok], d_hand[ok]
-    if len(a) < 3:
+    return finite_pitch_ratio(d_eye[ok], d_hand[ok])
+
+
+def finite_pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray) -> float:
+    """:func:`pitch_ratio` of pitches that are all finite already (the caller filtered them)."""
+    if len(d_eye) < 3:
         return float("nan")
-    big = np.abs(b)
+    big = np.abs(d_hand)
     big = big >= median(big)
-    if not np.any(b[big]):
+    b = d_hand[big]
+    if not np.any(b):
         return float("nan")
-    return float(median(a[big] / b[big]))
+    return float(median(d_eye[big] / b))
 
 
 def unit_axes_gram(R: np.ndarray) -> np.ndarray:
