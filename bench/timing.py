@@ -329,6 +329,7 @@ def pose_breakdown(n: int = 10, solver: str = "ecos", repeats: int = 7, number: 
     eye, hand = motions.absolute_poses()
     req = cal.request(solver=solver, check=False, bootstrap=0)
     mo = motions_from_poses(hand, eye, "eye-in-hand", "consecutive")
+    rotation_error = cal._checked_poses(hand, eye)[2]  # (what calibrate's pose check hands the doctor)
     decl = formulation("dq")
     opts = dict(req.options.formulation)
     blocks = decl.build(mo, **opts)
@@ -349,7 +350,7 @@ def pose_breakdown(n: int = 10, solver: str = "ecos", repeats: int = 7, number: 
         "request (validated, cached)": lambda: cal.request(solver=solver, check=False, bootstrap=0),
         "pose check": lambda: cal.check_poses(hand, eye),
         "motions from poses": lambda: motions_from_poses(hand, eye, "eye-in-hand", "consecutive"),
-        "data doctor": lambda: refuse_mistakes(hand, eye, "eye-in-hand", mo, req.min_kappa, True),
+        "data doctor": lambda: refuse_mistakes(hand, eye, "eye-in-hand", mo, req.min_kappa, True, rotation_error),
         "Motions validation": fresh_motions,
         "kappa_t": lambda: fresh_motions().kappa,
         "dual quaternions": lambda: fresh_motions().dual_quaternions,

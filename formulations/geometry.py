@@ -69,12 +69,13 @@ def qconj(q: np.ndarray) -> np.ndarray:
     return q
 
 
-def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+def quat_from_matrix(R: np.ndarray, valid: bool = False) -> np.ndarray:
     """Unit quaternions (scalar first, sign chosen with ``w ≥ 0``) of rotation matrices (..., 3, 3).
 
     Stacks whose matrices are all rotations to 1e-9 (max |R Rᵀ − I| ≤ 1e-9, det > 0) skip scipy's
     orthogonalisation where scipy offers that (``assume_valid``, scipy ≥ 1.17); anything else goes through
-    scipy's full path, which orthogonalises first.
+    scipy's full path, which orthogonalises first. ``valid``: the caller has measured that bound already
+    (e.g. calibrate's pose check, on RᵀR), so it is not measured again.
     """
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
@@ -84,9 +85,9 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     if len(flat) > CHUNK:
         q = np.empty((len(flat), 4))
         for lo in range(0, len(flat), CHUNK):
-            q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
+            q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK], valid)
         return q.reshape(*shape, 4)
-    valid = _rotation_error(flat) <= _VALID_ROTATION_TOL  # (NaN: scipy's full path)
+    valid = valid or _rotation_error(flat) <= VALID_ROTATION_TOL  # (NaN: scipy's full path)
     q = Rotation.from_matrix(flat, **(_ASSUME_VALID if valid else {})).as_quat()[:, _WXYZ]
     # canonical_quat in place (q is this function's own array): negating the rows with w < 0 gives the
     # bits of q * (±1)
@@ -109,7 +110,7 @@ _ASSUME_VALID = _assume_valid_keyword()
 
 
 #: Largest deviation of R Rᵀ from I for a matrix to count as a rotation in :func:`quat_from_matrix`.
-_VALID_ROTATION_TOL = 1e-9
+VALID_ROTATION_TOL = 1e-9
 _EYE3 = np.eye(3)
 #: scipy's scalar-last (x, y, z, w) → scalar first; a fancy index is 3× cheaper than as_quat(scalar_first).
 _WXYZ = np.array([3, 0, 1, 2])
@@ -175,9 +176,9 @@ def canonical_quat(q: np.ndarray) -> np.ndarray:
 CHUNK = 8192
 
 
-def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def dq_from_rt(R: np.ndarray, t: np.ndarray, valid: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Unit dual quaternion ``q + ε q'`` of (R, t): ``q = quat(R)`` (w ≥ 0), ``q' = ½ (0, t) q``
-    (docs/mathematics.md §1.3).
+    (docs/mathematics.md §1.3); ``valid`` as in :func:`quat_from_matrix`.
 
     Large stacks run in row blocks of :data:`CHUNK` (temporaries stay in cache).
     """
@@ -186,9 +187,9 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if R.ndim == 3 and t.shape == R.shape[:2] and len(R) > CHUNK:
         q, qd = np.empty((len(R), 4)), np.empty((len(R), 4))
         for lo in range(0, len(R), CHUNK):
-            q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK])
+            q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK], valid)
         return q, qd
-    q = quat_from_matrix(R)
+    q = quat_from_matrix(R, valid)
     if q.ndim == 2 and t.shape == (len(q), 3) and len(q) <= 256:
         # few motions: q' = ½ (0, t) q as one product with the fixed bilinear tensor (3× fewer numpy calls)
         return q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ _HALF_T_Q

@@ -295,10 +295,10 @@ def run(req: Request, hand: Any, eye: Any, doctor: bool = True, quaternions: boo
     """Calibrate the poses ``hand``, ``eye`` under a validated :class:`Request`. ``doctor``: refuse data with a
     mistake (:func:`handeye_bench.doctor.refuse_mistakes`; ``quaternions``: the rotations may come from
     quaternions, so their component order is checked too)."""
-    hand, eye, _ = _checked_poses(hand, eye)
+    hand, eye, rotation_error = _checked_poses(hand, eye)
     motions = motions_from_poses(hand, eye, req.setup, req.pairs)
     if doctor:
-        diagnosis = refuse_mistakes(hand, eye, req.setup, motions, req.min_kappa, quaternions)
+        diagnosis = refuse_mistakes(hand, eye, req.setup, motions, req.min_kappa, quaternions, rotation_error)
         for f in diagnosis.findings if diagnosis is not None else ():
             if f.severity == "warning":  # (the CLI prints each as one "warning:" line)
                 warn_user(f"data doctor: {f.code}: {f.message}")

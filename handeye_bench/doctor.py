@@ -59,7 +59,7 @@ from handeye_bench.doctor_checks import (
 )
 from handeye_bench.doctor_fixes import UNITS, PoseFixes
 from handeye_bench.formulations.errors import HandEyeError
-from handeye_bench.formulations.geometry import hamilton
+from handeye_bench.formulations.geometry import VALID_ROTATION_TOL, hamilton
 from handeye_bench.formulations.motions import (
     DEFAULT_MIN_KAPPA,
     WARN_KAPPA,
@@ -253,17 +253,19 @@ def diagnose(hand, eye, *, setup: str = "eye-in-hand", min_kappa: float = DEFAUL
 
 
 def refuse_mistakes(hand: np.ndarray, eye: np.ndarray, setup: str, motions: Motions, min_kappa: float,
-                    quaternions: bool = True) -> Diagnosis | None:
+                    quaternions: bool = True, rotation_error: float | None = None) -> Diagnosis | None:
     """calibrate's hook: raise :class:`DataMistakeError` (the mistakes, one line each, and how to override)
     when the doctor finds one; None for degenerate data (κ_t below ``min_kappa``: calibrate's own error speaks),
-    else the diagnosis. ``hand``, ``eye`` are validated poses.
+    else the diagnosis. ``hand``, ``eye`` are validated poses; ``rotation_error`` an upper bound the caller measured
+    of max |RᵀR − I| over their rotations (calibrate's pose check), which spares measuring it again.
 
     To stay cheap it screens: when the declared chain fits :data:`MIN_RATIO` times better than the other one,
     the quaternion orders and the time offsets are not tried (they scramble the motion axes, which would leave
     neither chain a clear fit); the acceptance study counts what the hook refuses beside what diagnose finds."""
     if motions.kappa < min_kappa:
         return None
-    d = _Doctor(hand, eye, setup, min_kappa, quaternions, False, motions, screen=True).run()
+    valid = rotation_error is not None and rotation_error <= VALID_ROTATION_TOL
+    d = _Doctor(hand, eye, setup, min_kappa, quaternions, False, motions, screen=True, valid=valid).run()
     if not d.ok:
         raise DataMistakeError("data doctor: " + "; ".join(f"{f.code}: {f.message}" for f in d.mistakes)
                                + " (to calibrate anyway: --ignore-doctor, or ignore_doctor=True)", d)
@@ -275,8 +277,8 @@ class _Doctor:
     are (P·W,) arrays over :func:`~handeye_bench.doctor_checks.partners`; reshaped (P, W), row k holds sample
     k's pairs."""
 
-    def __init__(self, hand, eye, setup, min_kappa, quaternions, advice, motions, screen=False):
-        self.hand, self.eye, self.setup, self.screen = hand, eye, setup, screen
+    def __init__(self, hand, eye, setup, min_kappa, quaternions, advice, motions, screen=False, valid=False):
+        self.hand, self.eye, self.setup, self.screen, self.valid = hand, eye, setup, screen, valid
         self.min_kappa, self.quaternions, self.advice, self.motions = min_kappa, quaternions, advice, motions
         self.P = len(hand)
         self.findings: list[Finding] = []
@@ -285,7 +287,7 @@ class _Doctor:
         self.eye_order = np.arange(self.P)
 
     def run(self) -> Diagnosis:
-        q, qd = pose_dq(np.concatenate([self.hand, self.eye]))
+        q, qd = pose_dq(np.concatenate([self.hand, self.eye]), self.valid)
         P = self.P
         self.qh, self.qdh, self.qe, self.qde = q[:P], qd[:P], q[P:], qd[P:]
         self.i, self.j = partners(self.P)

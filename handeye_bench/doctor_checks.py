@@ -37,9 +37,10 @@ CHAINS = ("eye-in-hand", "eye-to-hand")
 MIN_PITCH_ANGLE = 0.1
 
 
-def pose_dq(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q') of (P, 4, 4) poses: (P, 4) each, scalar first, w ≥ 0."""
-    return dq_from_rt(T[:, :3, :3], T[:, :3, 3])
+def pose_dq(T: np.ndarray, valid: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q') of (P, 4, 4) poses: (P, 4) each, scalar first, w ≥ 0; ``valid``: every rotation is known to be
+    orthonormal to 1e-9 (see :func:`~handeye_bench.formulations.geometry.quat_from_matrix`)."""
+    return dq_from_rt(T[:, :3, :3], T[:, :3, 3], valid)
 
 
 def both_sides(i: np.ndarray, j: np.ndarray, P: int) -> tuple[np.ndarray, np.ndarray]:

@@ -9,11 +9,12 @@ from handeye_bench.bench import doctor_study as study
 from handeye_bench.bench.cli import main
 from handeye_bench.bench.synthetic import synthetic_poses
 from handeye_bench.formulations.geometry import invert_transform, make_transform
-from handeye_bench.formulations.motions import kappa_t
+from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, kappa_t, motions_from_poses
 from scipy.spatial.transform import Rotation
 
 import handeye_bench
-from handeye_bench import DataMistakeError, PoseFixes, diagnose
+from handeye_bench import DataMistakeError, PoseFixes, calibration, diagnose
+from handeye_bench.doctor import refuse_mistakes
 from handeye_bench.doctor_checks import best_next_axis, pair_invariants, partners, pose_dq, unit_axes_gram
 from tests.library.test_datasets import write_csv
 
@@ -176,3 +177,27 @@ def test_warnings_reach_the_caller_and_do_not_refuse():
     with pytest.warns(UserWarning, match="data doctor: outlier-sample: sample.s. 6 "):
         assert handeye_bench.calibrate(s.hand, eye).ok
     assert diagnose(s.hand, s.eye).codes("warning") == ()
+
+
+@pytest.mark.parametrize("mistake", [None, *study.MISTAKES])
+def test_hook_given_the_pose_checks_rotation_bound_says_the_same(tmp_path, mistake):
+    # calibrate hands the doctor the max |RᵀR − I| its pose check measured (so the doctor skips measuring it); the
+    # diagnosis must be the one the doctor gives when it measures for itself, finding for finding, bit for bit
+    if mistake is None:
+        s, _ = study._session(3, SEED)
+        hand, eye, setup = s.hand, s.eye, s.setup
+    else:
+        hand, eye, setup, *_ = study.MISTAKES[mistake](3, SEED, tmp_path)
+    hand, eye, bound = calibration._checked_poses(hand, eye)
+    assert bound <= 1e-9
+    motions = motions_from_poses(hand, eye, setup)
+
+    def hook(rotation_error):
+        try:
+            return refuse_mistakes(hand, eye, setup, motions, DEFAULT_MIN_KAPPA, True, rotation_error).as_dict()
+        except DataMistakeError as e:
+            return e.diagnosis.as_dict()
+
+    given, measured = hook(bound), hook(None)
+    assert json.dumps(given) == json.dumps(measured)  # (NaN-safe, every float to the last bit)
+    assert given["ok"] is (mistake is None)
