@@ -22,6 +22,7 @@ import gc
 import json
 import os
 import time
+import timeit
 import tracemalloc
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
@@ -30,12 +31,14 @@ from typing import Any
 import numpy as np
 from handeye_bench.bench.synthetic import synthetic_motions
 from handeye_bench.formulations import formulation, linf_socp
-from handeye_bench.formulations.motions import Motions
+from handeye_bench.formulations.motions import Motions, motions_from_poses
 from handeye_bench.solvers.base import Settings
 from threadpoolctl import threadpool_info
 
+from handeye_bench import calibration as cal
 from handeye_bench import solvers
 from handeye_bench.calibration import calibrate
+from handeye_bench.doctor import refuse_mistakes
 from handeye_bench.methods import MethodOptions, estimate, get_method, parse, strategy_label
 from handeye_bench.options import ActiveSet
 
@@ -242,21 +245,25 @@ def native_solve_ratio(form: str = "dq", n: int = 10, solver: str | None = None,
 
 
 def poses_to_x(hand: np.ndarray, eye: np.ndarray, solver: str, settings: Settings, check: bool,
-               method: str = "linf-dq") -> np.ndarray:
+               method: str = "linf-dq", doctor: bool = True) -> np.ndarray:
     """The user's call from poses to X: the public ``handeye_bench.calibrate`` (input validation, motions
-    from the eye-in-hand poses, the κ_t refusal of degenerate data, the conic problem, the solve and the
-    recovery); with ``check`` the independent residual check of the answer as well."""
-    return calibrate(hand, eye, method=method, solver=solver, profile=settings.profile, check=check).X
+    from the eye-in-hand poses, the data doctor unless ``doctor`` is False, the κ_t refusal of degenerate
+    data, the conic problem, the solve, the recovery and the per-motion residuals); with ``check`` the
+    independent residual check of the answer as well. The bootstrap of X's intervals is off
+    (``bootstrap=0``): it re-solves the problem 100 times by default, which is not poses → X."""
+    return calibrate(hand, eye, method=method, solver=solver, profile=settings.profile, check=check,
+                     bootstrap=0, ignore_doctor=not doctor).X
 
 
 def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int = 20) -> dict[str, Any]:
     """P1′ / P1″: poses → X (:func:`poses_to_x`, N motions from N + 1 poses) against ``cv2.calibrateHandEye``
     (Daniilidis) on the same poses (OpenCV's call including the lists of rotations and translations it
     takes). A first pass (``repeats`` // 4 rounds, no check) picks the fastest native SOCP backend; the
-    measured pass then runs OpenCV, that backend without the independent check (P1′) and with it (P1″) once
-    per round in a random order (seeded), and reports per call the medians of wall time and of the calling
-    thread's CPU time, and as ``ratio`` / ``ratio_with_check`` the **median of the per-round ratios** (each
-    round's two calls saw the same machine state), in wall and in CPU time."""
+    measured pass then runs OpenCV, that backend without the independent check (P1′), with it (P1″), and
+    P1′ without the data doctor (``+no-doctor``), once per round in a random order (seeded), and reports per
+    call the medians of wall time and of the calling thread's CPU time, and as ``ratio`` /
+    ``ratio_with_check`` / ``ratio_no_doctor`` the **median of the per-round ratios** (each round's calls saw
+    the same machine state), in wall and in CPU time."""
     import cv2
 
     motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
@@ -267,18 +274,21 @@ def pose_level_ratio(n: int = 10, repeats: int = 300, seed: int = 0, warmup: int
         return cv2.calibrateHandEye(list(hand[:, :3, :3]), list(hand[:, :3, 3]), list(eye[:, :3, :3]),
                                     list(eye[:, :3, 3]), method=cv2.CALIB_HAND_EYE_DANIILIDIS)
 
-    def ours(s: str, check: bool):
-        return lambda: poses_to_x(hand, eye, s, st, check)
+    def ours(s: str, check: bool, doctor: bool = True):
+        return lambda: poses_to_x(hand, eye, s, st, check, doctor=doctor)
 
     pick = _interleaved({s: ours(s, False) for s in native_socp_backends()}, max(repeats // 4, 10), warmup)
     best = min(pick, key=lambda k: pick[k]["wall_median_s"])
-    calls = {"opencv-daniilidis": opencv, best: ours(best, False), best + "+check": ours(best, True)}
+    calls = {"opencv-daniilidis": opencv, best: ours(best, False), best + "+check": ours(best, True),
+             best + "+no-doctor": ours(best, False, doctor=False)}
+    load = os.getloadavg()[0]
     med = _interleaved(calls, repeats, warmup, seed=seed)
-    ratio = {clock: med[best]["ratio_" + clock] for clock in ("wall", "cpu")}
-    with_check = {clock: med[best + "+check"]["ratio_" + clock] for clock in ("wall", "cpu")}
+    ratios = {name: {clock: med[key]["ratio_" + clock] for clock in ("wall", "cpu")}
+              for name, key in (("ratio", best), ("ratio_with_check", best + "+check"),
+                                ("ratio_no_doctor", best + "+no-doctor"))}
     return {"motions": n, "poses": n + 1, "repeats": repeats, "fastest": best,
-            "selection": {k: v["wall_median_s"] for k, v in pick.items()}, "calls": med,
-            "ratio": ratio, "ratio_with_check": with_check, "load_1min": os.getloadavg()[0]}
+            "selection": {k: v["wall_median_s"] for k, v in pick.items()}, "calls": med, **ratios,
+            "load_1min_before": load, "load_1min_after": os.getloadavg()[0]}
 
 
 def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int, seed: int = 0) -> dict[str, dict[str, float]]:
@@ -307,37 +317,106 @@ def _interleaved(calls: Mapping[str, Any], repeats: int, warmup: int, seed: int 
     return out
 
 
-def measure_targets(repeats: int = 300, large: bool = True) -> dict[str, Any]:
-    """The performance targets measured side by side in one run (``python -m handeye_bench.bench.timing``):
-    issue 7's P1–P3 and issue 15's P5 (poses → X against OpenCV, :func:`pose_level_ratio`)."""
-    out: dict[str, Any] = {"blas": blas_record()}
-    small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+def pose_breakdown(n: int = 10, solver: str = "ecos", repeats: int = 7, number: int = 200, seed: int = 0
+                   ) -> dict[str, float]:
+    """Where P1′'s time goes: each stage of ``calibrate(hand, eye, solver=solver, check=False, bootstrap=0)``
+    timed alone on the same N + 1 poses (µs of the calling thread's CPU, the minimum over ``repeats`` runs
+    of ``number`` calls: the least disturbed; stages are timed on their own inputs, so they need not add up to
+    the whole call exactly), beside OpenCV's Daniilidis and the whole call with and without the data doctor."""
+    import cv2
 
+    motions = synthetic_motions(n, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, seed).motions
+    eye, hand = motions.absolute_poses()
+    req = cal.request(solver=solver, check=False, bootstrap=0)
+    mo = motions_from_poses(hand, eye, "eye-in-hand", "consecutive")
+    rotation_error = cal._checked_poses(hand, eye)[2]  # (what calibrate's pose check hands the doctor)
+    decl = formulation("dq")
+    opts = dict(req.options.formulation)
+    blocks = decl.build(mo, **opts)
+    data = linf_socp(blocks)
+    st = req.options.settings
+    sol = solvers.solve(data.conic, solver, st, check=False)
+    est = estimate(fresh(mo), req.method, req.options)
+
+    def fresh_motions() -> Motions:
+        return Motions(mo.RA, mo.tA, mo.RB, mo.tB)
+
+    stages = {
+        "opencv-daniilidis": lambda: cv2.calibrateHandEye(
+            list(hand[:, :3, :3]), list(hand[:, :3, 3]), list(eye[:, :3, :3]), list(eye[:, :3, 3]),
+            method=cv2.CALIB_HAND_EYE_DANIILIDIS),
+        "calibrate (P1')": lambda: poses_to_x(hand, eye, solver, st, False),
+        "calibrate without the doctor": lambda: poses_to_x(hand, eye, solver, st, False, doctor=False),
+        "request (validated, cached)": lambda: cal.request(solver=solver, check=False, bootstrap=0),
+        "pose check": lambda: cal.check_poses(hand, eye),
+        "motions from poses": lambda: motions_from_poses(hand, eye, "eye-in-hand", "consecutive"),
+        "data doctor": lambda: refuse_mistakes(hand, eye, "eye-in-hand", mo, req.min_kappa, True, rotation_error),
+        "Motions validation": fresh_motions,
+        "kappa_t": lambda: fresh_motions().kappa,
+        "dual quaternions": lambda: fresh_motions().dual_quaternions,
+        "blocks (dq)": lambda: decl.build(mo, **opts),
+        "cone data (linf_socp)": lambda: linf_socp(blocks),
+        f"solve ({solver}, dispatched)": lambda: solvers.solve(data.conic, solver, st, check=False),
+        "recover + residuals": lambda: (data.recover(sol.z), blocks.residuals(sol.z)),
+        "estimate (kappa to X)": lambda: estimate(fresh_motions(), req.method, req.options),
+        "answer (verdict, X, motion errors)": lambda: cal._answer(req, est, mo, hand, eye),
+        "independent check (P1'')": lambda: solvers.attach_check(data.conic, sol, st),
+    }
+    out = {}
+    for name, f in stages.items():
+        f()
+        best = min(timeit.repeat(f, timer=time.thread_time, number=number, repeat=repeats))
+        out[name] = best / number * 1e6
+    out["load_1min"] = os.getloadavg()[0]
+    return out
+
+
+#: The parts of :func:`measure_targets`, by the name ``--only`` takes.
+PARTS = ("P1", "P2", "pose", "breakdown", "P3_10k", "P3_1m")
+
+
+def measure_targets(repeats: int = 300, large: bool = True, only: tuple[str, ...] = PARTS) -> dict[str, Any]:
+    """The performance targets measured side by side in one run (``python -m handeye_bench.bench.timing``):
+    issue 7's P1–P3 and issue 15's P5 (poses → X against OpenCV, :func:`pose_level_ratio`, key
+    ``P1' P1'' poses → X``); ``only``: the parts of :data:`PARTS` to run."""
+    out: dict[str, Any] = {"blas": blas_record(), "load_1min": os.getloadavg()[0]}
     native = native_socp_backends()
-    specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in native}
-    specs["opencv-daniilidis"] = ("opencv-daniilidis", MethodOptions())
-    specs["daniilidis"] = ("daniilidis", MethodOptions())
-    specs = {k: v for k, v in specs.items() if get_method(v[0]).available()}
-    p1 = side_by_side(specs, small, repeats)
-    out["P1"] = p1
-    if "opencv-daniilidis" in p1:
-        best = min((k for k in p1 if k.startswith("linf-dq")), key=lambda k: p1[k]["wall_median_s"])
-        out["P1_ratio"] = {"fastest": best,
-                           "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
-    out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in native]
-    try:
-        import cv2  # noqa: F401
-    except ImportError:
-        out["P1' P1'' poses → X"] = "OpenCV is not installed (the [opencv] extra)"
-    else:
-        out["P1' P1'' poses → X"] = pose_level_ratio(repeats=repeats)
-    mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+    if "P1" in only:
+        small = synthetic_motions(10, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+        specs = {f"linf-dq/{s}": ("linf-dq", MethodOptions(solver=s)) for s in native}
+        specs["opencv-daniilidis"] = ("opencv-daniilidis", MethodOptions())
+        specs["daniilidis"] = ("daniilidis", MethodOptions())
+        specs = {k: v for k, v in specs.items() if get_method(v[0]).available()}
+        p1 = side_by_side(specs, small, repeats)
+        out["P1"] = p1
+        if "opencv-daniilidis" in p1:
+            best = min((k for k in p1 if k.startswith("linf-dq")), key=lambda k: p1[k]["wall_median_s"])
+            out["P1_ratio"] = {"fastest": best,
+                               "ratio": p1[best]["wall_median_s"] / p1["opencv-daniilidis"]["wall_median_s"]}
+    if "P2" in only:
+        out["P2"] = [native_solve_ratio(solver=s, repeats=repeats) for s in native]
+    if "pose" in only:
+        try:
+            import cv2  # noqa: F401
+        except ImportError:
+            out["P1' P1'' poses → X"] = "OpenCV is not installed (the [opencv] extra)"
+        else:
+            out["P1' P1'' poses → X"] = pose_level_ratio(repeats=repeats)
+    if "breakdown" in only:
+        try:
+            import cv2  # noqa: F401
+        except ImportError:
+            out["P1' breakdown (us)"] = "OpenCV is not installed (the [opencv] extra)"
+        else:
+            out["P1' breakdown (us)"] = pose_breakdown()
     default = solvers.default_solver("SOCP")
-    act = MethodOptions(solver=default, strategy=ActiveSet())
-    p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver=default)),
-                       "active-set": ("linf-dq", act)}, mid, repeats=3, warmup=1)
-    out["P3_10k"] = {**p3, "speedup": p3["monolithic"]["wall_median_s"] / p3["active-set"]["wall_median_s"]}
-    if large:
+    if "P3_10k" in only:
+        mid = synthetic_motions(10_000, DEFAULT_SIGMA_R, DEFAULT_SIGMA_T, 0).motions
+        act = MethodOptions(solver=default, strategy=ActiveSet())
+        p3 = side_by_side({"monolithic": ("linf-dq", MethodOptions(solver=default)),
+                           "active-set": ("linf-dq", act)}, mid, repeats=3, warmup=1)
+        out["P3_10k"] = {**p3, "speedup": p3["monolithic"]["wall_median_s"] / p3["active-set"]["wall_median_s"]}
+    if large and "P3_1m" in only:
         out["P3_1m"] = time_method("linf-dq", solver=default, strategy="active-set", motions=1_000_000,
                                    repeats=5, memory=True)
     return out
@@ -350,8 +429,16 @@ def main(argv: list[str] | None = None) -> int:
                                             "JSON (minutes; the 1,000,000-motion P3 run needs a few GB of RAM)")
     p.add_argument("--no-large", dest="large", action="store_false",
                    help="leave out the 1,000,000-motion active-set run (P3_1m)")
+    p.add_argument("--only", action="append", choices=PARTS, metavar="PART",
+                   help=f"run only this part (repeatable; one of {', '.join(PARTS)}): 'pose' is P1' / P1'' "
+                        "(poses → X against OpenCV), 'breakdown' where P1' spends its time, "
+                        "P3_1m the exact L∞ at 10⁶ motions")
+    p.add_argument("--repeats", type=int, default=300, help="rounds per measurement (default 300)")
     args = p.parse_args(argv)
-    print(json.dumps(measure_targets(large=args.large), indent=1, default=str))
+    if args.repeats < 1:
+        p.error("--repeats must be >= 1")
+    only = tuple(args.only) if args.only else PARTS
+    print(json.dumps(measure_targets(repeats=args.repeats, large=args.large, only=only), indent=1, default=str))
     return 0
 
 
