@@ -78,6 +78,11 @@ def test_fresh_clone_reproduce_quick_has_the_real_data(installed, tmp_path):
     work.mkdir()
     report = (out / "report.md").read_text()
     assert "**no data**" not in report, r.stderr  # no claim without data (the rules name the word)
+    # the report renders whole: figures, the ledger, one page per test set at its quick sizing and the
+    # recommendations, linked from the report (CI runs no `reproduce --quick` of its own: this is it)
+    assert list(out.glob("*.png")) and "## Claims ledger" in report
+    assert (out / "testsets.md").stat().st_size and (out / "testset-small.md").stat().st_size
+    assert "### Test sets of the backend benchmark" in report
     assert "skipped scenario" not in r.stderr and "dataset file absent" not in report
     real = report[report.index("## 4. Real data"):report.index("## 5.")]
     for name in ("moveit", "camodocal"):
