@@ -344,49 +344,50 @@ def load_runs(path: str | os.PathLike):
     return df
 
 
-# --- the scaling study's table (the same store, so the report renders every number from one file) ------
+# --- side tables: the scaling and coverage studies (the same store, so the report renders every number from one file)
 
-def save_scaling(store: str | Path, df: pd.DataFrame) -> None:
-    """Replace the store's ``scaling`` table with ``df`` (one row per backend × strategy × N); the connection
-    is closed and the write-ahead log folded into the ``.sqlite`` file before returning."""
+def save_table(store: str | Path, name: str, df: pd.DataFrame, what: str) -> None:
+    """Replace the store's side table ``name`` (``scaling``, ``coverage``) with ``df``; the connection is
+    closed and the write-ahead log folded into the ``.sqlite`` file before returning; ``what`` names the
+    study in the one-line error."""
     try:
         with closing(sqlite3.connect(store, timeout=30.0)) as db:
             with db:
-                df.to_sql("scaling", db, if_exists="replace", index=False)
+                df.to_sql(name, db, if_exists="replace", index=False)
             checkpoint(db)
     except sqlite3.DatabaseError as exc:
-        raise HandEyeError(f"{store}: cannot store the scaling study ({exc})") from None
+        raise HandEyeError(f"{store}: cannot store {what} ({exc})") from None
+
+
+def load_table(store: str | Path, name: str) -> pd.DataFrame | None:
+    """The store's side table ``name``, or None when the store has none."""
+    with open_readonly(store) as db:
+        have = db.execute("SELECT name FROM sqlite_master WHERE type='table' AND name=?", (name,)).fetchone()
+        if not have:
+            return None
+        return pd.read_sql_query(f'SELECT * FROM "{name}"', db)
+
+
+def save_scaling(store: str | Path, df: pd.DataFrame) -> None:
+    """Replace the store's ``scaling`` table with ``df`` (one row per backend × strategy × N)."""
+    save_table(store, "scaling", df, "the scaling study")
 
 
 def load_scaling(store: str | Path) -> pd.DataFrame | None:
     """The ``scaling`` table of a store, or None when the store has none."""
-    with open_readonly(store) as db:
-        have = db.execute("SELECT name FROM sqlite_master WHERE type='table' AND name='scaling'").fetchone()
-        if not have:
-            return None
-        return pd.read_sql_query("SELECT * FROM scaling", db)
+    return load_table(store, "scaling")
 
 
 # --- the coverage study's table (bench.coverage: one row per dataset; the report's coverage section) -------
 
 def save_coverage(store: str | Path, df: pd.DataFrame) -> None:
     """Replace the store's ``coverage`` table with ``df`` (:data:`bench.coverage.COLUMNS`)."""
-    try:
-        with closing(sqlite3.connect(store, timeout=30.0)) as db:
-            with db:
-                df.to_sql("coverage", db, if_exists="replace", index=False)
-            checkpoint(db)
-    except sqlite3.DatabaseError as exc:
-        raise HandEyeError(f"{store}: cannot store the coverage study ({exc})") from None
+    save_table(store, "coverage", df, "the coverage study")
 
 
 def load_coverage(store: str | Path) -> pd.DataFrame | None:
     """The ``coverage`` table of a store, or None when the store has none."""
-    with open_readonly(store) as db:
-        have = db.execute("SELECT name FROM sqlite_master WHERE type='table' AND name='coverage'").fetchone()
-        if not have:
-            return None
-        return pd.read_sql_query("SELECT * FROM coverage", db)
+    return load_table(store, "coverage")
 
 
 def results_checksum(tasks: pd.DataFrame) -> str:

@@ -8,6 +8,8 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
+from handeye_bench.bench.config import load_config
+from handeye_bench.bench.runner import run
 
 from handeye_bench.pose_files import shipped_root
 
@@ -55,23 +57,33 @@ def _toml(value: object) -> str:
 
 
 def tiny_config(study: Mapping[str, object], *, run: Mapping[str, object] | None = None,
-                scenario: Mapping[str, object] | None = None, debug: bool = False, **scenario_keys: object) -> str:
-    """The TOML text of a one-scenario, one-study benchmark config: ``[run]`` (when given), ``[debug]``
-    enabled (the test hooks, when ``debug``), one ``[[scenario]]`` (``scenario``, or :data:`TINY_SCENARIO`
-    with ``scenario_keys`` over it) and one ``[[study]]``."""
+                scenario: Mapping[str, object] | None = None, debug: bool = False,
+                scenarios: tuple[Mapping[str, object], ...] | list = (),
+                studies: tuple[Mapping[str, object], ...] | list = (), **scenario_keys: object) -> str:
+    """The TOML text of a tiny benchmark config: ``[run]`` (when given), ``[debug]`` enabled (the test hooks,
+    when ``debug``), one ``[[scenario]]`` (``scenario``, or :data:`TINY_SCENARIO` with ``scenario_keys`` over
+    it) and the further ``scenarios``, then one ``[[study]]`` and the further ``studies``."""
     parts = []
     if run is not None:
         parts += ["[run]", *(f"{k} = {_toml(v)}" for k, v in run.items()), ""]
     if debug:
         parts += ["[debug]", "enabled = true", ""]
     scen = dict(scenario) if scenario is not None else {**TINY_SCENARIO, **scenario_keys}
-    parts += ["[[scenario]]", *(f"{k} = {_toml(v)}" for k, v in scen.items()), ""]
-    parts += ["[[study]]", *(f"{k} = {_toml(v)}" for k, v in study.items())]
-    return "\n".join(parts) + "\n"
+    for table, rows in (("scenario", [scen, *scenarios]), ("study", [study, *studies])):
+        for row in rows:
+            parts += [f"[[{table}]]", *(f"{k} = {_toml(v)}" for k, v in row.items()), ""]
+    return "\n".join(parts)
 
 
 def write_config(folder: Path, text: str, name: str = "c.toml") -> Path:
     """``text`` written to ``folder/name``; the path."""
     path = folder / name
     path.write_text(text, encoding="utf-8")
+    return path
+
+
+def stored_run(folder: Path, text: str, workers: int = 1) -> Path:
+    """The config ``text`` run (real solvers, no progress) into ``folder/s.sqlite``; the store's path."""
+    path = folder / "s.sqlite"
+    run(load_config(write_config(folder, text)), path, workers=workers, progress=False, command="test")
     return path

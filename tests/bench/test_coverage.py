@@ -20,25 +20,12 @@ from handeye_bench.formulations.errors import HandEyeError
 from scipy.spatial.transform import Rotation
 
 import handeye_bench
+from tests.conftest import tiny_config
 
-BASE = """
-[run]
-seed = 3
-[[scenario]]
-name = "s"
-sigma = [0.05]
-trials = 1
-[[scenario]]
-name = "cov"
-sigma = [0.002, 0.05]
-sigma_t_factor = 1.0
-n_motions = 10
-trials = 3
-[[study]]
-name = "a"
-scenarios = ["s"]
-methods = ["tsai"]
-"""
+BASE = tiny_config({"name": "a", "scenarios": ["s"], "methods": ["tsai"]}, run={"seed": 3},
+                   scenario={"name": "s", "sigma": [0.05], "trials": 1},
+                   scenarios=[{"name": "cov", "sigma": [0.002, 0.05], "sigma_t_factor": 1.0, "n_motions": 10,
+                               "trials": 3}])
 COV = """
 [[study]]
 name = "uncertainty"

@@ -25,7 +25,7 @@ from handeye_bench.bench.runner import run
 from handeye_bench.bench.store import ACCURACY_COLUMNS, load_runs, load_tasks
 from handeye_bench.bench.tasks import execute, expand
 
-from tests.conftest import REPO
+from tests.conftest import REPO, tiny_config
 
 MATRIX = """
 [run]
@@ -231,32 +231,21 @@ def test_dask_local_cluster_matches_process_pool(tmp_path):
 
 
 
-CPU_HOOKS = """
-[run]
-seed = 5
-repeats = 2
-warmup = false
-[debug]
-enabled = true
-[[scenario]]
-name = "s"
-sigma = [0.01]
-trials = 1
-[[study]]
-name = "cpu"
-methods = ["{method}"]
-options = {options}
-"""
+def cpu_hooks(method: str, options: dict) -> str:
+    """One trial of ``method`` (a debug hook or a real method) timed twice, no warm-up."""
+    return tiny_config({"name": "cpu", "methods": [method], "options": options},
+                       run={"seed": 5, "repeats": 2, "warmup": False}, debug=True,
+                       scenario={"name": "s", "sigma": [0.01], "trials": 1})
 
 
 def test_a_task_records_cpu_time_beside_wall_time_and_the_load(tmp_path):
     """cpu_s is the process CPU time of the timed calls, not their wall time: a call that sleeps 0.08 s has
     ~0.08 s of wall time (call_s) and next to no CPU time; a real fit has both; load_1m is the machine's."""
-    cfg = load_config(write(tmp_path, CPU_HOOKS.format(method="debug-sleep", options="{ seconds = 0.08 }")))
+    cfg = load_config(write(tmp_path, cpu_hooks("debug-sleep", {"seconds": 0.08})))
     rec = execute(expand(cfg)[0])
     assert rec["ok"] == 1 and rec["call_s"] >= 0.08 and rec["cpu_s"] < 0.04, (rec["call_s"], rec["cpu_s"])
     assert rec["load_1m"] == pytest.approx(os.getloadavg()[0], abs=5.0)
     assert len(json.loads(rec["times"])["cpu_s"]) == 2
-    cfg = load_config(write(tmp_path, CPU_HOOKS.format(method="linf-dq", options="{}"), "d.toml"))
+    cfg = load_config(write(tmp_path, cpu_hooks("linf-dq", {}), "d.toml"))
     fit = execute(expand(cfg)[0])
     assert fit["ok"] == 1 and 0 < fit["cpu_s"] and fit["total_s"] <= fit["call_s"]

@@ -9,13 +9,12 @@ import pandas as pd
 import pytest
 from handeye_bench.bench import cli
 from handeye_bench.bench.config import load_config
-from handeye_bench.bench.runner import run
 from handeye_bench.bench.store import ACCURACY_COLUMNS, RUN_COLUMNS, TASK_COLUMNS, Store, load_runs, load_tasks
 from handeye_bench.bench.task_record import failure_record
 from handeye_bench.bench.tasks import expand
 from handeye_bench.formulations.errors import HandEyeError
 
-from tests.conftest import REPO, tiny_config
+from tests.conftest import REPO, stored_run, tiny_config
 
 CONFIG = tiny_config({"name": "a", "methods": ["linf-dq", "tsai"]}, run={"seed": 3},
                      scenario={"name": "s", "sigma": [0.0, 0.05], "trials": 4})
@@ -23,11 +22,7 @@ CONFIG = tiny_config({"name": "a", "methods": ["linf-dq", "tsai"]}, run={"seed":
 
 @pytest.fixture(scope="module")
 def store(tmp_path_factory):
-    d = tmp_path_factory.mktemp("store")
-    (d / "c.toml").write_text(CONFIG)
-    path = d / "s.sqlite"
-    run(load_config(d / "c.toml"), path, workers=2, progress=False, command="test")
-    return path
+    return stored_run(tmp_path_factory.mktemp("store"), CONFIG, workers=2)
 
 
 def test_schema_wal_and_rows(store):

@@ -14,35 +14,19 @@ from contextlib import closing
 
 import pandas as pd
 import pytest
-from handeye_bench.bench.config import load_config
-from handeye_bench.bench.runner import run
 from handeye_bench.bench.store import load_tasks
 from handeye_bench.bench.trust import confirm_store, confirmations, instance_key
 
-CONFIG = """
-[run]
-seed = 4
-[[scenario]]
-name = "s"
-sigma = [0.05]
-trials = 2
-[[study]]
-name = "b"
-methods = ["linf-dq"]
-solvers = ["clarabel", "ecos"]
-[[study]]
-name = "c"
-methods = ["tsai"]
-"""
+from tests.conftest import stored_run, tiny_config
+
+CONFIG = tiny_config({"name": "b", "methods": ["linf-dq"], "solvers": ["clarabel", "ecos"]}, run={"seed": 4},
+                     scenario={"name": "s", "sigma": [0.05], "trials": 2},
+                     studies=[{"name": "c", "methods": ["tsai"]}])
 
 
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
-    d = tmp_path_factory.mktemp("trust")
-    (d / "c.toml").write_text(CONFIG)
-    path = d / "s.sqlite"
-    run(load_config(d / "c.toml"), path, workers=1, progress=False, command="test")
-    return path
+    return stored_run(tmp_path_factory.mktemp("trust"), CONFIG)
 
 
 @pytest.fixture
