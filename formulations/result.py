@@ -43,7 +43,10 @@ class Certificate:
     numbers (a failed relaxation) are NaN. ``via``: how the bound was obtained, ``"kkt"`` (the Lagrange
     multipliers of the local answer and one smallest-eigenvalue test, no SDP solved; ``solver`` is then
     "kkt" and ``eig_ratio`` NaN) or ``"sdp"`` (the relaxation solved); ``kkt_lambda_min``: λ_min of the
-    KKT certificate matrix when that test ran (None otherwise).
+    KKT certificate matrix when that test ran (None otherwise); ``t_max``: the translation norm (length unit
+    of the data) up to which ``lower_bound`` is proven — inf where it holds for every feasible point (always
+    for hd, zs, nlp-kron), finite for the dual-quaternion costs where λ_min < 0 (docs/mathematics.md §11.4):
+    a certificate with a finite ``t_max`` proves the answer global among the X with |t| ≤ t_max only.
     """
 
     lower_bound: float
@@ -58,10 +61,12 @@ class Certificate:
     solve_s: float
     via: str = "sdp"
     kkt_lambda_min: float | None = None
+    t_max: float = float("inf")
 
     def as_dict(self) -> dict[str, object]:
         """The JSON form (``calibrate --json``): keys lower_bound, cost, gap, relative_gap, global,
-        solver, tolerance, relaxation_verified, eig_ratio, solve_s, via, kkt_lambda_min; NaN as None."""
+        solver, tolerance, relaxation_verified, eig_ratio, solve_s, via, kkt_lambda_min, t_max (None: the
+        bound holds for every translation); NaN as None."""
         def num(v: float) -> float | None:
             return float(v) if np.isfinite(v) else None
 
@@ -69,7 +74,8 @@ class Certificate:
                 "relative_gap": num(self.relative_gap), "global": self.is_global, "solver": self.solver,
                 "tolerance": self.tolerance, "relaxation_verified": self.verified,
                 "eig_ratio": num(self.eig_ratio), "solve_s": self.solve_s, "via": self.via,
-                "kkt_lambda_min": None if self.kkt_lambda_min is None else num(self.kkt_lambda_min)}
+                "kkt_lambda_min": None if self.kkt_lambda_min is None else num(self.kkt_lambda_min),
+                "t_max": None if not np.isfinite(self.t_max) else float(self.t_max)}
 
 
 @dataclass(frozen=True, eq=False)

@@ -58,7 +58,7 @@ from handeye_bench.solvers.verify import SLACK
 
 # (LOCAL_OF and CERTIFIABLE, computed on access by the module __getattr__, are importable by name too)
 __all__ = ["Bound", "Certificate", "certifiable", "certificate_of", "certify", "fast_certificate", "gap_tolerance",
-           "judge", "local_of", "lower_bound", "relaxation", "run_sdp"]
+           "judge", "local_of", "lower_bound", "proven_up_to", "relaxation", "run_sdp"]
 
 #: Local methods with a QCQP of their own cost besides the nlp-* of every formulation.
 _NONLINEAR = ("hd", "zs")
@@ -110,6 +110,12 @@ class Bound:
     solution: Solution
     data: HandEyeProblem
     problem: QCQP
+    #: Whether the dual bound holds for every feasible point (:func:`_dual_bound`); when not (the
+    #: dual-quaternion costs with λ_min(S̃) < 0) the bound is ``dual_base + λ_min · tr Z`` for the Z of a given
+    #: trace, and :func:`proven_up_to` gives the translations a certificate then covers.
+    rigorous: bool = True
+    dual_base: float = float("nan")
+    dual_lambda_min: float = 0.0
 
     @property
     def verified(self) -> bool:
@@ -126,15 +132,17 @@ def lower_bound(problem: QCQP, solver: str | None = None, settings: Settings | N
     settings = settings or Settings()
     data = shor(problem)
     sol = solvers.solve(data.conic, solver or solvers.default_solver("SDP"), settings)
-    value = float("nan")
+    value, extra = float("nan"), {}
     if sol.ok:
         value = float(data.conic.c @ sol.z)
         if sol.y is not None and np.all(np.isfinite(sol.y)):
-            value = min(value, _dual_bound(data.conic, sol.y, smat(sol.z[: data.n_x]), problem))
-    return Bound(value, sol, data, problem)
+            dual, base, lam_min, rigorous = _dual_bound(data.conic, sol.y, smat(sol.z[: data.n_x]), problem)
+            value = min(value, dual)
+            extra = {"rigorous": rigorous, "dual_base": base, "dual_lambda_min": lam_min}
+    return Bound(value, sol, data, problem, **extra)
 
 
-def _dual_bound(data, y: np.ndarray, Z: np.ndarray, problem: QCQP) -> float:
+def _dual_bound(data, y: np.ndarray, Z: np.ndarray, problem: QCQP) -> tuple[float, float, float, bool]:
     """The Lagrangian bound of the zero-row dual y_z (module docstring): for every feasible Z,
     ``tr(M Z) = tr(S Z) − b_zᵀ y_z`` with ``S = smat(c + A_zᵀ y_z)``. The variables no constraint touches
     (t of the [h; R; t] costs) are eliminated from S by its Schur complement S̃ (``tr(SZ) ≥ tr(S̃ Z_cc)``,
@@ -142,7 +150,8 @@ def _dual_bound(data, y: np.ndarray, Z: np.ndarray, problem: QCQP) -> float:
     4 for h² = 1 and RᵀR = I) the bound ``−b_zᵀ y_z + min(λ_min(S̃), 0) · tr Z_cc`` holds for every feasible
     Z, however large its t block (docs/mathematics.md §11.4). Otherwise (the dual-quaternion costs) tr Z is
     taken at the solver's Z: the bound then holds over the Z with that trace or less (|t| ≤ |t| of the
-    solver's point, up to the relaxation), which is rigorous only where λ_min(S) ≥ 0."""
+    solver's point, up to the relaxation), which is rigorous only where λ_min(S) ≥ 0. Returns the bound,
+    ``−b_zᵀ y_z``, λ_min(S̃) and whether the bound is rigorous."""
     k = data.cones.zero
     yz = y[:k]
     S = smat(data.c + data.A[:k].T @ yz)
@@ -150,7 +159,19 @@ def _dual_bound(data, y: np.ndarray, Z: np.ndarray, problem: QCQP) -> float:
     lam_min = float(np.linalg.eigvalsh(schur(S, c))[0])
     fixed = fixed_trace(problem.E, problem.b, c)
     trace = float(np.trace(Z)) if fixed is None else fixed
-    return -float(data.b[:k] @ yz) + min(lam_min, 0.0) * trace
+    base = -float(data.b[:k] @ yz)
+    return base + min(lam_min, 0.0) * trace, base, lam_min, fixed is not None or lam_min >= 0.0
+
+
+def proven_up_to(base: float, lambda_min: float, cost: float, tau: float) -> float:
+    """For a bound ``base + min(λ_min, 0)·|w|²`` of a dual-quaternion cost (|w|² = 1 + |t|²/4, t in the data's
+    length unit): the largest |t| for which the gap ``cost − bound`` stays within the tolerance ``tau``, so a
+    certificate proves the answer global among every X with |t| up to it (inf where λ_min ≥ 0; 0 where not
+    even t = 0 is covered). λ_min of a global answer is round-off (~1e-15), so this is usually kilometres."""
+    if lambda_min >= 0.0:
+        return float("inf")
+    W = (tau - (cost - base)) / -lambda_min
+    return 2.0 * float(np.sqrt(max(W - 1.0, 0.0)))
 
 
 def gap_tolerance(settings: Settings, cost: float) -> float:
@@ -171,7 +192,9 @@ def judge(bound: Bound, R: np.ndarray, t: np.ndarray, settings: Settings | None 
         ratio = float(lam[-2] / lam[-1]) if lam[-1] > 0 else float("nan")
     ok = bool(bound.verified and np.isfinite(gap) and gap <= tau)
     return Certificate(bound.value, cost, gap, gap / max(abs(cost), 1e-12), ok, bound.solution.solver, tau,
-                       bound.verified, ratio, bound.solution.solver_time_s)
+                       bound.verified, ratio, bound.solution.solver_time_s,
+                       t_max=float("inf") if bound.rigorous else
+                       proven_up_to(bound.dual_base, bound.dual_lambda_min, cost, tau))
 
 
 def fast_certificate(problem: QCQP, R: np.ndarray, t: np.ndarray, settings: Settings | None = None
@@ -188,7 +211,8 @@ def fast_certificate(problem: QCQP, R: np.ndarray, t: np.ndarray, settings: Sett
     tau = gap_tolerance(settings, cost)
     ok = bool(np.isfinite(gap) and gap <= tau)
     return Certificate(kkt.value, cost, gap, gap / max(abs(cost), 1e-12), ok, "kkt", tau, True, float("nan"),
-                       time.perf_counter() - t0, via="kkt", kkt_lambda_min=kkt.lambda_min)
+                       time.perf_counter() - t0, via="kkt", kkt_lambda_min=kkt.lambda_min,
+                       t_max=float("inf") if kkt.rigorous else proven_up_to(kkt.base, kkt.lambda_min, cost, tau))
 
 
 def certify(est: Estimate, motions: Motions, method: str, formulation_options: Mapping[str, Any] | None = None,

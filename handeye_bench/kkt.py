@@ -41,7 +41,7 @@ class KKTBound:
     ``multipliers`` = λ, ``rigorous`` = whether the bound holds for every feasible point (λ_min ≥ 0 or |w_c|²
     fixed by the constraints); when not, it holds for the points with ``|w|² ≤ W`` only, i.e. (for the
     dual-quaternion costs, |w|² = 1 + |t|²/4) with ``|t| ≤ t_max = 2·sqrt(W − 1)`` (length unit of the data;
-    inf when rigorous)."""
+    inf when rigorous); ``base`` = λᵀb (the bound before the λ_min correction, cost units)."""
 
     value: float
     lambda_min: float
@@ -49,6 +49,7 @@ class KKTBound:
     multipliers: np.ndarray
     rigorous: bool = True
     t_max: float = float("inf")
+    base: float = float("nan")
 
 
 def constrained(E: np.ndarray) -> np.ndarray:
@@ -95,7 +96,8 @@ def kkt_bound(problem: QCQP, w: np.ndarray) -> KKTBound:
     lam_min = float(np.linalg.eigvalsh(S)[0])
     fixed = fixed_trace(E, b, c)
     W = float(wc @ wc) if fixed is None else fixed
-    value = float(lam @ b) + min(lam_min, 0.0) * W
+    base = float(lam @ b)
+    value = base + min(lam_min, 0.0) * W
     rigorous = fixed is not None or lam_min >= 0.0
     t_max = float("inf") if rigorous else 2.0 * float(np.sqrt(max(W - 1.0, 0.0)))
-    return KKTBound(value, lam_min, float(np.abs(rhs - G @ lam).max(initial=0.0)), lam, rigorous, t_max)
+    return KKTBound(value, lam_min, float(np.abs(rhs - G @ lam).max(initial=0.0)), lam, rigorous, t_max, base)

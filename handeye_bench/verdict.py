@@ -119,7 +119,10 @@ def judge(est: Estimate, family: str, certificate: Certificate | None, certify_o
     if certificate is not None:
         if certificate.is_global:
             how = "fast KKT test" if certificate.via == "kkt" else f"SDP relaxation on {certificate.solver}"
-            return Verdict(check, cert, True, f"certified global optimum of {est.method}'s cost ({how})")
+            among = "" if not np.isfinite(certificate.t_max) else (
+                f" among every X with |t| <= {certificate.t_max:.3g} (length unit of the data; the bound is not "
+                f"proven for larger translations: docs/mathematics.md §11.4)")
+            return Verdict(check, cert, True, f"certified global optimum of {est.method}'s cost ({how}){among}")
         why = ("the relaxation failed its independent check" if not certificate.verified else
                f"cost {certificate.cost:.6g} is {certificate.gap:.3g} above the proven lower bound "
                f"{certificate.lower_bound:.6g} (tolerance {certificate.tolerance:.3g})")

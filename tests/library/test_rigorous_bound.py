@@ -14,9 +14,10 @@ from handeye_bench.formulations.psd import smat
 from handeye_bench.formulations.qcqp import shor
 from scipy.spatial.transform import Rotation
 
-from handeye_bench.certify import _dual_bound, certify, fast_certificate, lower_bound, relaxation
+from handeye_bench.certify import _dual_bound, certify, fast_certificate, lower_bound, proven_up_to, relaxation
 from handeye_bench.kkt import constrained, fixed_trace, kkt_bound, schur
 from handeye_bench.methods import estimate, parse
+from handeye_bench.verdict import judge
 
 RT = ["hd", "zs", "nlp-kron"]
 
@@ -108,8 +109,8 @@ def test_the_sdp_dual_bound_is_independent_of_the_trace_of_t(method):
     Zbig = Z.copy()
     Zbig[10:, 10:] += 1e6 * np.eye(3)
     y, k = bound.solution.y, data.conic.cones.zero
-    a = _dual_bound(data.conic, y, Z, problem)
-    assert a == _dual_bound(data.conic, y, Zbig, problem)
+    a = _dual_bound(data.conic, y, Z, problem)[0]
+    assert a == _dual_bound(data.conic, y, Zbig, problem)[0]
     # (b) the old rule, −bᵀy + min(λ_min(S), 0)·tr Z at the solver's Z, moves with the t block: it was a
     # bound only over the Z whose trace does not exceed the solver's
     S = smat(data.conic.c + data.conic.A[:k].T @ y[:k])
@@ -174,3 +175,35 @@ def test_the_wrong_basin_fit_is_a_strict_local_minimum_by_a_second_order_check()
     moved = est.R @ Rotation.from_rotvec([0.35, 0.0, 0.0]).as_matrix()
     g2, _ = _hessian_on_so3_r3(problem.cost_at, moved, est.t)
     assert np.abs(g2).max() > 1e-2
+
+
+def test_proven_up_to_is_the_translation_where_the_gap_meets_the_tolerance():
+    """cost − (base + λ_min·(1 + T²/4)) = τ exactly at T = proven_up_to(...); inf for λ_min ≥ 0; 0 where even
+    t = 0 leaves the gap above τ (such a certificate is not global anyway)."""
+    base, lam, cost, tau = 1.0, -1e-9, 1.0 + 2e-7, 1e-6
+    T = proven_up_to(base, lam, cost, tau)
+    assert cost - (base + lam * (1.0 + T * T / 4.0)) == pytest.approx(tau, rel=1e-9)
+    assert proven_up_to(base, 0.0, cost, tau) == np.inf == proven_up_to(base, 1e-3, cost, tau)
+    assert proven_up_to(base, lam, base + 2 * tau, tau) == 0.0
+
+
+def test_a_dual_quaternion_certificate_says_which_translations_it_covers():
+    """nlp-dq / nlp-screw answers whose certificate matrix has λ_min < 0 (round-off, ~1e-15) are certified
+    among every X with |t| up to t_max (finite, and kilometres here), and the verdict says so; λ_min ≥ 0 (and
+    every hd certificate) gives t_max = inf and the plain words."""
+    seen = set()
+    for method in ("nlp-dq", "nlp-screw", "hd"):
+        for seed, sigma in ((1, 0.0), (2, 0.01), (3, 0.05), (4, 0.01), (6, 0.05), (7, 0.1)):
+            m = _motions(seed, sigma)
+            est = estimate(m, method, parse(method))
+            cert = fast_certificate(relaxation(method, m), est.R, est.t)
+            assert cert.is_global, (method, seed)
+            words = judge(est, "nlp", cert).reason
+            finite = bool(np.isfinite(cert.t_max))
+            seen.add((method == "hd", finite))
+            assert finite == (cert.kkt_lambda_min < 0 and method != "hd"), (method, seed, cert.kkt_lambda_min)
+            assert ("among every X with |t| <=" in words) == finite, words
+            assert (cert.as_dict()["t_max"] is None) == (not finite)
+            if finite:
+                assert cert.t_max > 1e3 * max(np.linalg.norm(est.t), 1e-3), cert.t_max
+    assert (False, True) in seen and (True, True) not in seen  # a dq case with λ_min < 0 was among them
