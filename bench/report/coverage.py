@@ -21,9 +21,9 @@ from .markdown import fmt, table
 
 #: The coverage a 95 % interval should show on these sample sizes (issue 19's acceptance band).
 BAND = (0.90, 0.99)
-KINHEC_HINT = ("pip install 'handeye-bench[kinhec]', `kinhec generate --tier smoke --out DATA`, then "
-               "`handeye-bench reproduce --kinhec DATA` (or put DATA as `kinhec/` under --data DIR or "
-               "$HANDEYE_DATASETS)")
+KINHEC_HINT = ("pip install 'handeye-bench[kinhec]' (`reproduce` then generates KinHEC's smoke tier itself), or "
+               "pass a KinHEC folder: `handeye-bench reproduce --kinhec DATA` (or DATA as `kinhec/` under "
+               "--data DIR or $HANDEYE_DATASETS)")
 
 
 def _frac(hits: float | None, n: int) -> str:
