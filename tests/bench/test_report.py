@@ -9,7 +9,7 @@ from handeye_bench.bench.config import load_config
 from handeye_bench.bench.report.render import render
 from handeye_bench.bench.runner import run as run_matrix
 
-from tests.conftest import REPO
+from tests.conftest import REPO, tiny_config, write_config
 
 CONFIG = """
 [run]
@@ -135,28 +135,12 @@ def full_store(tmp_path_factory):
 
     d = tmp_path_factory.mktemp("full")
     missing = _unavailable_solver()
-    extra = f', "{missing}"' if missing else ""
-    (d / "c.toml").write_text(f"""
-[run]
-seed = 5
-warmup = false
-[[scenario]]
-name = "starts"
-sigma = [0.0, 0.05]
-trials = 2
-[[study]]
-name = "start-default"
-methods = ["linf-dq", "zs"]
-[[study]]
-name = "start-identity"
-methods = ["zs"]
-options = {{ start = "identity" }}
-[[study]]
-name = "table1"
-methods = ["linf-dq"]
-solvers = ["clarabel"{extra}]
-skip_unavailable = true
-""")
+    solvers_ = ["clarabel", missing] if missing else ["clarabel"]
+    write_config(d, tiny_config(
+        {"name": "start-default", "methods": ["linf-dq", "zs"]}, run={"seed": 5, "warmup": False},
+        scenario={"name": "starts", "sigma": [0.0, 0.05], "trials": 2},
+        studies=[{"name": "start-identity", "methods": ["zs"], "options": {"start": "identity"}},
+                 {"name": "table1", "methods": ["linf-dq"], "solvers": solvers_, "skip_unavailable": True}]))
     path = d / "full.sqlite"
     run_matrix(load_config(d / "c.toml"), path, workers=1, progress=False)
     save_scaling(path, scaling_study(motions=(10, 20), solvers=("clarabel",), repeats=1, memory=False))

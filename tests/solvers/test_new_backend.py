@@ -18,6 +18,7 @@ from handeye_bench.solvers.base import Settings, Solution, failure
 from handeye_bench.solvers.declaration import Backend
 
 from handeye_bench import solvers
+from tests.conftest import tiny_config
 
 NAME = "kkt-numpy"
 
@@ -42,20 +43,9 @@ def _solve(problem: ConicProblem, settings: Settings) -> Solution:
 KKT = Backend(name=NAME, problem_classes=frozenset({"QP"}), version=lambda: np.__version__, solve=_solve,
               certifies_infeasibility=False, description="equality-constrained QP by its KKT system (numpy)")
 
-CONFIG = f"""
-[run]
-seed = 3
-[[scenario]]
-name = "s"
-sigma = [0.0, 0.02]
-trials = 3
-[[study]]
-name = "new-backend"
-scenarios = ["s"]
-methods = ["l2-dq", "l2-screw", "l2-kron", "linf-dq"]
-solvers = ["{NAME}", "clarabel"]
-profiles = ["high"]
-"""
+CONFIG = tiny_config({"name": "new-backend", "scenarios": ["s"], "methods": ["l2-dq", "l2-screw", "l2-kron", "linf-dq"],
+                      "solvers": [NAME, "clarabel"], "profiles": ["high"]},
+                     run={"seed": 3}, scenario={"name": "s", "sigma": [0.0, 0.02], "trials": 3})
 
 
 @pytest.fixture
