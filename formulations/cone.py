@@ -76,7 +76,10 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
     b[:k] = btop
     if blocks.d.any():
         b[k:].reshape(N, r + 1)[:, 1:] = blocks.d
-    conic = ConicProblem(_delta_objective(n), A, _owned(b), _linf_cones(blocks.eq.k, blocks.ineq.k, r, N))
+    # built here to the problem's invariants (c cached and read-only, b and A owned, A's index arrays the
+    # vouched layout of this shape): only the values' finiteness is left to check
+    conic = ConicProblem._built(_delta_objective(n), A, _owned(b), _linf_cones(blocks.eq.k, blocks.ineq.k, r, N),
+                                st.token)
     return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
 
 

@@ -218,6 +218,23 @@ class ConicProblem:
         put(self, "offset", float(self.offset))
         put(self, "structure", structure_of(A))
 
+    @classmethod
+    def _built(cls, c: np.ndarray, A: sp.csc_matrix, b: np.ndarray, cones: Cones, structure: Structure
+               ) -> ConicProblem:
+        """An LP/SOCP over arrays a builder of this package has just made, consistent by construction: ``c``
+        and ``b`` read-only and self-owned, of the lengths of A's columns and of the rows of ``cones``; A
+        handed over (:func:`hand_over`) with read-only, self-owned, sorted arrays over the index arrays whose
+        token ``structure`` is (:func:`vouch`). Only what the data can still get wrong is checked — the
+        values must be finite (the same errors as the constructor) — instead of re-checking the shapes, the
+        cones and the ownership of arrays the builder has just made."""
+        _finite(b, "b")
+        _finite(A.data, "A")
+        self = object.__new__(cls)
+        for name, value in (("c", c), ("A", A), ("b", b), ("cones", cones), ("P", None), ("offset", 0.0),
+                            ("structure", structure)):
+            object.__setattr__(self, name, value)
+        return self
+
     @property
     def problem_class(self) -> ProblemClass:
         if self.cones.psd:

@@ -313,11 +313,11 @@ def _answer(req: Request, est: Estimate, motions, hand: np.ndarray, eye: np.ndar
     t0 = time.perf_counter()
     cert = certificate_of(est, motions, req.method, req.options)
     certify_s = time.perf_counter() - t0 if cert is not None and est.certificate is None else None
-    verdict = _verdict(req, est, cert, motions)
+    ok = est.ok  # (once: each look-up tests R and t for finiteness again)
+    verdict = _verdict(req, est, cert, motions, ok)
     # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
-    X_user = invert_transform(make_transform(est.R, est.t))
+    X_user = _user_pose(est.R, est.t)
     target = None
-    ok = est.ok
     if req.setup == "eye-to-hand" and ok:
         # ee_T_target = (base_T_ee)⁻¹ base_T_cam cam_T_target, one per sample, averaged.
         target = _mean_transform(invert_transform(hand) @ X_user @ eye)
@@ -342,13 +342,25 @@ def _answer(req: Request, est: Estimate, motions, hand: np.ndarray, eye: np.ndar
         uncertainty=unc)
 
 
-def _verdict(req: Request, est: Estimate, cert: Certificate | None, motions) -> Verdict:
-    """The verdict of ``est``; for a conic answer whose backend returned no dual, the same problem is solved
-    again on the default backend of its class (which returns duals) to confirm it (verdict rule 3)."""
+def _user_pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """X⁻¹ as a 4×4 transform from X = (R, t): ``invert_transform(make_transform(R, t))`` (the same
+    operations on the same values) without the 4×4 in between."""
+    Rt = np.asarray(R, dtype=float).T
+    X = np.empty((4, 4))
+    X[:3, :3] = Rt
+    X[:3, 3] = -np.einsum("...ij,...j->...i", Rt, np.asarray(t, dtype=float))
+    X[3] = _LAST_ROW
+    return X
+
+
+def _verdict(req: Request, est: Estimate, cert: Certificate | None, motions, ok: bool) -> Verdict:
+    """The verdict of ``est`` (``ok``: ``est.ok``); for a conic answer whose backend returned no dual, the same
+    problem is solved again on the default backend of its class (which returns duals) to confirm it (verdict
+    rule 3)."""
     m = get_method(req.method)
     confirmed = None
     c = est.check
-    if (m.family in CONIC_FAMILIES and est.ok and c is not None and c.success and not c.certified
+    if (m.family in CONIC_FAMILIES and ok and c is not None and c.success and not c.certified
             and cert is None):
         other = solvers.default_solver(m.problem_class)
         if other != est.solver:
@@ -380,10 +392,16 @@ def _prediction_residuals(R_X: np.ndarray, t_X: np.ndarray, motions) -> tuple[np
     R_hat = R_X @ motions.RB @ R_X.T
     t_hat = motions.tB @ R_X.T + (t_X - R_hat @ t_X)
     M = np.matmul(R_hat.swapaxes(1, 2), motions.RA).reshape(-1, 9)
-    vee = M[:, [7, 2, 3]] - M[:, [5, 6, 1]]  # (M21 − M12, M02 − M20, M10 − M01)
-    rot = np.degrees(np.arctan2(np.sqrt((vee * vee).sum(axis=1)), M[:, 0] + M[:, 4] + M[:, 8] - 1.0))
+    g = M.take(_VEE_TRACE, axis=1)  # one gather of the entries vee and the trace need
+    vee = g[:, :3] - g[:, 3:6]  # (M21 − M12, M02 − M20, M10 − M01)
+    rot = np.degrees(np.arctan2(np.sqrt((vee * vee).sum(axis=1)), g[:, 6] + g[:, 7] + g[:, 8] - 1.0))
     dt = motions.tA - t_hat
     return rot, np.sqrt((dt * dt).sum(axis=1)) * 1000.0
+
+
+#: Where :func:`_prediction_residuals` takes (M21, M02, M10, M12, M20, M01, M00, M11, M22) from a flat 3×3 M.
+_VEE_TRACE = np.array([7, 2, 3, 5, 6, 1, 0, 4, 8])
+_VEE_TRACE.flags.writeable = False
 
 
 def _bootstrap(req: Request, motions, X_user: np.ndarray) -> Uncertainty | None:

@@ -113,8 +113,7 @@ def judge(est: Estimate, family: str, certificate: Certificate | None, certify_o
     cert = "n/a" if certificate is None else ("global" if certificate.is_global else "not global")
     if certificate is None and certify_off:
         cert = "off"
-    finite = est.ok and bool(np.all(np.isfinite(est.R)) and np.all(np.isfinite(est.t)))
-    if not finite:
+    if not est.ok:  # (ok: a usable status with R and t present and finite)
         return Verdict(check, cert, False, f"no answer: {est.status}{': ' + est.message if est.message else ''}")
     if certificate is not None:
         if certificate.is_global:

@@ -122,6 +122,24 @@ def _soc_residual(blk: np.ndarray) -> float:
     inside = nx <= t
     if inside.all():
         return 0.0
+    a = 0.5 * (t + nx)
+    # ∞ or NaN anywhere makes some a non-finite (t = ±∞ does too); a polar row, or a zero row, is the rare case
+    if not np.isfinite(a).all() or (nx <= -t).any():
+        return _soc_residual_rows(blk, t, x, nx, inside)
+    # The usual case after a solve (slacks on the boundary up to rounding): every row outside is neither
+    # polar nor ∞/NaN, so its entries are a − t = |t − a| ≥ 0 and |x̄ (1 − a/‖x̄‖)|, those of _soc_distance;
+    # a row inside has a ≤ t (rounding is monotone), so it cannot raise the first maximum, and its second
+    # factor is masked to 0 (its ‖x̄‖ may be 0). Maxima are exact: the same float as over the rows outside.
+    r0 = (a - t).max()
+    scale = np.where(inside, 0.0, 1.0 - a / np.where(inside, 1.0, nx))
+    r1 = np.abs(x * scale[:, None]).max(initial=0.0)
+    return float(np.maximum(r0, r1))
+
+
+def _soc_residual_rows(blk: np.ndarray, t: np.ndarray, x: np.ndarray, nx: np.ndarray, inside: np.ndarray
+                       ) -> float:
+    """:func:`_soc_residual` of a block with a non-finite entry or a polar (or zero) row: the rows outside
+    the cone taken out and projected as :func:`_soc_distance` projects them."""
     out = ~inside
     ts, xs, nxs = t[out], x[out], nx[out]
     a = 0.5 * (ts + nxs)
@@ -129,11 +147,6 @@ def _soc_residual(blk: np.ndarray) -> float:
         with np.errstate(invalid="ignore"):
             return _norm_inf(_soc_distance(blk))
     polar = nxs <= -ts
-    if not polar.any():  # the usual case (a near-optimal slack is never polar): the same values, fewer calls
-        ratio = a / nxs  # outside ⇒ ‖x̄‖ > t, and not polar ⇒ ‖x̄‖ > −t: ‖x̄‖ > 0
-        r0 = np.abs(ts - a).max()
-        r1 = np.abs(xs * (1.0 - ratio)[:, None]).max(initial=0.0)
-        return float(np.maximum(r0, r1))
     # outside and not polar ⇒ ‖x̄‖ > |t| ≥ 0: the division is safe there; polar rows divide by 1 and are
     # discarded (scale 0), as _soc_distance's guarded divide leaves them
     ratio = a / np.where(polar, 1.0, nxs)

@@ -168,3 +168,27 @@ def test_borrow_keeps_only_after_an_optimal_solve_and_drops_on_exception() -> No
     with borrow(cache, None) as loan:  # reuse not permitted: nothing is kept
         loan.solver, loan.status = solver, "optimal"
     assert len(cache) == 0
+
+
+def test_linf_socp_builds_the_problem_the_checked_constructor_would() -> None:
+    """linf_socp builds its problem without re-running the constructor's checks (ConicProblem._built): every
+    field is the one the validated constructor gives over the same arrays, and non-finite values in the
+    data still raise the constructor's error."""
+    for form in ("dq", "kron", "screw"):
+        p = socp(3, form)
+        q = ConicProblem(p.c, p.A, p.b, p.cones, p.P, p.offset)
+        for f in dataclasses.fields(ConicProblem):
+            a, b = getattr(p, f.name), getattr(q, f.name)
+            if sp.issparse(a):
+                assert all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("data", "indices", "indptr"))
+                assert a.shape == b.shape and a.has_sorted_indices
+            elif isinstance(a, np.ndarray):
+                assert np.array_equal(a, b) and not a.flags.writeable
+            else:
+                assert a == b, f.name
+    blocks = formulation("dq").build(synthetic_motions(10, 0.01, 0.001, 0).motions)
+    for field_name, what in (("C", "A"), ("d", "b")):
+        bad = getattr(blocks, field_name).copy()
+        bad[(0,) * bad.ndim] = np.nan  # (C[0, 0, 0] is in the pattern: it reaches A)
+        with pytest.raises(HandEyeError, match=f"conic problem: {what} has non-finite entries"):
+            linf_socp(dataclasses.replace(blocks, **{field_name: bad}))

@@ -111,7 +111,7 @@ def test_cone_residual_equals_the_norm_of_cone_distance() -> None:
 
     rng = np.random.default_rng(5)
     cones = Cones(zero=2, nonneg=3, soc=(4, 4, 4, 3, 1, 5, 5))
-    for trial in range(400):
+    for trial in range(800):
         v = rng.normal(size=cones.rows) * rng.choice([1e-9, 1.0, 1e3])
         if trial % 3 == 0:  # mostly satisfied cones, as in a good answer
             v[5:] = np.abs(v[5:]) * 0.1
@@ -119,6 +119,11 @@ def test_cone_residual_equals_the_norm_of_cone_distance() -> None:
         if trial % 5 == 1:  # on the boundary up to rounding (an optimal L∞ slack): outside rows, none polar
             for lo, k in ((5, 4), (9, 4), (13, 4), (17, 3), (21, 5), (26, 5)):
                 v[lo] = np.linalg.norm(v[lo + 1:lo + k]) * (1.0 + rng.choice([-1, 1]) * 1e-15)
+        if trial % 11 == 2:  # cones inside with a zero tail beside cones outside (the masked division)
+            v[[6, 7, 8, 10, 11, 12]] = 0.0
+            v[[5, 9]] = np.abs(v[[5, 9]])
+        if trial % 13 == 3:  # a zero cone (inside and polar at once) beside cones outside
+            v[13:17] = 0.0
         if trial % 7 == 0:
             v[rng.integers(cones.rows)] = rng.choice([np.inf, -np.inf, np.nan, -0.0])
         for dual in (False, True):
