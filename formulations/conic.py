@@ -25,7 +25,7 @@ import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Literal
 
 import numpy as np
@@ -234,6 +234,16 @@ class ConicProblem:
                             ("structure", structure)):
             object.__setattr__(self, name, value)
         return self
+
+    @cached_property
+    def b_norm_inf(self) -> float:
+        """‖b‖∞ (0 for an empty b; NaN-propagating), computed once: b is read-only (the check's primal scale)."""
+        return float(np.abs(self.b).max(initial=0.0))
+
+    @cached_property
+    def c_norm_inf(self) -> float:
+        """‖c‖∞, as :attr:`b_norm_inf` (the check's dual scale)."""
+        return float(np.abs(self.c).max(initial=0.0))
 
     @property
     def problem_class(self) -> ProblemClass:

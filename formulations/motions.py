@@ -142,11 +142,13 @@ class Motions:
         """min(κ_t(A), κ_t(B)) of docs/mathematics.md §9: 0 iff all axes are parallel or all rotations vanish."""
         if self.n > 1024:
             return float(min(kappa_t(self.RA), kappa_t(self.RB)))
-        M = (_EYE3 - np.stack([self.RA, self.RB])).reshape(2, -1, 3)
+        # (concatenating and reshaping lays the values out as np.stack does, for less)
+        M = (_EYE3 - np.concatenate([self.RA, self.RB])).reshape(2, -1, 3)
         lam = np.linalg.eigvalsh(M.swapaxes(1, 2) @ M)  # both Gram matrices at once
         # the rest on two (λ_min, λ_max) pairs as Python floats (the same IEEE operations as np.clip,
         # np.where and np.sqrt, without six array calls)
-        return min(_sigma_ratio(lo, hi) for lo, _, hi in lam.tolist())
+        (lo_a, _, hi_a), (lo_b, _, hi_b) = lam.tolist()
+        return min(_sigma_ratio(lo_a, hi_a), _sigma_ratio(lo_b, hi_b))
 
     def refuse_degenerate(self, min_kappa: float = DEFAULT_MIN_KAPPA, min_motions: int = 2) -> None:
         """Refuse data that cannot determine X (docs/mathematics.md §9); warn when close to degenerate."""

@@ -167,10 +167,11 @@ def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
     for first, k, count in _soc_runs(cones):
         lo = k1 + first
         r = np.maximum(r, _soc_residual(v[lo:lo + k * count].reshape(count, k)))
-    lo = cones.psd_start
-    for n in cones.psd:
-        r = np.maximum(r, _norm_inf(psd_distance(v[lo:lo + tri_size(n)])))
-        lo += tri_size(n)
+    if cones.psd:  # (psd_start sums the SOC sizes: only where there are PSD blocks)
+        lo = cones.psd_start
+        for n in cones.psd:
+            r = np.maximum(r, _norm_inf(psd_distance(v[lo:lo + tri_size(n)])))
+            lo += tri_size(n)
     return float(r)
 
 
@@ -188,7 +189,7 @@ def residual_check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | Non
     Az = matvec(data, z)
     s_hat = data.b - Az
     r_p = cone_residual(s_hat, data.cones)
-    sig_p = max(_norm_inf(data.b), _norm_inf(Az))
+    sig_p = max(data.b_norm_inf, _norm_inf(Az))
     # LP/SOCP (no P): no P z to form (the same values: its norm would be 0, and zᵀPz = 0 moves no sum but
     # the sign of a zero that only reaches |p − d| and p + offset)
     Pz = data.P @ z if data.P is not None else None
@@ -205,7 +206,7 @@ def residual_check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | Non
     y = np.asarray(y, dtype=float)
     Aty = rmatvec(data, y)
     r_d = _norm_inf(Aty + data.c if Pz is None else Pz + Aty + data.c)
-    sig_d = max(_norm_inf(data.c), _norm_inf(Pz) if Pz is not None else 0.0, _norm_inf(Aty))
+    sig_d = max(data.c_norm_inf, _norm_inf(Pz) if Pz is not None else 0.0, _norm_inf(Aty))
     d_obj = -0.5 * quad - float(data.b @ y)
     r_k = cone_residual(y, data.cones, dual=True)
     gap = abs(p_obj - d_obj)

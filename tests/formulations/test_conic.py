@@ -186,6 +186,7 @@ def test_linf_socp_builds_the_problem_the_checked_constructor_would() -> None:
                 assert np.array_equal(a, b) and not a.flags.writeable
             else:
                 assert a == b, f.name
+        assert p.b_norm_inf == np.abs(p.b).max() and p.c_norm_inf == 1.0  # the check's cached scales
     blocks = formulation("dq").build(synthetic_motions(10, 0.01, 0.001, 0).motions)
     for field_name, what in (("C", "A"), ("d", "b")):
         bad = getattr(blocks, field_name).copy()
