@@ -14,6 +14,9 @@ problem is built, never passed in. ``dataclasses.replace(problem, A=A2)`` theref
 ``A2``: no stale token can reach a cache. The token is a digest of A's shape and CSC index arrays; for
 index arrays vouched for by :func:`vouch` (the per-shape layout of :func:`formulations.cone.linf_socp`,
 read-only and shared by every problem of that shape) it is looked up by identity instead of re-hashed.
+:func:`formulations.cone.linf_socp` builds its problems to every one of these invariants from its own
+arrays and the per-shape layout, so only the finiteness of their values is checked (``ConicProblem._built``,
+whose fields are those of the validating constructor: ``tests/formulations/test_conic.py``).
 It knows nothing of hand-eye calibration: :class:`formulations.cone.HandEyeProblem` adds the meaning.
 """
 
