@@ -14,6 +14,9 @@ problem is built, never passed in. ``dataclasses.replace(problem, A=A2)`` theref
 ``A2``: no stale token can reach a cache. The token is a digest of A's shape and CSC index arrays; for
 index arrays vouched for by :func:`vouch` (the per-shape layout of :func:`formulations.cone.linf_socp`,
 read-only and shared by every problem of that shape) it is looked up by identity instead of re-hashed.
+:func:`formulations.cone.linf_socp` builds its problems to every one of these invariants from its own
+arrays and the per-shape layout, so only the finiteness of their values is checked (``ConicProblem._built``,
+whose fields are those of the validating constructor: ``tests/formulations/test_conic.py``).
 It knows nothing of hand-eye calibration: :class:`formulations.cone.HandEyeProblem` adds the meaning.
 """
 
@@ -25,7 +28,7 @@ import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Literal
 
 import numpy as np
@@ -217,6 +220,33 @@ class ConicProblem:
         put(self, "P", P)
         put(self, "offset", float(self.offset))
         put(self, "structure", structure_of(A))
+
+    @classmethod
+    def _built(cls, c: np.ndarray, A: sp.csc_matrix, b: np.ndarray, cones: Cones, structure: Structure
+               ) -> ConicProblem:
+        """An LP/SOCP over arrays a builder of this package has just made, consistent by construction: ``c``
+        and ``b`` read-only and self-owned, of the lengths of A's columns and of the rows of ``cones``; A
+        handed over (:func:`hand_over`) with read-only, self-owned, sorted arrays over the index arrays whose
+        token ``structure`` is (:func:`vouch`). Only what the data can still get wrong is checked — the
+        values must be finite (the same errors as the constructor) — instead of re-checking the shapes, the
+        cones and the ownership of arrays the builder has just made."""
+        _finite(b, "b")
+        _finite(A.data, "A")
+        self = object.__new__(cls)
+        for name, value in (("c", c), ("A", A), ("b", b), ("cones", cones), ("P", None), ("offset", 0.0),
+                            ("structure", structure)):
+            object.__setattr__(self, name, value)
+        return self
+
+    @cached_property
+    def b_norm_inf(self) -> float:
+        """‖b‖∞ (0 for an empty b; NaN-propagating), computed once: b is read-only (the check's primal scale)."""
+        return float(np.abs(self.b).max(initial=0.0))
+
+    @cached_property
+    def c_norm_inf(self) -> float:
+        """‖c‖∞, as :attr:`b_norm_inf` (the check's dual scale)."""
+        return float(np.abs(self.c).max(initial=0.0))
 
     @property
     def problem_class(self) -> ProblemClass:

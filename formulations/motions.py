@@ -61,6 +61,17 @@ class Motions:
             if not np.isfinite(np.asarray(arr, dtype=float)).all():
                 raise HandEyeError(f"motion array {name} contains NaN or Inf")
 
+    @classmethod
+    def _built(cls, RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndarray, pairs: np.ndarray | None,
+               poses: tuple[np.ndarray, np.ndarray] | None) -> Motions:
+        """Motions over arrays this module has just built and checked (float, the shapes of the fields, finite):
+        the constructor without ``__post_init__``'s checks, which would test the same arrays again."""
+        self = object.__new__(cls)
+        for name, value in (("RA", RA), ("tA", tA), ("RB", RB), ("tB", tB), ("pairs", pairs), ("notes", ()),
+                            ("poses", poses)):
+            object.__setattr__(self, name, value)
+        return self
+
     @property
     def n(self) -> int:
         return len(self.RA)
@@ -131,11 +142,13 @@ class Motions:
         """min(κ_t(A), κ_t(B)) of docs/mathematics.md §9: 0 iff all axes are parallel or all rotations vanish."""
         if self.n > 1024:
             return float(min(kappa_t(self.RA), kappa_t(self.RB)))
-        M = (_EYE3 - np.stack([self.RA, self.RB])).reshape(2, -1, 3)
+        # (concatenating and reshaping lays the values out as np.stack does, for less)
+        M = (_EYE3 - np.concatenate([self.RA, self.RB])).reshape(2, -1, 3)
         lam = np.linalg.eigvalsh(M.swapaxes(1, 2) @ M)  # both Gram matrices at once
         # the rest on two (λ_min, λ_max) pairs as Python floats (the same IEEE operations as np.clip,
         # np.where and np.sqrt, without six array calls)
-        return min(_sigma_ratio(lo, hi) for lo, _, hi in lam.tolist())
+        (lo_a, _, hi_a), (lo_b, _, hi_b) = lam.tolist()
+        return min(_sigma_ratio(lo_a, hi_a), _sigma_ratio(lo_b, hi_b))
 
     def refuse_degenerate(self, min_kappa: float = DEFAULT_MIN_KAPPA, min_motions: int = 2) -> None:
         """Refuse data that cannot determine X (docs/mathematics.md §9); warn when close to degenerate."""
@@ -283,4 +296,7 @@ def motions_from_poses(hand: np.ndarray, eye: np.ndarray, setup: Setup = "eye-in
     pool = np.concatenate([S, invert_transform(S)])
     AB = pool[left] @ pool[right]
     n = len(ij)
-    return Motions(AB[:n, :3, :3], AB[:n, :3, 3], AB[n:, :3, :3], AB[n:, :3, 3], ij, poses=(eye, b_abs))
+    arrays = (AB[:n, :3, :3], AB[:n, :3, 3], AB[n:, :3, :3], AB[n:, :3, 3])
+    if not np.isfinite(AB).all():  # the constructor's checks name the array that is not finite
+        return Motions(*arrays, ij, poses=(eye, b_abs))
+    return Motions._built(*arrays, ij, (eye, b_abs))

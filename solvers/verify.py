@@ -122,6 +122,24 @@ def _soc_residual(blk: np.ndarray) -> float:
     inside = nx <= t
     if inside.all():
         return 0.0
+    a = 0.5 * (t + nx)
+    # ∞ or NaN anywhere makes some a non-finite (t = ±∞ does too); a polar row, or a zero row, is the rare case
+    if not np.isfinite(a).all() or (nx <= -t).any():
+        return _soc_residual_rows(blk, t, x, nx, inside)
+    # The usual case after a solve (slacks on the boundary up to rounding): every row outside is neither
+    # polar nor ∞/NaN, so its entries are a − t = |t − a| ≥ 0 and |x̄ (1 − a/‖x̄‖)|, those of _soc_distance;
+    # a row inside has a ≤ t (rounding is monotone), so it cannot raise the first maximum, and its second
+    # factor is masked to 0 (its ‖x̄‖ may be 0). Maxima are exact: the same float as over the rows outside.
+    r0 = (a - t).max()
+    scale = np.where(inside, 0.0, 1.0 - a / np.where(inside, 1.0, nx))
+    r1 = np.abs(x * scale[:, None]).max(initial=0.0)
+    return float(np.maximum(r0, r1))
+
+
+def _soc_residual_rows(blk: np.ndarray, t: np.ndarray, x: np.ndarray, nx: np.ndarray, inside: np.ndarray
+                       ) -> float:
+    """:func:`_soc_residual` of a block with a non-finite entry or a polar (or zero) row: the rows outside
+    the cone taken out and projected as :func:`_soc_distance` projects them."""
     out = ~inside
     ts, xs, nxs = t[out], x[out], nx[out]
     a = 0.5 * (ts + nxs)
@@ -129,11 +147,6 @@ def _soc_residual(blk: np.ndarray) -> float:
         with np.errstate(invalid="ignore"):
             return _norm_inf(_soc_distance(blk))
     polar = nxs <= -ts
-    if not polar.any():  # the usual case (a near-optimal slack is never polar): the same values, fewer calls
-        ratio = a / nxs  # outside ⇒ ‖x̄‖ > t, and not polar ⇒ ‖x̄‖ > −t: ‖x̄‖ > 0
-        r0 = np.abs(ts - a).max()
-        r1 = np.abs(xs * (1.0 - ratio)[:, None]).max(initial=0.0)
-        return float(np.maximum(r0, r1))
     # outside and not polar ⇒ ‖x̄‖ > |t| ≥ 0: the division is safe there; polar rows divide by 1 and are
     # discarded (scale 0), as _soc_distance's guarded divide leaves them
     ratio = a / np.where(polar, 1.0, nxs)
@@ -154,10 +167,11 @@ def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
     for first, k, count in _soc_runs(cones):
         lo = k1 + first
         r = np.maximum(r, _soc_residual(v[lo:lo + k * count].reshape(count, k)))
-    lo = cones.psd_start
-    for n in cones.psd:
-        r = np.maximum(r, _norm_inf(psd_distance(v[lo:lo + tri_size(n)])))
-        lo += tri_size(n)
+    if cones.psd:  # (psd_start sums the SOC sizes: only where there are PSD blocks)
+        lo = cones.psd_start
+        for n in cones.psd:
+            r = np.maximum(r, _norm_inf(psd_distance(v[lo:lo + tri_size(n)])))
+            lo += tri_size(n)
     return float(r)
 
 
@@ -175,7 +189,7 @@ def residual_check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | Non
     Az = matvec(data, z)
     s_hat = data.b - Az
     r_p = cone_residual(s_hat, data.cones)
-    sig_p = max(_norm_inf(data.b), _norm_inf(Az))
+    sig_p = max(data.b_norm_inf, _norm_inf(Az))
     # LP/SOCP (no P): no P z to form (the same values: its norm would be 0, and zᵀPz = 0 moves no sum but
     # the sign of a zero that only reaches |p − d| and p + offset)
     Pz = data.P @ z if data.P is not None else None
@@ -192,7 +206,7 @@ def residual_check(data: ConicProblem, z: np.ndarray | None, y: np.ndarray | Non
     y = np.asarray(y, dtype=float)
     Aty = rmatvec(data, y)
     r_d = _norm_inf(Aty + data.c if Pz is None else Pz + Aty + data.c)
-    sig_d = max(_norm_inf(data.c), _norm_inf(Pz) if Pz is not None else 0.0, _norm_inf(Aty))
+    sig_d = max(data.c_norm_inf, _norm_inf(Pz) if Pz is not None else 0.0, _norm_inf(Aty))
     d_obj = -0.5 * quad - float(data.b @ y)
     r_k = cone_residual(y, data.cones, dual=True)
     gap = abs(p_obj - d_obj)
