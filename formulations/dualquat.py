@@ -196,6 +196,43 @@ def prior_from_quaternions(u4: np.ndarray, v4: np.ndarray) -> np.ndarray:
     return q if q[0] >= 0 else -q
 
 
+def screw_residuals(u4: np.ndarray, v4: np.ndarray, ud4: np.ndarray, vd4: np.ndarray,
+                    x: np.ndarray) -> np.ndarray:
+    """``‖C_i x‖`` of every motion for the blocks of :func:`screw_blocks` on the (N, 4) arrays whose columns
+    1:4 are u, v, u', v' (column 0 is not read), without forming any block.
+
+    With p = u − v, m = u + v (and p', m' of u', v'), x = [q0, q⃗, q'0, q⃗'] the block rows are
+    ``p q0 + m × q⃗`` and ``p' q0 + m' × q⃗ + p q'0 + m × q⃗'``: 27 products per motion, written out on the
+    columns of a row block of :data:`RESIDUAL_CHUNK` motions (temporaries stay in cache). Element-wise on
+    purpose: each motion's residual is the same IEEE operations whatever the block it is in, and it is ~2×
+    faster than the (chunk × 4)(4 × 6) BLAS products it replaces, whose narrow shape OpenBLAS handles poorly.
+    """
+    q0, q1, q2, q3, e0, e1, e2, e3 = (float(v) for v in np.asarray(x, dtype=float)[:8])
+    n = len(u4)
+    out = np.empty(n)
+    for lo in range(0, n, RESIDUAL_CHUNK):
+        sl = slice(lo, lo + RESIDUAL_CHUNK)
+        u, v, ud, vd = u4[sl], v4[sl], ud4[sl], vd4[sl]
+        p0, p1, p2 = u[:, 1] - v[:, 1], u[:, 2] - v[:, 2], u[:, 3] - v[:, 3]
+        m0, m1, m2 = u[:, 1] + v[:, 1], u[:, 2] + v[:, 2], u[:, 3] + v[:, 3]
+        P0, P1, P2 = ud[:, 1] - vd[:, 1], ud[:, 2] - vd[:, 2], ud[:, 3] - vd[:, 3]
+        M0, M1, M2 = ud[:, 1] + vd[:, 1], ud[:, 2] + vd[:, 2], ud[:, 3] + vd[:, 3]
+        r = p0 * q0 + (m1 * q3 - m2 * q2)
+        acc = r * r
+        r = p1 * q0 + (m2 * q1 - m0 * q3)
+        acc += r * r
+        r = p2 * q0 + (m0 * q2 - m1 * q1)
+        acc += r * r
+        r = P0 * q0 + (M1 * q3 - M2 * q2) + (p0 * e0 + (m1 * e3 - m2 * e2))
+        acc += r * r
+        r = P1 * q0 + (M2 * q1 - M0 * q3) + (p1 * e0 + (m2 * e1 - m0 * e3))
+        acc += r * r
+        r = P2 * q0 + (M0 * q2 - M1 * q1) + (p2 * e0 + (m0 * e2 - m1 * e1))
+        acc += r * r
+        np.sqrt(acc, out=out[sl])
+    return out
+
+
 def screw_like_model(name: str, groups: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
                       kept: np.ndarray, normalisation: Normalisation, gauge: bool,
                       prior: np.ndarray | None) -> ResidualModel:
@@ -207,16 +244,7 @@ def screw_like_model(name: str, groups: tuple[np.ndarray, np.ndarray, np.ndarray
              else np.asarray(prior, dtype=float) / np.linalg.norm(prior))
 
     def raw_residuals(x: np.ndarray) -> np.ndarray:
-        K = np.einsum("gkrn,n->gkr", _E4, np.asarray(x, dtype=float)[:8])  # (4 groups, 4, 6)
-        out = np.empty(n)
-        for lo in range(0, n, RESIDUAL_CHUNK):
-            sl = slice(lo, lo + RESIDUAL_CHUNK)
-            r = u4[sl] @ K[0]
-            r += v4[sl] @ K[1]
-            r += ud4[sl] @ K[2]
-            r += vd4[sl] @ K[3]
-            out[sl] = np.einsum("ij,ij->i", r, r)
-        return np.sqrt(out, out=out)
+        return screw_residuals(u4, v4, ud4, vd4, x)
 
     def blocks(idx: np.ndarray) -> Blocks:
         C = screw_blocks(u4[idx, 1:], ud4[idx, 1:], v4[idx, 1:], vd4[idx, 1:])
