@@ -161,13 +161,18 @@ def _sigma_ratio(lo: float, hi: float) -> float:
 
 def kappa_t(R: np.ndarray) -> float:
     """κ_t = σ3/σ1 of the stacked (3N × 3) matrix of ``I − R_i`` (docs/mathematics.md §9), via its 3×3 Gram matrix."""
-    R = np.asarray(R, dtype=float)
-    G = np.zeros((3, 3))
-    for lo in range(0, len(R), 8192):
-        # BLAS per row block: 3× faster than einsum over (N, 3, 3) on 10⁶ motions, and each call stays
-        # below OpenBLAS's threading threshold (threaded calls spin-wait on a loaded machine)
-        M = (_EYE3 - R[lo:lo + 8192]).reshape(-1, 3)
-        G += M.T @ M
+    R = np.asarray(R, dtype=float).reshape(-1, 9)
+    # Σ_i (I − R_i)ᵀ(I − R_i) is the sum of the three diagonal 3×3 blocks of the 9×9 Gram of the rows
+    # vec(I − R_i): one (9 × c)(c × 9) product per row block, which OpenBLAS runs ~2× faster than the
+    # (3 × 3c)(3c × 3) of the stacked matrix; I − R as −R + 1 on the diagonal (no broadcast over 3×3)
+    H = np.zeros((9, 9))
+    for lo in range(0, len(R), 8192):  # row blocks: each call below OpenBLAS's threading threshold
+        M = np.negative(R[lo:lo + 8192])
+        M[:, 0] += 1.0
+        M[:, 4] += 1.0
+        M[:, 8] += 1.0
+        H += M.T @ M
+    G = H[0:3, 0:3] + H[3:6, 3:6] + H[6:9, 6:9]
     lam = np.clip(np.linalg.eigvalsh(G), 0.0, None)
     if lam[-1] <= 0:
         return 0.0
@@ -219,7 +224,16 @@ def may_be_near_pi(q: np.ndarray) -> bool:
     """Whether some quaternion of q (N, 4), scalar part ≥ 0, may rotate by more than π − NEAR_PI_MARGIN:
     θ = 2 atan2(|v|, w) > π − margin ⟺ w < cos((π − margin)/2)·|q|, a cheap screen with slack; the exact
     test of :func:`pairing_signs` runs only where it says yes."""
-    return bool(np.any(q[:, 0] < _W_CUT * np.sqrt(np.einsum("ij,ij->i", q, q))))
+    if not len(q):
+        return False
+    w = q[:, 0]
+    # screen first: |q_i| ≤ 2 max_jk |q_jk|, so w_i ≥ cut · 2 max|q| (with slack for rounding) clears every
+    # row at the cost of three reductions; the exact test below runs only when the screen does not clear
+    # them all (e.g. some angle above ~168° for unit quaternions), and it alone decides
+    amax = max(float(q.max()), -float(q.min()))
+    if float(w.min()) >= _W_CUT * 2.0 * amax * (1.0 + 1e-12):
+        return False
+    return bool(np.any(w < _W_CUT * np.sqrt(np.einsum("ij,ij->i", q, q))))
 
 
 def kappa_t_of_vectors(v: np.ndarray) -> float:

@@ -8,7 +8,7 @@ from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
 from handeye_bench.formulations import REGISTRY, formulation, l2_qp, linf_socp, motions_from_poses
 from handeye_bench.formulations.errors import DegenerateMotionError
 from handeye_bench.formulations.geometry import invert_transform, make_transform, skew
-from handeye_bench.formulations.motions import Motions, kappa_t
+from handeye_bench.formulations.motions import _W_CUT, Motions, kappa_t, may_be_near_pi
 from handeye_bench.solvers import Settings
 from scipy.spatial.transform import Rotation
 
@@ -224,3 +224,32 @@ def test_skew_pattern_matches_blocks():
         b = formulation(name).build(s.motions)
         assert np.all(b.C[:, ~b.pattern] == 0), name
     np.testing.assert_array_equal(skew(np.ones(3)).diagonal(), np.zeros(3))
+
+
+def test_kappa_t_over_many_row_blocks_is_the_stacked_singular_value_ratio():
+    """κ_t of 20,000 rotations (three row blocks of the Gram product) against the definition: σ3/σ1 of the
+    stacked (3N × 3) matrix of I − R_i by SVD; and 0 for rotations about one axis."""
+    R = Rotation.random(20_000, random_state=4).as_matrix()
+    sv = np.linalg.svd((np.eye(3) - R).reshape(-1, 3), compute_uv=False)
+    assert abs(kappa_t(R) - sv[-1] / sv[0]) < 1e-12
+    Rz = Rotation.from_rotvec(np.outer(np.linspace(0.1, 3.0, 20_000), [0.0, 0.0, 1.0])).as_matrix()
+    assert kappa_t(Rz) < 1e-7
+    assert kappa_t(np.repeat(np.eye(3)[None], 9000, axis=0)) == 0.0
+
+
+def test_may_be_near_pi_screen_agrees_with_the_exact_rule():
+    """The cheap screen of may_be_near_pi never changes its answer: the exact rule w < cos((π − margin)/2)|q|
+    decides whenever the screen does not clear every row (scaled, unit and near-π quaternions)."""
+    def exact(q):
+        return bool(np.any(q[:, 0] < _W_CUT * np.linalg.norm(q, axis=1)))
+
+    rng = np.random.default_rng(8)
+    for angle in (0.3, 2.5, np.pi - 0.2, np.pi - 0.05, np.pi):
+        q = Rotation.from_rotvec(rng.normal(size=(50, 3)) * 0 + [angle, 0, 0]).as_quat(scalar_first=True)
+        for scale in (1.0, 1e-3, 7.0):
+            assert may_be_near_pi(q * scale) == exact(q * scale), (angle, scale)
+    q = np.array([[0.01, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])  # near π in the first row only
+    assert may_be_near_pi(q) and exact(q)
+    q = np.array([[0.06, 0.5, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])  # not cleared by the screen, exact says no
+    assert _W_CUT * 2.0 * 1.0 > 0.06 and not may_be_near_pi(q) and not exact(q)
+    assert not may_be_near_pi(np.empty((0, 4)))
