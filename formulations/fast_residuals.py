@@ -9,7 +9,9 @@ the full one.
 * Q and S (``dq``, ``screw``): each block is linear in 12 features per motion, ``f_i = [u, v, u', v']``
   (vector parts of the paired dual quaternions for Q, the Plücker lines ``l_A, l_B, m_A, m_B`` for S):
   ``C_i = Σ_k f_ik E_k`` with fixed 6×8 basis blocks ``E_k``. So ``C_i x = f_i K(x)`` with the 12×6 matrix
-  ``K(x)_k = E_k x``, and all N residual vectors are one (N×12)·(12×6) product. The Gram matrix of the
+  ``K(x)_k = E_k x``; the residuals of all N motions are written out element-wise on the feature columns
+  (:func:`formulations.dualquat.screw_residuals`: 27 products per motion, in row blocks; a (N×12)(12×6) BLAS
+  product is this narrow shape OpenBLAS runs slowest, and its bits could depend on the block). The Gram matrix of the
   stacked rotation rows, whose null vector is the prior q̂ (:func:`formulations.dualquat.rotation_prior`),
   is ``Σ_kl S_kl E_kᵀE_l`` with the 12×12 feature Gram ``S = FᵀF``: one more product, no blocks.
 * M (``kron``): ``C_i x − d_i = [vec_r(X̃ − R_Ai X̃ R_Biᵀ); X̃ t_Bi + (I − R_Ai) t − t_Ai]`` with

@@ -24,10 +24,14 @@ def test_kernel_matches_motion_by_motion_reference(motions, name):
     rng = np.random.default_rng(3)
     for x in (rng.normal(size=model.n_vars), decl.encode(np.eye(3), np.zeros(3)) if name != "kron" else
               rng.normal(size=model.n_vars) * 1e-3):
-        ref = np.array([np.linalg.norm(C @ x - d) for C, d in zip(blocks.C, blocks.d, strict=True)])
+        # each motion's own block times x (a batched product over the materialised blocks), and a few
+        # motions literally one by one
+        ref = np.linalg.norm(np.einsum("nij,j->ni", blocks.C, x) - blocks.d, axis=1)
         got = model.raw_residuals(x)
         assert got.shape == ref.shape
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-14 * np.abs(x).max())
+        for i in (0, RESIDUAL_CHUNK, len(ref) - 1):
+            assert abs(got[i] - np.linalg.norm(blocks.C[i] @ x - blocks.d[i])) <= 1e-12 * max(ref[i], 1e-3)
 
 
 def test_screw_kernel_rows_are_independent(motions):
