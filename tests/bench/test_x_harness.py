@@ -29,3 +29,15 @@ def test_compare_passes_identical_runs_and_fails_a_moved_or_missing_x(tmp_path, 
     np.savez(c, labels=np.array(labels), x=missing)
     assert x_harness.main(["--compare", str(a), str(c)]) == 1
     assert "1 in one only" in capsys.readouterr().out
+
+
+def test_poses_grid_has_5200_calls_and_its_comparison_reports_the_other_values(tmp_path, capsys):
+    assert len(list(x_harness.pose_calls())) == 5200  # ECOS, QOCO and Clarabel are core dependencies
+    values = x_harness.run_poses(limit=3)  # real calibrate calls from poses
+    assert np.isfinite(values["x"]).all() and np.isfinite(values["motion_errors"]).all()
+    a, b = tmp_path / "a.npz", tmp_path / "b.npz"
+    np.savez(a, **values)
+    other = dict(values, motion_errors=values["motion_errors"] * (1.0 + 1e-6))
+    np.savez(b, **other)
+    assert x_harness.main(["--compare", str(a), str(b)]) == 0  # X unchanged: only the errors moved
+    assert "motion_errors: 3 calls differ" in capsys.readouterr().out
