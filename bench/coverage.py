@@ -226,7 +226,8 @@ def _call(fn, arg):
 
 def summarise(df: pd.DataFrame) -> pd.DataFrame:
     """Per (source, group), and for KinHEC per kind of track (:data:`RANDOM_TRACKS` and the others) and
-    over all: datasets, refused, calibrated, the mean coverage of each interval over the calibrated
+    over all: datasets, refused, calibrated (with an interval), withheld (calibrated, but calibrate gave no
+    interval: counted, never dropped), the mean coverage of each interval over the calibrated
     datasets (the radii are 0/1 per dataset: the fraction covered) and the median ratio error / radius."""
     out = []
     groups = [(k, g) for k, g in df.groupby(["source", "group"], sort=False)]
@@ -238,7 +239,7 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
     for (source, group), g in groups:
         ok = g[g["rotation"].notna()]
         out.append({"source": source, "group": group, "datasets": len(g), "refused": int(g["refused"].sum()),
-                    "calibrated": len(ok),
+                    "calibrated": len(ok), "withheld": int((g["used"] == 0).sum()),
                     "error_radius_deg": float((ok["error_deg"] / ok["radius_deg"]).median()) if len(ok) else None,
                     "error_radius_mm": float((ok["error_mm"] / ok["radius_mm"]).median()) if len(ok) else None,
                     **{c: (float(ok[c].mean()) if len(ok) else None)
@@ -261,13 +262,13 @@ def main(argv: list[str] | None = None) -> None:
     df = run_study(spec, a.workers, Path(a.kinhec) / kinhec.INDEX if a.kinhec else None)
     print(f"coverage of the {LEVEL:.0%} intervals, {a.method}, {a.resamples} resamples per dataset "
           f"({time.perf_counter() - t0:.0f} s)")
-    print("| source | group | datasets | refused | rotation radius | translation radius | rotation per axis "
-          "| translation per axis |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| source | group | datasets | refused | withheld | rotation radius | translation radius "
+          "| rotation per axis | translation per axis |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in summarise(df).itertuples(index=False):
         f = [("–" if v is None or v != v else f"{v:.3f}") for v in (r.rotation, r.translation, r.rotation_axes,
                                                                    r.translation_axes)]
-        print(f"| {r.source} | {r.group} | {r.datasets} | {r.refused} | " + " | ".join(f) + " |")
+        print(f"| {r.source} | {r.group} | {r.datasets} | {r.refused} | {r.withheld} | " + " | ".join(f) + " |")
 
 
 if __name__ == "__main__":

@@ -41,7 +41,14 @@ from handeye_bench.options import MethodOptions, ValidOptions
 from handeye_bench.options import min_kappa as check_min_kappa
 from handeye_bench.pose_files import MIN_POSES, UNIT_TOL, _check_transforms
 from handeye_bench.pose_files import load_poses as load_pose_file
-from handeye_bench.uncertainty import DEFAULT_BOOTSTRAP, DEFAULT_BOOTSTRAP_SEED, Uncertainty, bootstrap
+from handeye_bench.uncertainty import (
+    DEFAULT_BOOTSTRAP,
+    DEFAULT_BOOTSTRAP_SEED,
+    Uncertainty,
+    bootstrap,
+    enlarged,
+    l2_companion,
+)
 from handeye_bench.verdict import CONIC_FAMILIES, Verdict, agrees, judge
 
 SETUPS = ("eye-in-hand", "eye-to-hand")
@@ -397,8 +404,13 @@ def _bootstrap(req: Request, motions, X_user: np.ndarray) -> Uncertainty | None:
     def to_user(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return R.T, -R.T @ t
 
+    companion = l2_companion(req.method)  # an L∞ answer: its L2 companion's bootstrap, enlarged
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        if companion is not None:
+            l2 = replace(options_for(companion, check=False), certify=False)
+            return enlarged(motions, lambda m: estimate(m, companion, l2, min_kappa=req.min_kappa), X_user[:3, :3],
+                            X_user[:3, 3], to_user, req.bootstrap, req.bootstrap_seed, companion)
         return bootstrap(motions, solve, X_user[:3, :3], X_user[:3, 3], to_user, req.bootstrap,
                          req.bootstrap_seed)
 

@@ -15,7 +15,7 @@ import pandas as pd
 from handeye_bench.bench.coverage import KINHEC, SYNTHETIC, summarise
 from scipy.stats import binomtest
 
-from handeye_bench.uncertainty import LEVEL
+from handeye_bench.uncertainty import LEVEL, l2_companion
 
 from .markdown import fmt, table
 
@@ -49,27 +49,34 @@ def section(df: pd.DataFrame | None) -> list[str]:
     first = df.iloc[0]
     syn = df[df["source"] == SYNTHETIC]
     seeds = ", ".join(f"{int(g['seed'].min())}–{int(g['seed'].max())}" for _, g in syn.groupby("sigma")) or "–"
-    md += [f"`calibrate(method={first['method']!r}, bootstrap={int(first['resamples'])}, "
-           f"bootstrap_seed={int(first['bootstrap_seed'])})` on every dataset: a bootstrap over the motions, "
-           "centred on the bootstrap mean and widened by √(n / (n − 6)) (`handeye_bench/uncertainty.py`). "
+    method = str(first["method"])
+    companion = l2_companion(method)
+    how = (f"for an L∞ answer, the wild bootstrap of its L2 companion `{companion}` (every motion kept, its "
+           "misfit against the L2 fit re-applied with a random sign), widened by √(n / (n − 6)) and enlarged by "
+           "the distance between the two answers (`handeye_bench/uncertainty.py`; docs/mathematics.md §13)"
+           if companion is not None else
+           "a bootstrap over the motions, centred on the bootstrap mean and widened by √(n / (n − 6)) "
+           "(`handeye_bench/uncertainty.py`)")
+    md += [f"`calibrate(method={method!r}, bootstrap={int(first['resamples'])}, "
+           f"bootstrap_seed={int(first['bootstrap_seed'])})` on every dataset: {how}. "
            "A dataset is covered when the true X lies within the interval: the rotation radius (angle to the "
            "true rotation), the translation radius (distance to the true translation, mm), and per axis (the "
            "fraction of the three axes of rotation, and of translation, inside their intervals). Synthetic: "
            f"the `calibrate --demo` protocol (eye-in-hand, {int(syn['n_motions'].iloc[0]) + 1 if len(syn) else '–'} "
            f"poses, noise σ rad and σ_t m on every pose), dataset seeds {seeds} (level k, dataset i: seed + "
            "100000·k + i). KinHEC: each sequence's keyframe motions against KinHEC's ground truth. Datasets "
-           f"that calibrate refuses (κ_t, the data doctor) are counted apart. Band of a {pct} interval on "
-           f"these sizes: [{BAND[0]:.2f}, {BAND[1]:.2f}]; the radii show the Clopper–Pearson 95 % interval of the "
-           "fraction (**outside**: the whole interval misses the band). KinHEC's tracks noise, motion and pnp "
-           "have random errors only; the others add systematic ones (clock offsets, an unknown monocular "
-           "scale, uncalibrated robot kinematics, gross outliers), which bias X by more than a bootstrap over "
-           "the motions can see: the intervals are for random errors. An L∞ answer (`linf-*`) is set by its few "
-           "worst motions, and on long sequences the bootstrap understates its spread (error/radius above the "
-           "synthetic rows'; README, Uncertainty of X).", ""]
-    rows = [(r.source, r.group, r.datasets, r.refused, _frac(r.rotation, r.calibrated),
+           "that calibrate refuses (κ_t, the data doctor) are counted apart; *withheld*: calibrated, but no "
+           "interval (every resample failed), counted, never dropped. Band of a "
+           f"{pct} interval on these sizes: [{BAND[0]:.2f}, {BAND[1]:.2f}]; the radii show the Clopper–Pearson "
+           "95 % interval of the fraction (**outside**: the whole interval misses the band). KinHEC's tracks "
+           "noise, motion and pnp have random errors only; the others add systematic ones (clock offsets, an "
+           "unknown monocular scale, uncalibrated robot kinematics, gross outliers), which bias X: the intervals "
+           "are for random errors, and widen with a systematic misfit only as far as the data's misfits and the "
+           "two answers' disagreement show it.", ""]
+    rows = [(r.source, r.group, r.datasets, r.refused, r.withheld, _frac(r.rotation, r.calibrated),
              _frac(r.translation, r.calibrated), fmt(r.rotation_axes, 3), fmt(r.translation_axes, 3),
              fmt(r.error_radius_deg, 2), fmt(r.error_radius_mm, 2)) for r in summarise(df).itertuples(index=False)]
-    md += [table(["source", "group", "datasets", "refused", "rotation radius", "translation radius",
+    md += [table(["source", "group", "datasets", "refused", "withheld", "rotation radius", "translation radius",
                   "rotation per axis", "translation per axis", "error/radius R (median)",
                   "error/radius t (median)"], rows), ""]
     if not (df["source"] == KINHEC).any():

@@ -174,3 +174,16 @@ def test_the_kinhec_part_reads_the_given_folder_or_the_data_roots(kinhec_folder,
     assert coverage.kinhec_index(None) == index
     monkeypatch.setenv("HANDEYE_DATASETS", str(tmp_path))
     assert coverage.kinhec_index(None) is None
+
+
+@pytest.mark.slow
+def test_a_calibrated_dataset_without_an_interval_is_counted_as_withheld_not_dropped():
+    one = coverage.run_study(replace(TINY, sigmas=(0.002,), sigma_ts=(0.002,)), workers=1)
+    assert len(one) == 2 and (one["used"] > 0).all()
+    gap = one.copy()
+    gap.loc[1, ["used", "rotation", "translation", "rotation_axes", "translation_axes"]] = [0, None, None, None, None]
+    s = coverage.summarise(gap).iloc[0]
+    assert (s["datasets"], s["refused"], s["withheld"], s["calibrated"]) == (2, 0, 1, 1)
+    assert coverage.summarise(one).iloc[0]["withheld"] == 0
+    md = "\n".join(section.section(gap))
+    assert "| synthetic | σ = 0.002 | 2 | 0 | 1 |" in md and "withheld" in md
