@@ -240,7 +240,9 @@ def _print_human(out: dict) -> None:
         lines.append(f"uncertainty (95%, bootstrap of {u['used']}/{u['resamples']} resamples, seed {u['seed']}): "
                      f"rotation within {u['rotation_deg']:.3g} deg, translation within {u['translation_mm']:.3g} "
                      f"mm; t [mm] x {tiv[0][0]:.2f}..{tiv[0][1]:.2f}, y {tiv[1][0]:.2f}..{tiv[1][1]:.2f}, "
-                     f"z {tiv[2][0]:.2f}..{tiv[2][1]:.2f}")
+                     f"z {tiv[2][0]:.2f}..{tiv[2][1]:.2f}"
+                     + (f" (L-inf answer: the wild bootstrap of {u['companion']}, enlarged by the distance to its "
+                        f"answer, {u['offset_deg']:.3g} deg / {u['offset_mm']:.3g} mm)" if u.get("companion") else ""))
     if "certificate" in out:
         c = out["certificate"]
         verdict = "global optimum (certified)" if c["global"] else "NOT certified global"
