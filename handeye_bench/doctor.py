@@ -54,8 +54,11 @@ from handeye_bench.doctor_checks import (
     partners,
     pitch_ratio,
     pose_dq,
+    pose_dq_valid,
     reorder,
     unit_axes_gram,
+    unordered_partners,
+    vectors_by_chain,
 )
 from handeye_bench.doctor_fixes import UNITS, PoseFixes
 from handeye_bench.formulations.errors import HandEyeError
@@ -274,8 +277,9 @@ def refuse_mistakes(hand: np.ndarray, eye: np.ndarray, setup: str, motions: Moti
 
 class _Doctor:
     """One diagnosis, step by step (each step works on the data corrected by the steps before it). Pair values
-    are (P·W,) arrays over :func:`~handeye_bench.doctor_checks.partners`; reshaped (P, W), row k holds sample
-    k's pairs."""
+    are (M,) arrays over the pairs once each (``iu``, ``ju``: :func:`~handeye_bench.doctor_checks.unordered_partners`),
+    on which every median over the pairs is taken; ``v[full]`` lays them out as (P·W,) over
+    :func:`~handeye_bench.doctor_checks.partners` (``i``, ``j``): reshaped (P, W), row k holds sample k's pairs."""
 
     def __init__(self, hand, eye, setup, min_kappa, quaternions, advice, motions, screen=False, valid=False):
         self.hand, self.eye, self.setup, self.screen, self.valid = hand, eye, setup, screen, valid
@@ -287,16 +291,19 @@ class _Doctor:
         self.eye_order = np.arange(self.P)
 
     def run(self) -> Diagnosis:
-        q, qd = pose_dq(np.concatenate([self.hand, self.eye]), self.valid)
+        T = self._T = np.concatenate([self.hand, self.eye])  # (every pose as given: the working ones are among them)
+        x = pose_dq_valid(T, self.valid)
+        x = self._x = x if x is not None else np.concatenate(pose_dq(T), axis=1)
         P = self.P
-        self.qh, self.qdh, self.qe, self.qde = q[:P], qd[:P], q[P:], qd[P:]
-        self.i, self.j = partners(self.P)
+        self.qh, self.qdh, self.qe, self.qde = x[:P, :4], x[:P, 4:], x[P:, :4], x[P:, 4:]
+        self._set_pairs()
         self._pair_values()
         given_angle = self._global_rotation_fixes()
         bad = self._mis_paired()
         keep = np.ones(self.P, bool)
         keep[bad] = False
-        self.pair_ok = keep[self.i] & keep[self.j]
+        self.pair_ok = keep[self.iu] & keep[self.ju]
+        self._all_pairs_ok = not len(bad)  # (a flagged sample has pairs, which are then not ok)
         pitch_res = self._units()
         if not any(f.code == "units" for f in self.findings):  # a unit finding already names the cause and fix
             self._plausible_translations()
@@ -311,6 +318,8 @@ class _Doctor:
 
     def _plausible_translations(self) -> None:
         """An error per side whose longest pose translation exceeds :data:`MAX_PLAUSIBLE_TRANSLATION_M`."""
+        if np.abs(self._T[:, :3, 3]).max() <= MAX_PLAUSIBLE_TRANSLATION_M / 2:
+            return  # (the usual case: every pose, given or working, is within 1000/2·√3 < 1000 m of its origin)
         t = np.concatenate([self.hand[:, :3, 3], self.eye[:, :3, 3]])  # the working hand poses, then eye poses
         both = np.sqrt(np.einsum("nk,nk->n", t, t))
         if not both.max() > MAX_PLAUSIBLE_TRANSLATION_M:  # (the usual case: one test for both sides)
@@ -324,20 +333,27 @@ class _Doctor:
                     f"{MAX_PLAUSIBLE_TRANSLATION_M:g} m): poses must be in metres; check the unit and that sample",
                     samples=(k,)))
 
+    def _set_pairs(self) -> None:
+        self.i, self.j = partners(self.P)
+        self.iu, self.ju, self.full = unordered_partners(self.P)
+
     def _pair_values(self) -> None:
-        """The invariants and chain fits of the working data, over the pairs."""
+        """The invariants and chain fits of the working data, over the pairs (once each)."""
         self._all_pairs_ratio = self._given_angle = None
-        n = len(self.i)
-        th, d, left, right, w = pair_values(np.concatenate([self.qh, self.qe]), np.concatenate([self.qdh, self.qde]),
-                                            *pairs_of_both(self.P))
+        n = len(self.iu)
+        if self._x is None:  # (the working quaternions changed: a reordering or a time shift)
+            self._x = np.concatenate([np.concatenate([self.qh, self.qdh], axis=1),
+                                      np.concatenate([self.qe, self.qde], axis=1)])
+        th, d, V = pair_values(self._x, *pairs_of_both(self.P))
         self.th, self.dh, self.te, self.de = th[:n], d[:n], th[n:], d[n:]
-        self._vectors = (left[:n], right[:n], w[:n], left[n:], w[n:])
+        self._vectors = vectors_by_chain(V, n)
         self.scores, self.chain_res = fit_chains(*self._vectors)
 
     # --- quaternion order and time offset --------------------------------------------------------------------
 
     def _global_rotation_fixes(self) -> float:
-        given = self._given_angle = float(median(np.abs(self.te - self.th)))
+        self._dtheta = np.abs(self.te - self.th)
+        given = self._given_angle = float(median(self._dtheta))
         tries: list[tuple[Hypothesis, object]] = []
         declared = CHAINS.index(self.setup)
         if (self.screen and self.scores[declared] * MIN_RATIO <= self.scores[1 - declared]
@@ -363,7 +379,7 @@ class _Doctor:
                                   ("quat", shift, sides)))
         P = self.P
         if P >= 4:
-            i1, j1 = partners(P - 1)
+            i1, j1, _ = unordered_partners(P - 1)
             for shift in (1, -1):
                 qe, qh = (self.qe[1:], self.qh[:-1]) if shift == 1 else (self.qe[:-1], self.qh[1:])
                 cost = float(median(np.abs(angles(qe, i1, j1) - angles(qh, i1, j1))))
@@ -385,6 +401,7 @@ class _Doctor:
             # the dual parts follow the rotation: q' = ½ (0, t) q with the poses' own translations
             self.qdh = _dual_part(self.hand[:, :3, 3], self.qh)
             self.qde = _dual_part(self.eye[:, :3, 3], self.qe)
+            self._x = None
             if shift == 1:
                 flags = PoseFixes(hand_quat="xyzw" if "hand" in sides else "wxyz",
                                   eye_quat="xyzw" if "eye" in sides else "wxyz")
@@ -423,9 +440,9 @@ class _Doctor:
         data (whose values :meth:`_pair_values` has)."""
         if given:
             return float(np.min(self.scores)) + self._pitch_at_nearest_ratio()
-        axis = float(np.min(chain_fits(qh, qe, self.i, self.j)[0]))
-        _, dh = pair_invariants(qh, qdh, self.i, self.j)
-        _, de = pair_invariants(qe, qde, self.i, self.j)
+        axis = float(np.min(chain_fits(qh, qe, self.iu, self.ju)[0]))
+        _, dh = pair_invariants(qh, qdh, self.iu, self.ju)
+        _, de = pair_invariants(qe, qde, self.iu, self.ju)
         ok = np.isfinite(de) & np.isfinite(dh)
         if ok.sum() < 3:
             return axis
@@ -434,15 +451,18 @@ class _Doctor:
     def _apply_order(self) -> None:
         self.qh, self.qdh, self.hand = self.qh[self.hand_order], self.qdh[self.hand_order], self.hand[self.hand_order]
         self.qe, self.qde, self.eye = self.qe[self.eye_order], self.qde[self.eye_order], self.eye[self.eye_order]
+        self._x = None
         self.P = len(self.hand_order)
-        self.i, self.j = partners(self.P)
+        self._set_pairs()
 
     # --- mis-paired samples: rows of the pair residuals ---------------------------------------------------
 
     def _mis_paired(self) -> np.ndarray:
-        P, i, j = self.P, self.i, self.j
-        dtheta = np.abs(self.te - self.th)
-        axis = self.chain_res[int(np.argmin(self.scores))]
+        P, i, j, full = self.P, self.i, self.j, self.full
+        # over the pairs once each until some residual stands out (the angle disagreements, as _global_rotation_fixes
+        # measured them unless a correction changed the working data since)
+        dtheta = self._dtheta if self._given_angle is not None else np.abs(self.te - self.th)
+        axis = self.chain_res[int(self.scores.argmin())]
         bad = np.zeros(0, dtype=int)
         z = None
         self._quiet = False  # no pair residual above SAMPLE_Z (so none above MOTION_Z either)
@@ -450,7 +470,7 @@ class _Doctor:
             if not len(bad):  # the usual first pass: every sample, every pair
                 if self._given_angle is not None:  # the medians over all pairs, known already
                     s_theta = max(self._given_angle, ANGLE_FLOOR / 2)
-                    s_axis = max(float(np.min(self.scores)), AXIS_FLOOR / 2)
+                    s_axis = max(float(self.scores.min()), AXIS_FLOOR / 2)
                 else:
                     s_theta = max(float(median(dtheta)), ANGLE_FLOOR / 2)
                     s_axis = max(float(median(axis)), AXIS_FLOOR / 2)
@@ -458,6 +478,7 @@ class _Doctor:
                 if not (z > SAMPLE_Z).any():  # a row's median exceeds SAMPLE_Z only if some value does
                     self._quiet = True
                     break
+                dtheta, axis, z = dtheta[full], axis[full], z[full]  # by sample from here on
                 zk = median(z.reshape(P, -1), axis=1)
             else:  # over each sample's unflagged partners
                 ok = np.ones(P, bool)
@@ -488,7 +509,7 @@ class _Doctor:
         off_axis = _row_median(np.where(ok[j], axis, np.nan), P)[bad]
         k = _nearest_ratio(pitch_ratio(self.de, self.dh))
         with np.errstate(invalid="ignore", divide="ignore"):
-            pitch = np.abs(self.de - k * self.dh) / (np.abs(self.de) + np.abs(k * self.dh))
+            pitch = (np.abs(self.de - k * self.dh) / (np.abs(self.de) + np.abs(k * self.dh)))[full]
         off_pitch = np.nan_to_num(_row_median(np.where(ok[j], pitch, np.nan), P)[bad])
         gross = (off_axis > MISPAIR_AXIS) | (off_pitch > MISPAIR_PITCH)
         for sel, code, severity, what in (
@@ -508,13 +529,16 @@ class _Doctor:
     # --- length unit: the pitches -------------------------------------------------------------------------
 
     def _units(self) -> float:
+        if self.screen and self._all_pairs_ratio is not None and self._all_pairs_ok \
+                and _nearest_ratio(self._all_pairs_ratio) == 1.0:
+            return float("nan")  # (what the screen below returns for these data, without the copies)
         d_e = self.de[self.pair_ok]
         d_h = self.dh[self.pair_ok]
         ok = np.isfinite(d_e) & np.isfinite(d_h)
         d_e, d_h = d_e[ok], d_h[ok]
         if len(d_e) < 3:
             return float("nan")
-        s = self._all_pairs_ratio if self.pair_ok.all() and self._all_pairs_ratio is not None else pitch_ratio(d_e, d_h)
+        s = self._all_pairs_ratio if self._all_pairs_ok and self._all_pairs_ratio is not None else pitch_ratio(d_e, d_h)
         if self.screen and _nearest_ratio(s) == 1.0:  # no other unit ratio is nearer the pitches' own
             return float("nan")
         pairs = [(hu, eu, es / hs) for hu, hs in UNITS.items() for eu, es in UNITS.items() if es != hs]
@@ -549,7 +573,7 @@ class _Doctor:
 
     def _chain(self) -> None:
         scores = self.scores
-        if not self.pair_ok.all():
+        if not self._all_pairs_ok:
             scores = fit_chains(*self._vectors, self.pair_ok.astype(float))[0]
         declared = CHAINS.index(self.setup)
         other = CHAINS[1 - declared]
@@ -633,8 +657,8 @@ def _rel_pitch(d_e: np.ndarray, d_h: np.ndarray, k):
     """Median |d_e − k d_h| / median (|d_e| + |k d_h|): the pitch disagreement at unit ratio k (a float, or an
     array of them: one value each), scale-free."""
     if np.ndim(k) == 0:  # (calibrate's hook: one ratio; both medians from one sort)
-        kd = k * d_h
-        num, den = median(np.stack([np.abs(d_e - kd), np.abs(d_e) + np.abs(kd)]), axis=1)
+        kd = d_h if k == 1.0 else k * d_h  # (1.0 x is x)
+        num, den = median(np.concatenate([np.abs(d_e - kd), np.abs(d_e) + np.abs(kd)]).reshape(2, -1), axis=1)
         return float(num / max(den, 1e-300))
     k = np.asarray(k, dtype=float)[:, None]
     r = median(np.abs(d_e - k * d_h), axis=1) / np.maximum(median(np.abs(d_e) + np.abs(k * d_h), axis=1), 1e-300)
@@ -649,6 +673,8 @@ def _spread(t: np.ndarray) -> float:
 def _nearest_ratio(s: float) -> float:
     """The unit ratio of _UNIT_RATIOS nearest s (in log scale); 1 when s is not a positive number."""
     if not (math.isfinite(s) and s > 0):
+        return 1.0
+    if abs(math.log(s)) < 1.0:  # the usual case: every other ratio r is a power of 10, |log(r / s)| > 2.3 − 1
         return 1.0
     return min(_UNIT_RATIOS, key=lambda r: abs(math.log(r / s)))
 

@@ -29,10 +29,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from handeye_bench.formulations.geometry import dq_from_rt, hamilton, qconj
+from handeye_bench.formulations.geometry import VALID_ROTATION_TOL, dq_from_rt, hamilton, qconj
 
 #: The two chains: 0 = ``hand X eye = const`` (eye-in-hand), 1 = ``hand⁻¹ X eye = const`` (eye-to-hand).
 CHAINS = ("eye-in-hand", "eye-to-hand")
+_EYE3 = np.eye(3)
 #: Pairs whose rotation angle is below this (rad) carry no usable pitch (the axis is noise).
 MIN_PITCH_ANGLE = 0.1
 
@@ -40,7 +41,77 @@ MIN_PITCH_ANGLE = 0.1
 def pose_dq(T: np.ndarray, valid: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(q, q') of (P, 4, 4) poses: (P, 4) each, scalar first, w ≥ 0; ``valid``: every rotation is known to be
     orthonormal to 1e-9 (see :func:`~handeye_bench.formulations.geometry.quat_from_matrix`)."""
-    return dq_from_rt(T[:, :3, :3], T[:, :3, 3], valid)
+    x = pose_dq_valid(T, valid)
+    return (x[:, :4], x[:, 4:]) if x is not None else dq_from_rt(T[:, :3, :3], T[:, :3, 3])
+
+
+def pose_dq_valid(T: np.ndarray, valid: bool = False) -> np.ndarray | None:
+    """:func:`pose_dq_stacked` of poses whose rotations are orthonormal to
+    :data:`~handeye_bench.formulations.geometry.VALID_ROTATION_TOL` (``valid``: the caller measured it; else it is
+    measured here, as ``quat_from_matrix`` does), else None (those take scipy's orthogonalising path)."""
+    if not valid:
+        R = T[:, :3, :3]
+        if not (np.abs(R @ R.swapaxes(1, 2) - _EYE3).max() <= VALID_ROTATION_TOL and np.linalg.det(R).min() > 0):
+            return None
+    return pose_dq_stacked(T)
+
+
+def pose_dq_stacked(T: np.ndarray) -> np.ndarray:
+    """(q, q') of (P, 4, 4) poses whose rotations are known to be orthonormal to 1e-9, side by side (P, 8):
+    q scalar first with w ≥ 0, q' = ½ (0, t) q.
+
+    q is Shepperd's formula as scipy's ``Rotation.from_matrix`` evaluates it for matrices it may take as valid
+    (``assume_valid``): of the four expressions of 4 q_k q (k = w, x, y, z), each linear in R, the one whose
+    |q_k| is largest (judged by the diagonal and the trace), normalised. The four are one matmul here, which
+    spares the Rotation object of a few dozen poses (the same quaternions to the last few bits)."""
+    n = len(T)
+    flat = T[:, :3, :3].reshape(n, 9)
+    A = flat @ _SHEPPERD + _SHEPPERD_CONST  # (n, 20): the decision (m00, m11, m22, trace), then the four cases
+    k = np.argmax(A[:, :4], axis=1)
+    q = A[:, 4:].reshape(n, 4, 4)[np.arange(n), k]
+    # normalised, with w ≥ 0 (−|q| as the divisor where w < 0: the same floats as dividing, then negating)
+    q /= (np.sqrt(np.add.reduce(q * q, axis=1)) * np.where(q[:, 0] < 0.0, -1.0, 1.0))[:, None]
+    # q' = ½ (0, t) q as one product with the fixed bilinear tensor (as dq_from_rt forms it)
+    return np.concatenate([q, (T[:, :3, 3, None] * q[:, None, :]).reshape(n, 12) @ _HALF_T_Q], axis=1)
+
+
+def _half_t_q_tensor() -> np.ndarray:
+    """(12, 4): row 4a + k is ½ (0, e_a) e_k, so that ``vec(t ⊗ q) @ it = ½ (0, t) q``."""
+    E = np.eye(4)
+    return np.stack([0.5 * hamilton(E[1 + a], E[k]) for a in range(3) for k in range(4)])
+
+
+_HALF_T_Q = _half_t_q_tensor()
+
+
+def _shepperd_tensor() -> tuple[np.ndarray, np.ndarray]:
+    """(9, 20) and (20,): ``vec(R) @ L + c`` holds (m00, m11, m22, m00 + m11 + m22) and, for the largest of them
+    being m00, m11, m22 or the trace in turn, the unnormalised (w, x, y, z)."""
+    L, c = np.zeros((3, 3, 20)), np.zeros(20)
+    for a in range(3):
+        L[a, a, a] = L[a, a, 3] = 1.0
+    def put(col, terms, const=0.0):  # noqa: E306
+        for sign, (r, k) in terms:
+            L[r, k, col] += sign
+        c[col] = const
+    # the largest diagonal entry m_aa (a = 0, 1, 2): with b, e the next two axes, 4 q_a q = (m_eb − m_be,
+    # 1 + m_aa − m_bb − m_ee at a, m_ba + m_ab at b, m_ea + m_ae at e) in (w, x, y, z) order
+    for a in range(3):
+        b, e = (a + 1) % 3, (a + 2) % 3
+        base = 4 + 4 * a
+        put(base, [(1, (e, b)), (-1, (b, e))])
+        put(base + 1 + a, [(1, (a, a)), (-1, (b, b)), (-1, (e, e))], 1.0)
+        put(base + 1 + b, [(1, (b, a)), (1, (a, b))])
+        put(base + 1 + e, [(1, (e, a)), (1, (a, e))])
+    # the trace: 4 q_w q = (1 + tr, m21 − m12, m02 − m20, m10 − m01)
+    put(16, [(1, (0, 0)), (1, (1, 1)), (1, (2, 2))], 1.0)
+    put(17, [(1, (2, 1)), (-1, (1, 2))])
+    put(18, [(1, (0, 2)), (-1, (2, 0))])
+    put(19, [(1, (1, 0)), (-1, (0, 1))])
+    return L.reshape(9, 20), c
+
+
+_SHEPPERD, _SHEPPERD_CONST = _shepperd_tensor()
 
 
 def both_sides(i: np.ndarray, j: np.ndarray, P: int) -> tuple[np.ndarray, np.ndarray]:
@@ -51,10 +122,32 @@ def both_sides(i: np.ndarray, j: np.ndarray, P: int) -> tuple[np.ndarray, np.nda
 
 @lru_cache(maxsize=64)
 def pairs_of_both(P: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`both_sides` of :func:`partners` (P) (cached: shared by every call, read-only)."""
-    i, j = both_sides(*partners(P), P)
+    """:func:`both_sides` of :func:`unordered_partners` (P) (cached: shared by every call, read-only)."""
+    i, j = both_sides(*unordered_partners(P)[:2], P)
     i.flags.writeable = j.flags.writeable = False
     return i, j
+
+
+@lru_cache(maxsize=64)
+def unordered_partners(P: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pairs of :func:`partners` (P) once each: (i, j) with i < j, (M,) each, and ``full`` (P·W,), the index
+    of each pair of the :func:`partners` layout among them (``v[full]`` lays per-pair values out by sample).
+
+    :func:`partners` holds every pair twice, as (i, j) and (j, i) (all pairs, or offsets ±1..±W/2 with
+    P > W + 1, whose sums cannot wrap round to 0), and a pair's invariants and chain residual do not depend on
+    its order (a relative motion and its inverse share θ, d and, up to sign, the axis). So a median over the
+    pairs of that layout (a multiset in which every value is doubled) equals the median over these: of 2M
+    doubled values sorted, entries M and M + 1 are the middle entries of the M values (M odd: both the middle
+    one; M even: the two middle ones) — the same floats, so the same result."""
+    i, j = partners(P)
+    key = np.minimum(i, j) * P + np.maximum(i, j)
+    keys, full, counts = np.unique(key, return_inverse=True, return_counts=True)
+    if not (counts == 2).all():  # (partners() is symmetric by construction; the medians above rest on it)
+        raise AssertionError(f"partners({P}) does not hold every pair twice")
+    iu, ju = keys // P, keys % P
+    for a in (iu, ju, full):
+        a.flags.writeable = False  # (cached: shared by every call)
+    return iu, ju, full
 
 
 #: Each sample is compared with this many others (all of them in sessions of up to PARTNERS + 1 samples): the
@@ -65,7 +158,8 @@ PARTNERS = 16
 def median(x: np.ndarray, axis: int = -1) -> np.ndarray | float:
     """np.median along ``axis`` by one sort (no NaN expected): the same value, without np.median's Python-level
     overhead (~20 µs a call, and the doctor makes ~30 calls on a few hundred values)."""
-    x = np.sort(x, axis=axis)
+    x = x.copy()
+    x.sort(axis=axis)
     if axis not in (-1, x.ndim - 1):
         x = np.moveaxis(x, axis, -1)
     n = x.shape[-1]
@@ -157,21 +251,49 @@ def kabsch(M: np.ndarray) -> np.ndarray:
     return R
 
 
-def pair_values(q: np.ndarray, qd: np.ndarray, i: np.ndarray, j: np.ndarray):
-    """Everything the doctor needs of the pairs (i, j), in one pass: (θ, d, left, right, w) as in
-    :func:`pair_invariants` and :func:`relative_vectors` (the scalar part of ``q_j q_i*`` is ⟨q_j, q_i⟩ = cos(θ/2)
-    up to sign, so the angles come with the products)."""
-    n = len(i)
-    qi, qj = q[i], q[j]
-    out = (qj[:, :, None] * qi[:, None, :]).reshape(n, 16) @ _PRODUCTS
-    s = np.where(out[:, 0] < 0.0, -1.0, 1.0)
-    out *= s[:, None]
-    cd = np.einsum("ni,ni->n", qd[i], qj) + np.einsum("ni,ni->n", qi, qd[j])
-    c = np.minimum(out[:, 0], 1.0)
+def pair_values(x: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Everything the doctor needs of the pairs (i, j) of poses ``x`` = (q, q') side by side (P, 8): (θ, d, V)
+    with θ, d as in :func:`pair_invariants` and V (7, n) = (w, right, left) component by component, as in
+    :func:`relative_vectors` (w the scalar part, made ≥ 0; right the vector part of ``q_j* q_i``, left that of
+    ``q_j q_i*``, with the same sign).
+
+    Each of these, and the dual part ⟨q'_i, q_j⟩ + ⟨q_i, q'_j⟩ that gives d, is a bilinear form x_jᵀ B_k x_i of
+    the two poses, so all of them for every two poses are the Gram matrices X B_k Xᵀ (two small matmuls over the
+    P poses, not a product per pair), read at (j, i)."""
+    P = len(x)
+    G = (x @ _PAIR_FORMS).reshape(P, 8, 8).transpose(1, 0, 2) @ x.T  # G[k, p, r] = x_pᵀ B_k x_r
+    out = G[:, j, i]
+    out *= np.where(out[0] < 0.0, -1.0, 1.0)  # the sign of Q_j Q_i* that gives cos(θ/2) ≥ 0 (and d its sign)
+    c = np.minimum(out[0], 1.0)
     theta = 2.0 * np.arccos(c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        d = np.where(theta >= MIN_PITCH_ANGLE, -2.0 * cd * s / np.sqrt(1.0 - c * c), np.nan)
-    return theta, d, out[:, 1:4], out[:, 5:8], out[:, 0]
+    # d = −2 ⟨..⟩ / sin(θ/2) where θ carries a pitch (there sin(θ/2) > 0: no division by zero), NaN elsewhere
+    d = np.empty(len(i))
+    d.fill(np.nan)
+    np.divide(-2.0 * out[7], np.sqrt(1.0 - c * c), out=d, where=theta >= MIN_PITCH_ANGLE)
+    return theta, d, out[:7]
+
+
+def _pair_forms() -> np.ndarray:
+    """(8, 64): ``x_p @ it`` holds B_k x_p... laid out so that ``(X @ it).reshape(P, 8, 8)[p, k] @ x_r`` is
+    x_pᵀ B_k x_r, for the forms B_k (8 × 8, k = 0..7) giving ⟨q_j, q_i⟩, vec(q_j* q_i), vec(q_j q_i*) and
+    ⟨q'_i, q_j⟩ + ⟨q_i, q'_j⟩ of x_j = (q_j, q'_j), x_i = (q_i, q'_i)."""
+    B = np.zeros((8, 8, 8))  # B[a, c, k]: the coefficient of x_j[a] x_i[c] in form k
+    for a in range(4):
+        for c in range(4):
+            row = _PRODUCTS[4 * a + c]  # (scalar, vec(q_j q_i*), scalar, vec(q_j* q_i))
+            B[a, c, 0], B[a, c, 1:4], B[a, c, 4:7] = row[0], row[5:8], row[1:4]
+        B[a, 4 + a, 7] = B[4 + a, a, 7] = 1.0
+    return np.ascontiguousarray(B.transpose(0, 2, 1).reshape(8, 64))  # [a, 8k + c]
+
+
+_PAIR_FORMS = _pair_forms()
+
+
+def vectors_by_chain(V: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(v_B (2, 3, m) per chain, w_hand (m,), v_A (3, m), w_eye (m,)) of the hand pairs (columns :m) and the
+    eye pairs (columns m:) of :func:`pair_values`' V, as views: eye-in-hand compares v_A = vec(eye_j eye_i⁻¹)
+    with v_B = vec(hand_j⁻¹ hand_i) (right), eye-to-hand with vec(hand_j hand_i⁻¹) (left)."""
+    return V[1:7, :m].reshape(2, 3, m), V[0, :m], V[4:7, m:], V[0, m:]
 
 
 def chain_fits(q_hand: np.ndarray, q_eye: np.ndarray, i: np.ndarray, j: np.ndarray,
@@ -179,34 +301,35 @@ def chain_fits(q_hand: np.ndarray, q_eye: np.ndarray, i: np.ndarray, j: np.ndarr
     """Kabsch fits of R_X under each of the two :data:`CHAINS` over the pairs (i, j) (see :func:`fit_chains`)."""
     n = len(i)
     left, right, w = relative_vectors(np.concatenate([q_hand, q_eye]), *both_sides(i, j, len(q_hand)))
-    return fit_chains(left[:n], right[:n], w[:n], left[n:], w[n:], weights)
+    return fit_chains(np.stack([right[:n].T, left[:n].T]), w[:n], left[n:].T, w[n:], weights)
 
 
-def fit_chains(hand_left: np.ndarray, hand_right: np.ndarray, w_hand: np.ndarray, eye_left: np.ndarray,
-               w_eye: np.ndarray, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def fit_chains(vB: np.ndarray, w_hand: np.ndarray, eye_left: np.ndarray, w_eye: np.ndarray,
+               weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Kabsch fits of R_X under each of the two :data:`CHAINS`, from the pairs' relative vector parts and scalar
-    parts (:func:`relative_vectors`).
+    parts (:func:`relative_vectors`), component by component as :func:`vectors_by_chain` gives them: ``vB``
+    (2, 3, n) the hand's per chain, ``eye_left`` (3, n).
 
     Returns (score (2,), residuals (2, n)): ``residuals[c, k] = |v_A − R_c v_B|`` of pair k (units of a
     quaternion's vector part, sin(θ/2), of the nearer sign); ``score`` its median over the pairs of nonzero weight,
     after one refit on the pairs within 3× the first median when some pair is beyond 6× (so that a few bad
     samples do not steer R_c)."""
     # eye-in-hand: A = eye_j eye_i⁻¹ (left), B = hand_j⁻¹ hand_i (right); eye-to-hand: B = hand_j hand_i⁻¹
-    vB = np.stack([hand_right, hand_left])
     use = None if weights is None else weights > 0
     # Near θ = π (scalar part near 0) noise may flip the sign of either vector part: those pairs stay out of
     # the fit, and every residual is that of the nearer sign
     fit = (w_eye > NEAR_PI_W) & (w_hand > NEAR_PI_W)
     if use is not None:
         fit &= use
-    R = kabsch((eye_left.T[None] * fit[None, None, :]) @ vB)  # Σ_k v_A v_Bᵀ as one matmul per chain
+    vBt = vB.transpose(0, 2, 1)
+    R = kabsch((eye_left * fit) @ vBt)  # Σ_k v_A v_Bᵀ as one matmul per chain
     res = _signless_residuals(eye_left, vB, R)
     med = median(res if use is None else res[:, use], axis=1)
     # refit without the gross outliers (pairs of a mis-paired sample: 10–100× the median) when there are any;
     # noise alone rarely puts a pair beyond 6× the median, and dropping pairs of ordinary noise would not move R
-    if np.any((res if use is None else res[:, use]) > 6.0 * med[:, None] + 1e-12):
+    if ((res if use is None else res[:, use]) > (6.0 * med + 1e-12)[:, None]).any():
         keep = (res <= 3.0 * med[:, None] + 1e-12) & fit[None, :]
-        R = kabsch((eye_left.T[None] * keep[:, None, :]) @ vB)
+        R = kabsch((eye_left[None] * keep[:, None, :]) @ vBt)
         res = _signless_residuals(eye_left, vB, R)
         med = median(res if use is None else res[:, use], axis=1)
     return med, res
@@ -217,9 +340,14 @@ NEAR_PI_W = 0.15
 
 
 def _signless_residuals(vA: np.ndarray, vB: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """min(|v_A − R v_B|, |v_A + R v_B|) per chain and pair (c, n)."""
-    RvB = vB @ R.transpose(0, 2, 1)
-    return np.minimum(np.linalg.norm(vA[None] - RvB, axis=2), np.linalg.norm(vA[None] + RvB, axis=2))
+    """min(|v_A − R v_B|, |v_A + R v_B|) per chain and pair (c, n), of v_A (3, n) and v_B (c, 3, n)."""
+    # v_A ∓ R v_B for both signs at once (v_A − (−R v_B) is the float v_A + R v_B), then np.linalg.norm's own
+    # arithmetic (the square root of the sum of squares; the root of the smaller sum is the smaller root)
+    d = vA - _SIGNS * (R @ vB)  # (sign, chain, component, pair)
+    return np.sqrt(np.min(np.add.reduce(d * d, axis=2), axis=0))
+
+
+_SIGNS = np.array([1.0, -1.0])[:, None, None, None]
 
 
 def pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray) -> float:
@@ -237,7 +365,7 @@ def finite_pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray) -> float:
     big = np.abs(d_hand)
     big = big >= median(big)
     b = d_hand[big]
-    if not np.any(b):
+    if not b.any():
         return float("nan")
     return float(median(d_eye[big] / b))
 
