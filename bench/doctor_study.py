@@ -16,10 +16,13 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import os
 import tempfile
 import time
+import warnings
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +35,7 @@ from scipy.spatial.transform import Rotation
 import handeye_bench
 from handeye_bench.doctor import DataMistakeError, diagnose, refuse_mistakes
 from handeye_bench.pose_files import SHIPPED, load_poses
+from handeye_bench.uncertainty import DEFAULT_BOOTSTRAP
 
 SIGMAS = (0.0, 0.01, 0.02, 0.03, 0.04, 0.05)
 FIG2_SIGMAS = tuple(np.round(np.linspace(0.0, 0.1, 11), 3))
@@ -210,28 +214,84 @@ def false_alarms(trials: int, seed: int) -> list[tuple[str, int, int, int, int, 
     return rows
 
 
-def timing(rounds: int, seed: int, calls: int = 5) -> tuple[float, float, float]:
-    """(median calibrate time with the doctor, without it (s), median over rounds of their ratio): linf-dq on
-    11 poses (10 motions); each round times ``calls`` calls of each, in a random order per round."""
+#: The backends the timing compares: the default one (None: calibrate's choice) and qoco (the fastest native).
+TIMING_SOLVERS = (None, "qoco")
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Side-by-side cost of the doctor in ``calibrate(hand, eye, solver=..., bootstrap=0)`` of linf-dq at N = 10
+    (11 poses): medians over rounds of the per-round medians (s), thread CPU and wall, with and without the
+    doctor, and the medians of the per-round ratios with / without (paired: both measured in the same round,
+    in a random order)."""
+
+    solver: str
+    cpu_with: float
+    cpu_without: float
+    cpu_ratio: float
+    wall_with: float
+    wall_without: float
+    wall_ratio: float
+
+    def line(self) -> str:
+        return (f"calibrate linf-dq N=10, solver {self.solver}, bootstrap=0: thread CPU {self.cpu_with * 1e3:.2f} ms "
+                f"with the doctor, {self.cpu_without * 1e3:.2f} ms without (doctor "
+                f"{(self.cpu_with - self.cpu_without) * 1e3:.2f} ms), median paired ratio {self.cpu_ratio:.3f} "
+                f"(+{(self.cpu_ratio - 1) * 100:.1f} %); wall {self.wall_with * 1e3:.2f} / "
+                f"{self.wall_without * 1e3:.2f} ms, ratio {self.wall_ratio:.3f} (+{(self.wall_ratio - 1) * 100:.1f} %)")
+
+
+def _timed(f: Callable[[], object], calls: int) -> tuple[float, float]:
+    """(median thread CPU, median wall) of ``calls`` calls of f (s)."""
+    cpu, wall = [], []
+    for _ in range(calls):
+        c0, w0 = time.thread_time(), time.perf_counter()
+        f()
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.thread_time() - c0)
+    return float(np.median(cpu)), float(np.median(wall))
+
+
+def timing(rounds: int, seed: int, calls: int = 5) -> tuple[list[Timing], tuple[float, float], float]:
+    """The doctor's cost per backend of :data:`TIMING_SOLVERS` (:class:`Timing`), the bootstrap's own cost
+    (median thread CPU and wall of ``calibrate`` with the default bootstrap minus the same call with
+    ``bootstrap=0``, s, over a few rounds) and the doctor alone (``refuse_mistakes`` as calibrate calls it,
+    median thread CPU, s). Each round times ``calls`` calls of each variant, in a random order per round."""
+    with warnings.catch_warnings():  # (calibrate's one-line warnings, e.g. a motion near pi, are not timed apart)
+        warnings.simplefilter("ignore")
+        return _timing(rounds, seed, calls)
+
+
+def _timing(rounds: int, seed: int, calls: int) -> tuple[list[Timing], tuple[float, float], float]:
     s = synthetic_poses(11, 0.01, 0.001, seed)
     rng = np.random.default_rng([seed, 0x71])
-    for ignore in (False, True):  # warm up both paths
-        handeye_bench.calibrate(s.hand, s.eye, ignore_doctor=ignore)
-    with_d, without, ratios = [], [], []
-    for _ in range(rounds):
-        t = {}
-        for ignore in rng.permutation([False, True]):
-            ts = []
-            for _ in range(calls):
-                t0 = time.perf_counter()
-                handeye_bench.calibrate(s.hand, s.eye, ignore_doctor=bool(ignore))
-                ts.append(time.perf_counter() - t0)
-            t[bool(ignore)] = float(np.median(ts))
-        with_d.append(t[False])
-        without.append(t[True])
-        ratios.append(t[False] / t[True])
-    print(f"load average {os.getloadavg()[0]:.2f} (1 min)")
-    return float(np.median(with_d)), float(np.median(without)), float(np.median(ratios))
+    out = []
+    for solver in TIMING_SOLVERS:
+        calls_of = {ignore: functools.partial(handeye_bench.calibrate, s.hand, s.eye, solver=solver, bootstrap=0,
+                                              ignore_doctor=ignore) for ignore in (False, True)}
+        for f in calls_of.values():  # warm up both paths
+            for _ in range(3):
+                f()
+        name = solver or handeye_bench.calibrate(s.hand, s.eye, bootstrap=0).solver
+        per = {False: [], True: []}
+        for _ in range(rounds):
+            for ignore in rng.permutation([False, True]):
+                per[bool(ignore)].append(_timed(calls_of[bool(ignore)], calls))
+        (cw, ww), (co, wo) = (np.array(per[False]).T, np.array(per[True]).T)
+        out.append(Timing(str(name), float(np.median(cw)), float(np.median(co)), float(np.median(cw / co)),
+                          float(np.median(ww)), float(np.median(wo)), float(np.median(ww / wo))))
+    boot = []
+    for _ in range(max(3, rounds // 20)):  # ~0.2 s a call: a few rounds
+        with_b = _timed(lambda: handeye_bench.calibrate(s.hand, s.eye), 1)
+        without_b = _timed(lambda: handeye_bench.calibrate(s.hand, s.eye, bootstrap=0), 1)
+        boot.append((with_b[0] - without_b[0], with_b[1] - without_b[1]))
+    m = motions_from_poses(s.hand, s.eye, s.setup)
+    R = np.concatenate([s.hand, s.eye])[:, :3, :3]
+    bound = float(np.abs(R.transpose(0, 2, 1) @ R - np.eye(3)).max())  # (calibrate's pose check hands it over)
+    doctor = [_timed(lambda: refuse_mistakes(s.hand, s.eye, s.setup, m, DEFAULT_MIN_KAPPA, True, bound), calls)[0]
+              for _ in range(rounds)]
+    b = np.array(boot)
+    return out, (float(np.median(b[:, 0])), float(np.median(b[:, 1]))), float(np.median(doctor))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -239,15 +299,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=100, help="datasets per mistake and per noise level")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timing", type=int, default=0, metavar="ROUNDS",
-                    help="only time calibrate (linf-dq, N = 10) with and without the doctor, side by side")
+                    help="only time calibrate (linf-dq, N = 10, bootstrap=0; the default backend and qoco) with and "
+                         "without the doctor, side by side (thread CPU and wall, paired per round), and the bootstrap "
+                         "apart")
     ap.add_argument("--kinhec-dir", default=None, metavar="DIR",
                     help="a KinHEC smoke folder to read (written there first when it has no index; default: a "
                          "temporary folder)")
     args = ap.parse_args(argv)
     if args.timing:
-        w, wo, r = timing(args.timing, args.seed)
-        print(f"calibrate linf-dq N=10: {w * 1e3:.2f} ms with the doctor, {wo * 1e3:.2f} ms without; median of the "
-              f"paired ratios {r:.3f} (+{(r - 1) * 100:.1f} %)")
+        load = os.getloadavg()[0]
+        rows, (boot_cpu, boot_wall), doctor = timing(args.timing, args.seed)
+        for row in rows:
+            print(row.line())
+        print(f"data doctor alone (refuse_mistakes as calibrate calls it): thread CPU {doctor * 1e6:.0f} us")
+        print(f"bootstrap (default {DEFAULT_BOOTSTRAP} resamples, timed apart: calibrate with it minus without): "
+              f"thread CPU {boot_cpu * 1e3:.1f} ms, wall {boot_wall * 1e3:.1f} ms")
+        print(f"{args.timing} rounds of 5 calls per variant, random order per round; load average {load:.2f} before, "
+              f"{os.getloadavg()[0]:.2f} after (1 min, {os.cpu_count()} CPUs)")
         return 0
     global KINHEC_DIR
     KINHEC_DIR = args.kinhec_dir
