@@ -318,21 +318,32 @@ def fit_chains(vB: np.ndarray, w_hand: np.ndarray, eye_left: np.ndarray, w_eye: 
     use = None if weights is None else weights > 0
     # Near θ = π (scalar part near 0) noise may flip the sign of either vector part: those pairs stay out of
     # the fit, and every residual is that of the nearer sign
-    fit = (w_eye > NEAR_PI_W) & (w_hand > NEAR_PI_W)
+    fit = np.minimum(w_eye, w_hand) > NEAR_PI_W  # (both above it)
     if use is not None:
         fit &= use
     vBt = vB.transpose(0, 2, 1)
     R = kabsch((eye_left * fit) @ vBt)  # Σ_k v_A v_Bᵀ as one matmul per chain
     res = _signless_residuals(eye_left, vB, R)
-    med = median(res if use is None else res[:, use], axis=1)
+    med, top = _median_and_max(res if use is None else res[:, use])
     # refit without the gross outliers (pairs of a mis-paired sample: 10–100× the median) when there are any;
     # noise alone rarely puts a pair beyond 6× the median, and dropping pairs of ordinary noise would not move R
-    if ((res if use is None else res[:, use]) > (6.0 * med + 1e-12)[:, None]).any():
+    if any(t > 6.0 * m + 1e-12 for t, m in zip(top, med, strict=True)):
+        med = np.array(med)
         keep = (res <= 3.0 * med[:, None] + 1e-12) & fit[None, :]
         R = kabsch((eye_left[None] * keep[:, None, :]) @ vBt)
         res = _signless_residuals(eye_left, vB, R)
-        med = median(res if use is None else res[:, use], axis=1)
-    return med, res
+        med, _ = _median_and_max(res if use is None else res[:, use])
+    return np.array(med), res
+
+
+def _median_and_max(x: np.ndarray) -> tuple[list[float], list[float]]:
+    """The median and the maximum of each row of (c, n) (no NaN), as Python floats, from one sort (the median
+    as :func:`median` forms it: Python floats are IEEE doubles, so ½ (a + b) is the same float)."""
+    x = x.copy()
+    x.sort(axis=1)
+    n = x.shape[1]
+    rows = x[:, [(n - 1) // 2, n // 2, n - 1]].tolist()
+    return [0.5 * (lo + hi) for lo, hi, _ in rows], [top for _, _, top in rows]
 
 
 #: Pairs whose relative rotation's quaternion has a scalar part below this (θ > 163°) stay out of the Kabsch sums.
