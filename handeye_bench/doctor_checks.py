@@ -28,6 +28,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from scipy.linalg.lapack import dgesdd
 
 from handeye_bench.formulations.geometry import VALID_ROTATION_TOL, dq_from_rt, hamilton, qconj
 
@@ -241,14 +242,24 @@ def relative_vectors(q: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.nd
 
 def kabsch(M: np.ndarray) -> np.ndarray:
     """The rotations R maximising tr(Rᵀ M) of a stack (c, 3, 3): U diag(1, 1, ±1) Vᵀ (formulations'
-    project_so3, in fewer array calls for the doctor's two 3×3 fits)."""
-    U, _, Vt = np.linalg.svd(M)
-    R = U @ Vt
-    neg = np.linalg.det(R) < 0.0
-    if neg.any():
-        U[neg, :, 2] *= -1.0
-        R = U @ Vt
+    project_so3, for the doctor's two 3×3 fits: LAPACK's gesdd per matrix through scipy.linalg.lapack, which
+    costs half of np.linalg.svd's call on a stack this small; the sign from det R = ±1 in Python floats)."""
+    R = np.empty(M.shape)
+    for k, m in enumerate(M):
+        U, _, Vt, info = dgesdd(m)
+        if info != 0:  # (no convergence: np.linalg.svd raises its LinAlgError)
+            U, _, Vt = np.linalg.svd(m)
+        np.matmul(U, Vt, out=R[k])
+        if _det3(R[k].tolist()) < 0.0:
+            U[:, 2] *= -1.0
+            np.matmul(U, Vt, out=R[k])
     return R
+
+
+def _det3(r: list[list[float]]) -> float:
+    """det of a 3×3 matrix given as rows (for an orthogonal one, ±1 to rounding: its sign is unambiguous)."""
+    (a, b, c), (d, e, f), (g, h, i) = r
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
 def pair_values(x: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
