@@ -318,7 +318,7 @@ class _Doctor:
 
     def _plausible_translations(self) -> None:
         """An error per side whose longest pose translation exceeds :data:`MAX_PLAUSIBLE_TRANSLATION_M`."""
-        if np.abs(self._T[:, :3, 3]).max() <= MAX_PLAUSIBLE_TRANSLATION_M / 2:
+        if np.maximum.reduce(np.abs(self._T[:, :3, 3]), axis=None) <= MAX_PLAUSIBLE_TRANSLATION_M / 2:
             return  # (the usual case: every pose, given or working, is within 1000/2·√3 < 1000 m of its origin)
         t = np.concatenate([self.hand[:, :3, 3], self.eye[:, :3, 3]])  # the working hand poses, then eye poses
         both = np.sqrt(np.einsum("nk,nk->n", t, t))
@@ -428,7 +428,7 @@ class _Doctor:
         """The relative pitch disagreement of the working data at the unit ratio nearest their pitch ratio (which
         is kept for :meth:`_units`)."""
         ok = np.isfinite(self.de) & np.isfinite(self.dh)
-        if ok.sum() < 3:
+        if np.count_nonzero(ok) < 3:
             return 0.0
         de, dh = self.de[ok], self.dh[ok]
         self._all_pairs_ratio = finite_pitch_ratio(de, dh)
@@ -470,12 +470,12 @@ class _Doctor:
             if not len(bad):  # the usual first pass: every sample, every pair
                 if self._given_angle is not None:  # the medians over all pairs, known already
                     s_theta = max(self._given_angle, ANGLE_FLOOR / 2)
-                    s_axis = max(float(self.scores.min()), AXIS_FLOOR / 2)
+                    s_axis = max(min(self.scores.tolist()), AXIS_FLOOR / 2)
                 else:
                     s_theta = max(float(median(dtheta)), ANGLE_FLOOR / 2)
                     s_axis = max(float(median(axis)), AXIS_FLOOR / 2)
                 z = np.maximum(dtheta / s_theta, axis / s_axis)
-                if not (z > SAMPLE_Z).any():  # a row's median exceeds SAMPLE_Z only if some value does
+                if not np.maximum.reduce(z) > SAMPLE_Z:  # a row's median exceeds SAMPLE_Z only if some value does
                     self._quiet = True
                     break
                 dtheta, axis, z = dtheta[full], axis[full], z[full]  # by sample from here on
@@ -656,7 +656,7 @@ _UNIT_RATIOS = sorted({e / h for h in UNITS.values() for e in UNITS.values()})
 def _rel_pitch(d_e: np.ndarray, d_h: np.ndarray, k):
     """Median |d_e − k d_h| / median (|d_e| + |k d_h|): the pitch disagreement at unit ratio k (a float, or an
     array of them: one value each), scale-free."""
-    if np.ndim(k) == 0:  # (calibrate's hook: one ratio; both medians from one sort)
+    if isinstance(k, float):  # (calibrate's hook: one ratio; both medians from one sort)
         kd = d_h if k == 1.0 else k * d_h  # (1.0 x is x)
         num, den = median(np.concatenate([np.abs(d_e - kd), np.abs(d_e) + np.abs(kd)]).reshape(2, -1), axis=1)
         return float(num / max(den, 1e-300))

@@ -366,7 +366,7 @@ def _signless_residuals(vA: np.ndarray, vB: np.ndarray, R: np.ndarray) -> np.nda
     # v_A ∓ R v_B for both signs at once (v_A − (−R v_B) is the float v_A + R v_B), then np.linalg.norm's own
     # arithmetic (the square root of the sum of squares; the root of the smaller sum is the smaller root)
     d = vA - _SIGNS * (R @ vB)  # (sign, chain, component, pair)
-    return np.sqrt(np.min(np.add.reduce(d * d, axis=2), axis=0))
+    return np.sqrt(np.minimum.reduce(np.add.reduce(d * d, axis=2), axis=0))
 
 
 _SIGNS = np.array([1.0, -1.0])[:, None, None, None]
@@ -387,7 +387,7 @@ def finite_pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray) -> float:
     big = np.abs(d_hand)
     big = big >= median(big)
     b = d_hand[big]
-    if not b.any():
+    if not np.count_nonzero(b):
         return float("nan")
     return float(median(d_eye[big] / b))
 
