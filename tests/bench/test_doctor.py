@@ -9,14 +9,30 @@ import pytest
 from handeye_bench.bench import doctor_study as study
 from handeye_bench.bench.cli import main
 from handeye_bench.bench.synthetic import synthetic_poses
-from handeye_bench.formulations.geometry import invert_transform, make_transform
+from handeye_bench.formulations.geometry import dq_from_rt, invert_transform, make_transform
 from handeye_bench.formulations.motions import DEFAULT_MIN_KAPPA, kappa_t, motions_from_poses
 from scipy.spatial.transform import Rotation
 
 import handeye_bench
 from handeye_bench import DataMistakeError, PoseFixes, calibration, diagnose
 from handeye_bench.doctor import refuse_mistakes
-from handeye_bench.doctor_checks import best_next_axis, pair_invariants, partners, pose_dq, unit_axes_gram
+from handeye_bench.doctor_checks import (
+    best_next_axis,
+    chain_fits,
+    fit_chains,
+    median,
+    pair_invariants,
+    pair_values,
+    pairs_of_both,
+    partners,
+    pose_dq,
+    pose_dq_stacked,
+    pose_dq_valid,
+    relative_vectors,
+    unit_axes_gram,
+    unordered_partners,
+    vectors_by_chain,
+)
 from tests.library.test_datasets import write_csv
 
 SEED = 7
@@ -88,6 +104,53 @@ def test_invariants_agree_for_any_x():
     th, dh = pair_invariants(*pose_dq(s.hand), i, j)
     te, de = pair_invariants(*pose_dq(s.eye), i, j)
     assert np.allclose(th, te, atol=1e-6) and np.allclose(dh[np.isfinite(dh)], de[np.isfinite(dh)], atol=1e-6)
+
+
+@pytest.mark.parametrize("P", [3, 4, 11, 17, 18, 19, 40])
+def test_unordered_partners_hold_each_pair_of_partners_once_and_keep_every_median(P):
+    # the doctor takes its medians over each pair once: exact only because partners() holds every pair twice
+    i, j = partners(P)
+    iu, ju, full = unordered_partners(P)
+    assert (iu < ju).all() and len(set(zip(iu.tolist(), ju.tolist(), strict=True))) == len(iu)
+    assert np.array_equal(np.minimum(i, j), iu[full]) and np.array_equal(np.maximum(i, j), ju[full])
+    assert np.bincount(full).tolist() == [2] * len(iu)
+    rng = np.random.default_rng(P)
+    for n in (len(iu), len(iu) - 1):  # an even and an odd count
+        v = rng.random(n)
+        assert median(v[np.concatenate([np.arange(n), np.arange(n)])]) == median(v) == float(np.median(v))
+
+
+def test_pose_quaternions_are_scipys_and_their_dual_parts_dq_from_rts():
+    R = Rotation.random(3000, rng=np.random.default_rng(SEED)).as_matrix()
+    # the four branches of Shepperd's formula, at and near their boundaries (180° about each axis, identity)
+    special = np.stack([np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])])
+    R = np.concatenate([R, special, Rotation.from_rotvec([[np.pi - 1e-9, 0, 0], [0, 0, 1e-12]]).as_matrix()])
+    T = make_transform(R, np.random.default_rng(1).normal(size=(len(R), 3)))
+    x = pose_dq_stacked(T)
+    q, qd = dq_from_rt(R, T[:, :3, 3], True)
+    assert (x[:, 0] >= 0).all()
+    np.testing.assert_allclose(x[:, :4], q, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(x[:, 4:], qd, rtol=0, atol=1e-14)
+    assert pose_dq_valid(T) is not None  # measured: rotations to 1e-9
+    T[5, :3, :3] *= 1.0 + 1e-7  # not a rotation to 1e-9: scipy's orthogonalising path (pose_dq), not this one
+    assert pose_dq_valid(T) is None and np.allclose(pose_dq(T)[0][5], q[5], atol=1e-6)
+
+
+def test_pair_values_agree_with_the_per_pair_formulas():
+    s = synthetic_poses(11, 0.02, 0.002, SEED)
+    x = pose_dq_valid(np.concatenate([s.hand, s.eye]))
+    i, j = pairs_of_both(11)
+    th, d, V = pair_values(x, i, j)
+    th2, d2 = pair_invariants(x[:, :4], x[:, 4:], i, j)
+    left, right, w = relative_vectors(x[:, :4], i, j)
+    np.testing.assert_allclose(th, th2, rtol=0, atol=1e-7)  # (arccos near 1: θ's own rounding, ~1e-8 at θ ~ 0)
+    np.testing.assert_allclose(d, d2, rtol=1e-12, atol=1e-12)  # (NaN where θ < 0.1 in both)
+    np.testing.assert_allclose(V, np.concatenate([w[None], right.T, left.T]), rtol=0, atol=1e-15)
+    # the chain fits from these views are those from the per-pair products; eye-in-hand data fit eye-in-hand
+    scores, res = fit_chains(*vectors_by_chain(V, len(i) // 2))
+    scores2, res2 = chain_fits(x[:11, :4], x[11:, :4], *unordered_partners(11)[:2])
+    np.testing.assert_allclose(res, res2, rtol=0, atol=1e-14)
+    assert 10 * scores[0] < scores[1]
 
 
 def test_implausible_translations_are_refused_and_plausible_ones_are_not():
