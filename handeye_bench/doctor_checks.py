@@ -4,7 +4,10 @@ Everything here works on the absolute poses' unit dual quaternions ``q + ε q'``
 and on every pair of samples (i, j) at once.
 
 Pairs: every pair of samples in short sessions, and for long ones each sample with its :data:`PARTNERS`
-nearest in recording order (:func:`partners`), so that the cost grows linearly.
+nearest in recording order (:func:`partners`), so that the cost grows linearly. Every value of a pair is
+computed once (:func:`unordered_partners`) and laid out by sample only where a per-sample statistic needs it;
+all of them come from Gram matrices of the poses' dual quaternions (:func:`pair_values`), not from a product
+per pair.
 
 *Screw-congruence invariants.* For any X, ``A = X B X⁻¹`` has the rotation angle θ and the pitch d (translation
 along the rotation axis) of B. The relative motion of two poses T_i, T_j has the same (θ, d) whichever way it is
@@ -285,9 +288,9 @@ def pair_values(x: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray
 
 
 def _pair_forms() -> np.ndarray:
-    """(8, 64): ``x_p @ it`` holds B_k x_p... laid out so that ``(X @ it).reshape(P, 8, 8)[p, k] @ x_r`` is
-    x_pᵀ B_k x_r, for the forms B_k (8 × 8, k = 0..7) giving ⟨q_j, q_i⟩, vec(q_j* q_i), vec(q_j q_i*) and
-    ⟨q'_i, q_j⟩ + ⟨q_i, q'_j⟩ of x_j = (q_j, q'_j), x_i = (q_i, q'_i)."""
+    """(8, 64): the bilinear forms B_k (8 × 8, k = 0..7) giving ⟨q_j, q_i⟩, vec(q_j* q_i), vec(q_j q_i*) and
+    ⟨q'_i, q_j⟩ + ⟨q_i, q'_j⟩ of x_j = (q_j, q'_j), x_i = (q_i, q'_i), laid out so that
+    ``(X @ it).reshape(P, 8, 8)[p, k] @ x_r`` is x_pᵀ B_k x_r."""
     B = np.zeros((8, 8, 8))  # B[a, c, k]: the coefficient of x_j[a] x_i[c] in form k
     for a in range(4):
         for c in range(4):
