@@ -431,8 +431,15 @@ class _Doctor:
         if np.count_nonzero(ok) < 3:
             return 0.0
         de, dh = self.de[ok], self.dh[ok]
-        self._all_pairs_ratio = finite_pitch_ratio(de, dh)
-        return _rel_pitch(de, dh, _nearest_ratio(self._all_pairs_ratio))
+        # the three medians of the usual case from one sort: |d_hand| (for the ratio) and, at the unit ratio 1,
+        # the two of _rel_pitch (each row sorted on its own: the same floats as their own sorts)
+        a = np.abs(dh)
+        med = median(np.concatenate([a, np.abs(de - dh), np.abs(de) + a]).reshape(3, -1), axis=1)
+        self._all_pairs_ratio = finite_pitch_ratio(de, dh, a, med[0])
+        k = _nearest_ratio(self._all_pairs_ratio)
+        if k == 1.0:  # (_rel_pitch at 1: kd = d_h)
+            return float(med[1] / max(med[2], 1e-300))
+        return _rel_pitch(de, dh, k)
 
     def _rotation_cost(self, qh, qdh, qe, qde, given: bool = False) -> float:
         """The residual that judges a quaternion order: the better chain's axis residual plus the pitch

@@ -383,12 +383,16 @@ def pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray) -> float:
     return finite_pitch_ratio(d_eye[ok], d_hand[ok])
 
 
-def finite_pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray) -> float:
-    """:func:`pitch_ratio` of pitches that are all finite already (the caller filtered them)."""
+def finite_pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray, abs_hand: np.ndarray | None = None,
+                       abs_hand_median: float | None = None) -> float:
+    """:func:`pitch_ratio` of pitches that are all finite already (the caller filtered them); ``abs_hand`` and
+    ``abs_hand_median``: |d_hand| and its median when the caller has them."""
     if len(d_eye) < 3:
         return float("nan")
-    big = np.abs(d_hand)
-    big = big >= median(big)
+    if abs_hand is None:
+        abs_hand = np.abs(d_hand)
+        abs_hand_median = median(abs_hand)
+    big = abs_hand >= abs_hand_median
     b = d_hand[big]
     if not np.count_nonzero(b):
         return float("nan")
