@@ -10,6 +10,10 @@ poses), 15-pose sessions with noise on every pose, both shipped recordings (the 
 into a temporary folder, or read from ``--kinhec-dir``; its ``outliers`` track, whose sequences carry injected
 outliers, is counted apart). Degenerate data (κ_t below the threshold, which calibrate refuses on its own) are
 counted apart from the false alarms. Every draw comes from the seed; the table is printed as Markdown.
+
+``--timing ROUNDS`` instead measures the doctor's cost side by side (:func:`timing`): ``calibrate(hand, eye,
+solver=..., bootstrap=0)`` of linf-dq at N = 10 with and without the doctor, per backend, thread CPU beside wall,
+paired per round in a random order, with the bootstrap and the doctor alone on their own lines.
 """
 
 from __future__ import annotations
