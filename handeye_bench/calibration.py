@@ -212,14 +212,15 @@ def options_for(method: str, solver: str | None = None, profile: str = "default"
     form = {k: options.pop(k) for k in list(options) if k in names}
     own = [s.name for s in m.params]
     for k in options:
-        if k not in own and k not in _GENERAL:
+        if k not in own and k not in GENERAL_OPTIONS:
             takes = ", ".join(names + own) or "none"
             raise HandEyeError(f"option {k!r} does not apply to method {method!r} (its options: {takes})")
     return parse(method, solver=solver, profile=profile, verify=check, formulation=form, **options)
 
 
-#: Keyword options of :func:`options_for` that every method understands (validated by handeye_bench.methods.parse).
-_GENERAL = ("time_limit", "strategy", "select", "threshold", "start", "seed", "certify")
+#: Keyword options of :func:`options_for` that every method understands (validated by handeye_bench.methods.parse);
+#: the CLI gives each by a flag of its own (``time_limit`` as ``--time-limit``), not by ``--option``.
+GENERAL_OPTIONS = ("time_limit", "strategy", "select", "threshold", "start", "seed", "certify")
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ import argparse
 from handeye_bench.formulations import formulation
 from handeye_bench.formulations.errors import HandEyeError
 
+from handeye_bench.calibration import GENERAL_OPTIONS
 from handeye_bench.methods import get_method
 
 
@@ -48,6 +49,10 @@ def declared_options(method: str, pairs: list[str]) -> dict[str, object]:
         if name in out:
             raise HandEyeError(f"--option {name}: given twice")
         spec = specs.get(name)
+        if spec is None and name in GENERAL_OPTIONS + ("solver", "profile", "setup", "bootstrap"):
+            flag = "--" + name.replace("_", "-")
+            raise HandEyeError(f"--option {name}: {name!r} is a setting of the command, not an option of method "
+                               f"{method!r}: where the command has a flag for it, give it there ({flag}; see --help)")
         if spec is None:
             takes = f"its options: {', '.join(specs)}" if specs else "it takes no options"
             raise HandEyeError(f"option {name!r} does not apply to method {method!r} ({takes})")

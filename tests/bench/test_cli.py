@@ -133,9 +133,13 @@ def test_option_passes_a_declared_option_like_the_api(capsys):
     (["--option", "gauge=true", "--option", "gauge=false"], "--option gauge: given twice"),
     (["--method", "linf-dq", "--option", "prior=1,0,0"], "option 'prior' of formulation 'dq' must be 4"),
     # the command's own settings have their flags: never a second way in (was a TypeError traceback / ignored)
-    (["--option", "setup=eye-to-hand"], "option 'setup' does not apply to method 'linf-dq' (its options: "),
+    (["--option", "setup=eye-to-hand"], "--option setup: 'setup' is a setting of the command, not an option of "
+                                        "method 'linf-dq': where the command has a flag for it, give it there "
+                                        "(--setup; see --help)"),
+    (["--method", "zs", "--option", "start=identity"], "--option start: 'start' is a setting of the command"),
+    (["--option", "time_limit=1"], "give it there (--time-limit; see --help)"),
     (["--option", "method=hd"], "option 'method' does not apply to method 'linf-dq'"),
-    (["--option", "bootstrap=5"], "option 'bootstrap' does not apply to method 'linf-dq'"),
+    (["--option", "bootstrap=5"], "--option bootstrap: 'bootstrap' is a setting of the command"),
     (["--method", "opencv-park", "--option", "x=1"], "option 'x' does not apply to method 'opencv-park' (it takes "
                                                       "no options)"),
 ])
