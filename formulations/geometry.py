@@ -221,12 +221,17 @@ def _half_t_q_tensor() -> np.ndarray:
 _HALF_T_Q = _half_t_q_tensor()
 
 
-def rt_from_dq(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(R, t) of a dual quaternion; ``t = vec(2 q' q*) / |q|²`` (exact for unit q)."""
+def t_from_dq(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """The translation of a dual quaternion, ``t = vec(2 q' q*) / |q|²`` (exact for unit q), without R."""
     q = np.asarray(q, dtype=float)
     n2 = np.sum(q * q, axis=-1, keepdims=True)
-    t = 2.0 * hamilton(qd, qconj(q))[..., 1:] / n2
-    return matrix_from_quat(q), t
+    return 2.0 * hamilton(qd, qconj(q))[..., 1:] / n2
+
+
+def rt_from_dq(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(R, t) of a dual quaternion; ``t`` as :func:`t_from_dq`."""
+    q = np.asarray(q, dtype=float)
+    return matrix_from_quat(q), t_from_dq(q, qd)
 
 
 def project_so3(M: np.ndarray) -> np.ndarray:

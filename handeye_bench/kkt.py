@@ -27,6 +27,7 @@ left badly chosen) the caller solves the SDP (``certify``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -60,7 +61,18 @@ def constrained(E: np.ndarray) -> np.ndarray:
 def fixed_trace(E: np.ndarray, b: np.ndarray, c: np.ndarray) -> float | None:
     """``αᵀb`` when ``Σ_k α_k E_k[c, c] = I`` has a solution α (then ``|w_c|² = αᵀb`` for every feasible w
     and ``tr Z_cc = αᵀb`` for every feasible Z of the relaxation), None when the constraints do not fix it.
-    The residual test is relative to 1e-10 (the E_k have entries ±1 and ±½)."""
+    The residual test is relative to 1e-10 (the E_k have entries ±1 and ±½). E, b and c are a cost's
+    constraint structure (the same for every data set of a method), so the answer is cached by their bytes:
+    the least-squares solve is ~0.1–0.2 ms of a ~1.4 ms certificate at N = 10."""
+    E, b, c = np.asarray(E, dtype=float), np.asarray(b, dtype=float), np.asarray(c, dtype=bool)
+    return _fixed_trace(E.tobytes(), E.shape, b.tobytes(), c.tobytes())
+
+
+@lru_cache(maxsize=64)
+def _fixed_trace(E_bytes: bytes, shape: tuple[int, ...], b_bytes: bytes, c_bytes: bytes) -> float | None:
+    E = np.frombuffer(E_bytes).reshape(shape)
+    b = np.frombuffer(b_bytes)
+    c = np.frombuffer(c_bytes, dtype=bool)
     Ec = E[:, c][:, :, c]
     A = Ec.reshape(len(b), -1).T
     target = np.eye(int(c.sum())).reshape(-1)
