@@ -45,3 +45,13 @@ def test_certificate_cost(benchmark, method, kind):
     assert est.ok
     if cert is not None:
         benchmark.extra_info.update(via=cert.via, is_global=cert.is_global)
+
+
+def test_certificate_cost_table_has_a_row_per_local_method_from_real_calls():
+    """``bench.certificate_cost`` (the README's cost table): one row per local method, from real solves and
+    certificates (no speed asserted); ZS from its default start needs no SDP on these data."""
+    from handeye_bench.bench.certificate_cost import measure
+
+    rows = measure(seeds=1, rounds=1)
+    assert [r["method"] for r in rows] == LOCAL
+    assert all(r["datasets"] == 3 and r["local_ms"] > 0 and 0 <= r["sdp_needed"] <= 3 for r in rows)
