@@ -56,12 +56,10 @@ def test_the_readme_coverage_protocol_is_the_paper_configs_coverage_study() -> N
 
 def test_the_readme_coverage_numbers_are_the_reference_reports() -> None:
     """The README's synthetic coverage rows against the committed reference report's coverage section
-    (rendered by ``reproduce`` from the same study); skipped until the reference has that section."""
+    (rendered by ``reproduce`` from the same study)."""
     report = (REPO / "reports" / "report.md").read_text(encoding="utf-8")
-    got = dict((s, (rot, trans)) for s, rot, trans in re.findall(  # (the withheld column came later)
-        r"^\| synthetic \| σ = ([\d.]+) \| \d+ \| \d+ \|(?: \d+ \|)? ([^|]+?) \| ([^|]+?) \|", report, flags=re.M))
-    if not got:
-        pytest.skip("the reference report predates the coverage section (regenerate reports/)")
-    if "L2 companion" not in report:  # the README gives the linf-* intervals of docs/mathematics.md §13
-        pytest.skip("the reference report predates the L2-companion intervals of linf-* (regenerate reports/)")
+    got = dict((s, (rot, trans)) for s, rot, trans in re.findall(  # source, group, datasets, refused, withheld
+        r"^\| synthetic \| σ = ([\d.]+) \| \d+ \| \d+ \| \d+ \| ([^|]+?) \| ([^|]+?) \|", report, flags=re.M))
+    assert len(got) == 3, "the reference report's coverage section lacks its three synthetic rows"
+    assert "L2 companion" in report  # the README gives the linf-* intervals of docs/mathematics.md §13
     assert _readme_coverage() == got
