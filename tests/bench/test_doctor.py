@@ -121,7 +121,7 @@ def test_unordered_partners_hold_each_pair_of_partners_once_and_keep_every_media
 
 
 def test_pose_quaternions_are_scipys_and_their_dual_parts_dq_from_rts():
-    R = Rotation.random(3000, rng=np.random.default_rng(SEED)).as_matrix()
+    R = Rotation.random(3000, random_state=np.random.default_rng(SEED)).as_matrix()
     # the four branches of Shepperd's formula, at and near their boundaries (180° about each axis, identity)
     special = np.stack([np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])])
     R = np.concatenate([R, special, Rotation.from_rotvec([[np.pi - 1e-9, 0, 0], [0, 0, 1e-12]]).as_matrix()])
