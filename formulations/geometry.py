@@ -44,6 +44,19 @@ def skew(v: np.ndarray) -> np.ndarray:
     return S
 
 
+def cross3(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise ``u × v`` of (..., 3) arrays: the products and differences of ``np.cross`` (the same floats),
+    written out like :func:`hamilton`, without ``np.cross``'s axis handling, which costs more than the
+    arithmetic on a calibration's few rows."""
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
+    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
+    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
+    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    return out
+
+
 def hamilton(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Hamilton product ``p q`` of scalar-first quaternions (..., 4); broadcasts.
 
@@ -309,7 +322,7 @@ def screw_params(R: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
     safe = np.where(s > 0, s, 1.0)
     l = q[..., 1:] / safe[..., None]
     d = np.sum(t * l, axis=-1)
-    txl = np.cross(t, l)
+    txl = cross3(t, l)
     cot = np.cos(theta / 2) / np.where(s > 0, np.sin(theta / 2), 1.0)
-    m = 0.5 * (txl + cot[..., None] * np.cross(l, txl))
+    m = 0.5 * (txl + cot[..., None] * cross3(l, txl))
     return {"theta": theta, "l": l, "d": d, "m": m, "q": q}

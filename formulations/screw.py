@@ -20,7 +20,7 @@ from .blocks import Blocks
 from .declaration import Formulation
 from .errors import DegenerateMotionError
 from .fast_residuals import ResidualModel
-from .geometry import t_from_dq
+from .geometry import cross3, t_from_dq
 from .motions import Motions
 from .options import OptionSpec
 
@@ -62,20 +62,10 @@ def plucker(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.n
     sign = np.where(q[:, 0] < 0, -1.0, 1.0)
     l = sign[:, None] * q[:, 1:] / np.where(s > 0, s, 1.0)[:, None]
     t = t_from_dq(q, qd)  # (R is not needed: the screw's axis is l)
-    txl = _cross(t, l)
+    txl = cross3(t, l)
     cot = 1.0 / np.tan(np.where(s > 0, theta, 1.0) / 2)
-    m = 0.5 * (txl + cot[:, None] * _cross(l, txl))
+    m = 0.5 * (txl + cot[:, None] * cross3(l, txl))
     return sign[:, None] * l, sign[:, None] * m, theta
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise u × v of (N, 3) arrays: the products and differences of ``np.cross`` (the same floats) without
-    its axis handling, which costs more than the arithmetic on a calibration's few rows."""
-    out = np.empty_like(u)
-    out[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
-    out[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
-    out[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    return out
 
 
 def screw_model(motions: Motions, theta_min: float = DEFAULT_THETA_MIN,

@@ -2,6 +2,7 @@
 
 import numpy as np
 from handeye_bench.formulations.geometry import (
+    cross3,
     dq_from_rt,
     hamilton,
     invert_transform,
@@ -98,3 +99,14 @@ def test_screw_parameters_match_dual_quaternion():
     # The point p = m-derived closest point satisfies (I − R) p + d l = t.
     p = np.cross(l, m)
     np.testing.assert_allclose(np.einsum("nij,nj->ni", np.eye(3) - R, p) + d[:, None] * l, t, atol=1e-10)
+
+
+def test_cross3_gives_np_cross_floats_row_wise_and_broadcast():
+    """geometry.cross3 (the screw moments' cross products) is np.cross bit for bit, on (N, 3) rows and
+    broadcast stacks, over lengths from 1e-3 to 1e3."""
+    rng = np.random.default_rng(7)
+    for shape in ((1, 3), (10, 3), (4, 5, 3)):
+        u = rng.standard_normal(shape) * rng.uniform(1e-3, 1e3, shape)
+        v = rng.standard_normal(shape)
+        assert np.array_equal(cross3(u, v), np.cross(u, v))
+    assert cross3(rng.standard_normal((6, 3)), np.array([0.0, 0.0, 1.0])).shape == (6, 3)
