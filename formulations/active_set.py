@@ -16,6 +16,15 @@ W only grows, so δ_W is non-decreasing and the loop ends after at most ⌈N / b
 within the factor (1 + tol) of the optimum. Bounds are in the SOCP's objective units (the undivided
 residuals; for Q and S divide by ‖q‖ to get the residual convention of :meth:`Blocks.residuals`).
 
+Why step 3 evaluates all N residuals every round (measured on linf-dq at 10⁶ motions, 6 rounds): a screen
+``r_i(x) ≤ r_i(x₀) + ‖C_i‖₂ ‖x − x₀‖`` from the last full pass x₀ (for Q and S ‖C_i‖₂ ≤ ½(s' + √(s'² + 4s²)),
+s = |u⃗| + |v⃗|, s' = |u⃗'| + |v⃗'|) keeps over 99 % of the rows in rounds 2–5: x moves by 0.03–0.45 between
+rounds, mostly along the ray q' + βq, while the rows' slack below the threshold is ~1e-2. With that ray taken
+out (homogeneity: ``r_i(γx₀ + b[0; q₀] + Δ) ≤ |γ| r_i(x₀) + |b| ‖C_i[:3, :4] q₀‖ + ‖C_i‖₂ ‖Δ‖``) it keeps 7 % and
+2 % of the rows in rounds 4 and 5: 4 full passes instead of 6, with bit-identical results. But the per-row
+norms cost ~50 ms and each screen ~20 ms, against ~60 ms per pass saved: −17 ms CPU (median of 12 paired
+calls, −1.5 %), within the noise. The last round needs the full pass anyway, for the returned residuals.
+
 The algorithm knows no solver: it takes a ``solve`` callable mapping the working set's
 :class:`~formulations.blocks.Blocks` to a :class:`WorkingSolve`.
 """
