@@ -18,13 +18,11 @@ __all__ = [
     "quat_from_matrix",
     "matrix_from_quat",
     "matrix_from_unit_quat",
-    "canonical_quat",
     "dq_from_rt",
     "rt_from_dq",
     "project_so3",
     "make_transform",
     "invert_transform",
-    "screw_params",
     "rotation_angle",
     "geodesic_deg",
 ]
@@ -106,7 +104,7 @@ def quat_from_matrix(R: np.ndarray, valid: bool = False) -> np.ndarray:
     if not valid and not _SCIPY_ORTHOGONALISES:
         flat = project_so3(flat)
     q = Rotation.from_matrix(flat, **(_ASSUME_VALID if valid else {})).as_quat()[:, _WXYZ]
-    # canonical_quat in place (q is this function's own array): negating the rows with w < 0 gives the
+    # the sign with w ≥ 0, in place (q is this function's own array): negating the rows with w < 0 gives the
     # bits of q * (±1)
     neg = q[:, 0] < 0.0
     q[neg] *= -1.0
@@ -181,13 +179,6 @@ def matrix_from_quat(q: np.ndarray) -> np.ndarray:
     return matrix_from_unit_quat(q / n)
 
 
-def canonical_quat(q: np.ndarray) -> np.ndarray:
-    """Flip quaternions so that the scalar part is ≥ 0 (rotation angle in [0, π])."""
-    q = np.asarray(q, dtype=float)
-    s = np.where(q[..., :1] < 0.0, -1.0, 1.0)
-    return q * s
-
-
 #: Row-block size for the element-wise kernels on large stacks: temporaries of this many rows stay in cache
 #: (on 10⁶ motions this is 3–4× faster than whole-array numpy, whose temporaries go to fresh memory).
 CHUNK = 8192
@@ -209,7 +200,7 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray, valid: bool = False) -> tuple[np.nd
     q = quat_from_matrix(R, valid)
     if q.ndim == 2 and t.shape == (len(q), 3) and len(q) <= 256:
         # few motions: q' = ½ (0, t) q as one product with the fixed bilinear tensor (3× fewer numpy calls)
-        return q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ _HALF_T_Q
+        return q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ HALF_T_Q
     tx, ty, tz = t[..., 0], t[..., 1], t[..., 2]
     qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     qd = np.empty(np.broadcast_shapes(q.shape, t.shape[:-1] + (4,)))
@@ -221,17 +212,13 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray, valid: bool = False) -> tuple[np.nd
 
 
 def _half_t_q_tensor() -> np.ndarray:
-    """(12, 4): row 4j + k is ½ (0, e_j) ⊗ e_k, so that ``vec(t ⊗ q) @ it = ½ (0, t) q``."""
-    T = np.zeros((3, 4, 4))
-    for j in range(3):
-        for k in range(4):
-            e, f = np.zeros(4), np.zeros(4)
-            e[1 + j], f[k] = 1.0, 1.0
-            T[j, k] = 0.5 * hamilton(e, f)
-    return T.reshape(12, 4)
+    """(12, 4): row 4j + k is ½ (0, e_j) e_k, so that ``vec(t ⊗ q) @ it = ½ (0, t) q``."""
+    E = np.eye(4)
+    return np.stack([0.5 * hamilton(E[1 + j], E[k]) for j in range(3) for k in range(4)])
 
 
-_HALF_T_Q = _half_t_q_tensor()
+#: The bilinear tensor of q' = ½ (0, t) q (:func:`dq_from_rt`; the data doctor's pose dual quaternions too).
+HALF_T_Q = _half_t_q_tensor()
 
 
 def t_from_dq(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -305,24 +292,3 @@ def rotation_angle(R: np.ndarray) -> np.ndarray:
 def geodesic_deg(R1: np.ndarray, R2: np.ndarray) -> np.ndarray:
     """Geodesic distance in degrees between rotations: the angle of ``R1ᵀ R2``."""
     return np.degrees(rotation_angle(np.swapaxes(R1, -1, -2) @ R2))
-
-
-def screw_params(R: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
-    """Screw parameters of rigid motions (docs/mathematics.md §4), vectorised.
-
-    Returns a dict with ``theta`` (rad, in [0, π]), unit axis ``l``, pitch translation ``d = t·l`` (length
-    unit of t), moment ``m = ½ (t×l + cot(θ/2) l×(t×l))`` (length unit), and the scalar-first unit
-    quaternion ``q`` (w ≥ 0) the axis was read from. Undefined (NaN-free but meaningless) for θ → 0: callers
-    drop such motions (docs/mathematics.md §4, θ_min).
-    """
-    q = quat_from_matrix(R)
-    t = np.asarray(t, dtype=float)
-    s = np.linalg.norm(q[..., 1:], axis=-1)
-    theta = 2.0 * np.arctan2(s, q[..., 0])
-    safe = np.where(s > 0, s, 1.0)
-    l = q[..., 1:] / safe[..., None]
-    d = np.sum(t * l, axis=-1)
-    txl = cross3(t, l)
-    cot = np.cos(theta / 2) / np.where(s > 0, np.sin(theta / 2), 1.0)
-    m = 0.5 * (txl + cot[..., None] * cross3(l, txl))
-    return {"theta": theta, "l": l, "d": d, "m": m, "q": q}

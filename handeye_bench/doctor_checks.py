@@ -33,7 +33,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg.lapack import dgesdd
 
-from handeye_bench.formulations.geometry import VALID_ROTATION_TOL, dq_from_rt, hamilton, qconj
+from handeye_bench.formulations.geometry import HALF_T_Q, VALID_ROTATION_TOL, dq_from_rt, hamilton, qconj
 
 #: The two chains: 0 = ``hand X eye = const`` (eye-in-hand), 1 = ``hand⁻¹ X eye = const`` (eye-to-hand).
 CHAINS = ("eye-in-hand", "eye-to-hand")
@@ -76,16 +76,7 @@ def pose_dq_stacked(T: np.ndarray) -> np.ndarray:
     # normalised, with w ≥ 0 (−|q| as the divisor where w < 0: the same floats as dividing, then negating)
     q /= (np.sqrt(np.add.reduce(q * q, axis=1)) * np.where(q[:, 0] < 0.0, -1.0, 1.0))[:, None]
     # q' = ½ (0, t) q as one product with the fixed bilinear tensor (as dq_from_rt forms it)
-    return np.concatenate([q, (T[:, :3, 3, None] * q[:, None, :]).reshape(n, 12) @ _HALF_T_Q], axis=1)
-
-
-def _half_t_q_tensor() -> np.ndarray:
-    """(12, 4): row 4a + k is ½ (0, e_a) e_k, so that ``vec(t ⊗ q) @ it = ½ (0, t) q``."""
-    E = np.eye(4)
-    return np.stack([0.5 * hamilton(E[1 + a], E[k]) for a in range(3) for k in range(4)])
-
-
-_HALF_T_Q = _half_t_q_tensor()
+    return np.concatenate([q, (T[:, :3, 3, None] * q[:, None, :]).reshape(n, 12) @ HALF_T_Q], axis=1)
 
 
 def _shepperd_tensor() -> tuple[np.ndarray, np.ndarray]:

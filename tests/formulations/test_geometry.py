@@ -11,9 +11,9 @@ from handeye_bench.formulations.geometry import (
     project_so3,
     quat_from_matrix,
     rt_from_dq,
-    screw_params,
     skew,
 )
+from handeye_bench.formulations.screw import plucker
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -86,10 +86,11 @@ def test_invert_transform():
 
 
 def test_screw_parameters_match_dual_quaternion():
-    """docs/mathematics.md §4: (cos θ/2, sin θ/2 l) + ε(−d/2 sin θ/2, sin θ/2 m + d/2 cos θ/2 l) = (q, ½ t q)."""
+    """docs/mathematics.md §4: (cos θ/2, sin θ/2 l) + ε(−d/2 sin θ/2, sin θ/2 m + d/2 cos θ/2 l) = (q, ½ t q),
+    for the screw (l, m, θ) formulation S reads off the dual quaternion (screw.plucker) and the pitch d = t·l."""
     R, t = _rand(5, 8)
-    sp = screw_params(R, t)
-    th, l, d, m = sp["theta"], sp["l"], sp["d"], sp["m"]
+    l, m, th = plucker(*dq_from_rt(R, t))
+    d = np.sum(t * l, axis=1)
     s, c = np.sin(th / 2), np.cos(th / 2)
     q = np.concatenate([c[:, None], s[:, None] * l], axis=1)
     qd = np.concatenate([(-d / 2 * s)[:, None], s[:, None] * m + (d / 2 * c)[:, None] * l], axis=1)
