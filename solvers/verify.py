@@ -115,8 +115,8 @@ def cone_distance(v: np.ndarray, cones: Cones, dual: bool = False) -> np.ndarray
 def _soc_residual(blk: np.ndarray) -> float:
     """``‖v − Π_SOC(v)‖∞`` over a (count, k) block: the entries of :func:`_soc_distance` computed only for
     the rows outside the cone (inside ones are 0), so the same value, bit for bit, at a fraction of the
-    work when most cones are satisfied. Blocks with an infinite or NaN entry take :func:`_soc_distance`
-    itself (where ∞ − ∞ makes even inside rows NaN)."""
+    work when most cones are satisfied. Blocks with an infinite or NaN entry or a polar (or zero) row, the
+    rare case, take :func:`_soc_distance` itself (where ∞ − ∞ makes even inside rows NaN)."""
     t, x = blk[:, 0], blk[:, 1:]
     nx = np.sqrt(np.einsum("ij,ij->i", x, x))
     inside = nx <= t
@@ -124,8 +124,9 @@ def _soc_residual(blk: np.ndarray) -> float:
         return 0.0
     a = 0.5 * (t + nx)
     # ∞ or NaN anywhere makes some a non-finite (t = ±∞ does too); a polar row, or a zero row, is the rare case
-    if not np.isfinite(a).all() or (nx <= -t).any():
-        return _soc_residual_rows(blk, t, x, nx, inside)
+    if not np.isfinite(a).all() or (nx <= -t).any():  # (rare: the reference formula, quietly for ∞ − ∞)
+        with np.errstate(invalid="ignore"):
+            return _norm_inf(_soc_distance(blk))
     # The usual case after a solve (slacks on the boundary up to rounding): every row outside is neither
     # polar nor ∞/NaN, so its entries are a − t = |t − a| ≥ 0 and |x̄ (1 − a/‖x̄‖)|, those of _soc_distance;
     # a row inside has a ≤ t (rounding is monotone), so it cannot raise the first maximum, and its second
@@ -134,26 +135,6 @@ def _soc_residual(blk: np.ndarray) -> float:
     scale = np.where(inside, 0.0, 1.0 - a / np.where(inside, 1.0, nx))
     r1 = np.abs(x * scale[:, None]).max(initial=0.0)
     return float(np.maximum(r0, r1))
-
-
-def _soc_residual_rows(blk: np.ndarray, t: np.ndarray, x: np.ndarray, nx: np.ndarray, inside: np.ndarray
-                       ) -> float:
-    """:func:`_soc_residual` of a block with a non-finite entry or a polar (or zero) row: the rows outside
-    the cone taken out and projected as :func:`_soc_distance` projects them."""
-    out = ~inside
-    ts, xs, nxs = t[out], x[out], nx[out]
-    a = 0.5 * (ts + nxs)
-    if np.isinf(t).any() or not np.isfinite(a).all():  # ∞ or NaN about: the reference formula, quietly
-        with np.errstate(invalid="ignore"):
-            return _norm_inf(_soc_distance(blk))
-    polar = nxs <= -ts
-    # outside and not polar ⇒ ‖x̄‖ > |t| ≥ 0: the division is safe there; polar rows divide by 1 and are
-    # discarded (scale 0), as _soc_distance's guarded divide leaves them
-    ratio = a / np.where(polar, 1.0, nxs)
-    scale = np.where(polar, 0.0, ratio)
-    r0 = np.abs(ts - np.where(polar, 0.0, a)).max()
-    r1 = np.abs(xs * (1.0 - scale)[:, None]).max(initial=0.0)
-    return float(np.maximum(r0, r1))  # NaN-propagating, as the max over the whole vector
 
 
 def cone_residual(v: np.ndarray, cones: Cones, dual: bool = False) -> float:
