@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .blocks import Blocks
-from .conic import Cones, ConicProblem, ProblemClass, Structure, hand_over, vouch
+from .conic import Cones, ConicProblem, ProblemClass, hand_over, vouch
 
 __all__ = ["Cones", "ConicProblem", "HandEyeProblem", "ProblemClass", "l2_qp", "linf_socp"]
 
@@ -76,10 +76,7 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
     b[:k] = btop
     if blocks.d.any():
         b[k:].reshape(N, r + 1)[:, 1:] = blocks.d
-    # built here to the problem's invariants (c cached and read-only, b and A owned, A's index arrays the
-    # vouched layout of this shape): only the values' finiteness is left to check
-    conic = ConicProblem._built(_delta_objective(n), A, _owned(b), _linf_cones(blocks.eq.k, blocks.ineq.k, r, N),
-                                st.token)
+    conic = ConicProblem(_delta_objective(n), A, _owned(b), _linf_cones(blocks.eq.k, blocks.ineq.k, r, N))
     return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
 
 
@@ -111,7 +108,6 @@ class _Structure:
     indptr: np.ndarray
     source: np.ndarray  # A.data = concatenate([top.ravel(), C.ravel(), [-1]]).take(source)
     template: sp.csc_matrix  # A with this structure (values zero), built and checked by scipy once
-    token: Structure  # the structure token of every A built on ``indices``/``indptr`` (vouched for)
 
     @property
     def nnz(self) -> int:
@@ -154,7 +150,8 @@ def _linf_structure(N: int, r: int, n: int, k: int, pattern: bytes, top_mask: by
     template = sp.csc_matrix((np.zeros(len(indices)), indices, indptr), shape=shape)
     template.indices, template.indptr = indices, indptr  # the constructor may have made views: the originals
     template.has_sorted_indices = True
-    return _Structure(indices, indptr, source, template, vouch(indptr, indices, shape))
+    vouch(indptr, indices, shape)  # every A built on these index arrays gets its token by identity
+    return _Structure(indices, indptr, source, template)
 
 
 def l2_qp(blocks: Blocks) -> HandEyeProblem:
@@ -202,4 +199,5 @@ def _dense_structure(shape: tuple[int, int], mask: bytes) -> _Structure:
     template = sp.csc_matrix((np.zeros(len(indices)), indices, indptr), shape=shape)
     template.indices, template.indptr = indices, indptr
     template.has_sorted_indices = True
-    return _Structure(indices, indptr, source, template, vouch(indptr, indices, shape))
+    vouch(indptr, indices, shape)  # every A built on these index arrays gets its token by identity
+    return _Structure(indices, indptr, source, template)

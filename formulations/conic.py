@@ -14,9 +14,6 @@ problem is built, never passed in. ``dataclasses.replace(problem, A=A2)`` theref
 ``A2``: no stale token can reach a cache. The token is a digest of A's shape and CSC index arrays; for
 index arrays vouched for by :func:`vouch` (the per-shape layout of :func:`formulations.cone.linf_socp`,
 read-only and shared by every problem of that shape) it is looked up by identity instead of re-hashed.
-:func:`formulations.cone.linf_socp` builds its problems to every one of these invariants from its own
-arrays and the per-shape layout, so only the finiteness of their values is checked (``ConicProblem._built``,
-whose fields are those of the validating constructor: ``tests/formulations/test_conic.py``).
 It knows nothing of hand-eye calibration: :class:`formulations.cone.HandEyeProblem` adds the meaning.
 """
 
@@ -220,23 +217,6 @@ class ConicProblem:
         put(self, "P", P)
         put(self, "offset", float(self.offset))
         put(self, "structure", structure_of(A))
-
-    @classmethod
-    def _built(cls, c: np.ndarray, A: sp.csc_matrix, b: np.ndarray, cones: Cones, structure: Structure
-               ) -> ConicProblem:
-        """An LP/SOCP over arrays a builder of this package has just made, consistent by construction: ``c``
-        and ``b`` read-only and self-owned, of the lengths of A's columns and of the rows of ``cones``; A
-        handed over (:func:`hand_over`) with read-only, self-owned, sorted arrays over the index arrays whose
-        token ``structure`` is (:func:`vouch`). Only what the data can still get wrong is checked — the
-        values must be finite (the same errors as the constructor) — instead of re-checking the shapes, the
-        cones and the ownership of arrays the builder has just made."""
-        _finite(b, "b")
-        _finite(A.data, "A")
-        self = object.__new__(cls)
-        for name, value in (("c", c), ("A", A), ("b", b), ("cones", cones), ("P", None), ("offset", 0.0),
-                            ("structure", structure)):
-            object.__setattr__(self, name, value)
-        return self
 
     @cached_property
     def b_norm_inf(self) -> float:
