@@ -324,7 +324,7 @@ def _answer(req: Request, est: Estimate, motions, hand: np.ndarray, eye: np.ndar
     ok = est.ok  # (once: each look-up tests R and t for finiteness again)
     verdict = _verdict(req, est, cert, motions, ok)
     # X = C_T_E; users get cam2gripper, or base_T_cam for eye-to-hand
-    X_user = _user_pose(est.R, est.t)
+    X_user = invert_transform(make_transform(est.R, est.t))
     target = None
     if req.setup == "eye-to-hand" and ok:
         # ee_T_target = (base_T_ee)⁻¹ base_T_cam cam_T_target, one per sample, averaged.
@@ -348,17 +348,6 @@ def _answer(req: Request, est: Estimate, motions, hand: np.ndarray, eye: np.ndar
         target_in_hand=target, kept=est.kept, removed=est.removed, lower_bound=est.lower_bound,
         upper_bound=est.upper_bound, certificate=cert, estimate=est, verdict=verdict, motion_errors=errors,
         uncertainty=unc)
-
-
-def _user_pose(R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """X⁻¹ as a 4×4 transform from X = (R, t): ``invert_transform(make_transform(R, t))`` (the same
-    operations on the same values) without the 4×4 in between."""
-    Rt = np.asarray(R, dtype=float).T
-    X = np.empty((4, 4))
-    X[:3, :3] = Rt
-    X[:3, 3] = -np.einsum("...ij,...j->...i", Rt, np.asarray(t, dtype=float))
-    X[3] = _LAST_ROW
-    return X
 
 
 def _verdict(req: Request, est: Estimate, cert: Certificate | None, motions, ok: bool) -> Verdict:

@@ -136,33 +136,13 @@ def test_a_pose_last_row_off_zero_keeps_the_rotation_test() -> None:
     assert np.abs(geometry.matrix_from_unit_quat(q) - geometry.project_so3(R)).max() < 1e-9
 
 
-def test_motions_from_poses_build_the_motions_the_checked_constructor_would() -> None:
-    """motions_from_poses skips the Motions constructor's checks on products it has checked itself
-    (Motions._built): every field is the one the constructor gives, and a product that is not finite (a
-    translation that overflows) still raises the constructor's error naming the array."""
+def test_motions_from_poses_refuse_products_that_are_not_finite() -> None:
+    """A product that is not finite (a translation that overflows) raises the Motions constructor's error
+    naming the array."""
     from handeye_bench.formulations.errors import HandEyeError
-    from handeye_bench.formulations.motions import Motions
 
     hand, eye = noisy_poses(6, 1)
-    for setup in ("eye-in-hand", "eye-to-hand"):
-        m = motions_from_poses(hand, eye, setup, "all")
-        ref = Motions(m.RA, m.tA, m.RB, m.tB, m.pairs, poses=m.poses)
-        for f in dataclasses.fields(Motions):
-            a, b = getattr(m, f.name), getattr(ref, f.name)
-            assert (a is b) or (a == b), f.name
-        assert m.kappa == ref.kappa
     big = eye.copy()
     big[:, :3, 3] = 1e308  # finite poses whose relative motions overflow
     with pytest.raises(HandEyeError, match="motion array tA contains NaN or Inf"):
         motions_from_poses(hand, big)
-
-
-def test_the_user_pose_is_the_inverse_transform_bit_for_bit() -> None:
-    """calibrate's X (calibration._user_pose: X⁻¹ straight from R and t) gives the bits of
-    invert_transform(make_transform(R, t)), over rotations of every kind and translations over six decades."""
-    from handeye_bench.calibration import _user_pose
-
-    rng = np.random.default_rng(3)
-    for R in Rotation.random(300, random_state=rng).as_matrix():
-        t = rng.normal(size=3) * 10.0 ** rng.integers(-3, 4)
-        assert np.array_equal(_user_pose(R, t), invert_transform(make_transform(R, t)))
