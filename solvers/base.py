@@ -98,8 +98,8 @@ class Settings:
     def cache_key(self) -> tuple | None:
         """A hashable key of everything that decides a solver's options (profile, limits, verbosity,
         options; not ``reuse``), or None when an option value is unhashable. Keys the per-settings caches
-        of the backends (option tables, Clarabel settings objects, kept solvers); computed once per
-        Settings (they are frozen, and so are their options)."""
+        of the backends (option tables, kept solvers); computed once per Settings (they are frozen, and so
+        are their options)."""
         key = (self.profile, self.time_limit, self.max_iter, self.verbose, tuple(self.options.items()))
         try:
             hash(key)

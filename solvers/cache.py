@@ -8,7 +8,7 @@ and justified here:
   and formulation; the active set adds a working-set size per round); 64 keeps them all for a paper run;
 - per *sparsity structure* (``row_split``, ``models``): the same count, but an entry holds index arrays
   (O(nnz)) or a compiled CVXPY problem (~MBs), so 32;
-- per *Settings* (``options``, ``clarabel_settings``): a run uses ≤ 3 profiles × a few option sets; 32;
+- per *Settings* (``options``): a run uses ≤ 3 profiles × a few option sets, per backend; 256;
 - kept *solvers* (``solvers``, per thread): a kept solver holds the factorisation workspace of its problem;
   the matrix interleaves at most a few structures per worker (formulations × N), so 8;
 - per *name* (``backends``, ``versions``): one entry per registered backend; 128 ≥ every native backend
@@ -42,7 +42,6 @@ SIZES: dict[str, int] = {
     "row_split": 32,          # zero-cone / cone-row split plans (ECOS, QOCO), per sparsity structure
     "models": 32,             # parametrised CVXPY problems, per shape and CVXPY solver
     "options": 256,           # native option tables, per (backend, Settings)
-    "clarabel_settings": 32,  # Clarabel settings objects, per Settings
     "solvers": 8,             # kept solver objects for Settings.reuse, per thread and backend
     "backends": 128,          # backend look-ups, installed versions, CVXPY problem classes, per name
 }

@@ -52,22 +52,9 @@ def version() -> str | None:
     return dist_version("clarabel")
 
 
-_SETTINGS: BoundedCache[tuple, object] = BoundedCache("clarabel_settings")
-
-
 def make_settings(settings: Settings):
-    """Clarabel settings for a profile (names from :data:`OPTIONS`; options override them).
-
-    Cached per distinct ``Settings`` (Clarabel copies them into each solver), since building the settings
-    object costs about as much as a small solve's setup.
-    """
-    key = settings.cache_key
-    if key is None:  # unhashable option values: build afresh
-        return _build_settings(settings)
-    return _SETTINGS.get_or_build(key, lambda: _build_settings(settings))
-
-
-def _build_settings(settings: Settings):
+    """Clarabel settings for a profile (names from :data:`OPTIONS`; options override them), built afresh on
+    each solve (~4 µs)."""
     import clarabel
 
     s = clarabel.DefaultSettings()
