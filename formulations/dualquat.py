@@ -27,7 +27,7 @@ import numpy as np
 from .blocks import Blocks, LinearRows, quaternion_scale, zero_rhs
 from .declaration import Formulation
 from .fast_residuals import RESIDUAL_CHUNK, ResidualModel
-from .geometry import dq_from_rt
+from .geometry import dq_from_rt, skew
 from .motions import Motions
 from .options import OptionSpec
 
@@ -41,33 +41,29 @@ for _r in range(3):
 
 
 def screw_blocks(u: np.ndarray, ud: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
-    """The (N, 6, 8) block ``[[u−v, [u+v]×, 0, 0], [u'−v', [u'+v']×, u−v, [u+v]×]]`` shared by Q and S."""
-    n = len(u)
+    """The (N, 6, 8) block ``[[u−v, [u+v]×, 0, 0], [u'−v', [u'+v']×, u−v, [u+v]×]]`` shared by Q and S.
+
+    Every entry is one of the 19 columns of :func:`_sources` (u−v, u+v, u'−v', u'+v', their negations, 0):
+    one gather (:data:`_SCREW_TAKE`) instead of two dozen slice assignments."""
+    return _sources(u, ud, v, vd).take(_SCREW_TAKE, axis=1).reshape(len(u), 6, 8)
+
+
+def _sources(u: np.ndarray, ud: np.ndarray, v: np.ndarray, vd: np.ndarray) -> np.ndarray:
     m, md = u + v, ud + vd
-    # every entry of the block is one of u−v, u+v, u'−v', u'+v', their negations, or 0: one gather from
-    # those 19 columns (:data:`_SCREW_TAKE`) instead of two dozen slice assignments
-    src = np.concatenate([u - v, m, ud - vd, md, -m, -md, np.zeros((n, 1))], axis=1)
-    return src.take(_SCREW_TAKE, axis=1).reshape(n, 6, 8)
+    return np.concatenate([u - v, m, ud - vd, md, -m, -md, np.zeros((len(u), 1))], axis=1)
 
 
 def _screw_take() -> np.ndarray:
-    """(48,) column of ``src`` (in :func:`screw_blocks`) for each entry of the row-major 6×8 block."""
-    p, m, pd, md, neg_m, neg_md = (np.arange(3 * k, 3 * k + 3) for k in range(6))
-    zero = 18  # the last column of src
-    take = np.full((6, 8), zero)
-
-    def skew(rows: slice, cols: slice, v: np.ndarray, neg_v: np.ndarray) -> None:
-        S = np.full((3, 3), zero)  # [v]× = [[0, −v2, v1], [v2, 0, −v0], [−v1, v0, 0]]
-        S[0, 1], S[0, 2], S[1, 0], S[1, 2], S[2, 0], S[2, 1] = neg_v[2], v[1], v[2], neg_v[0], neg_v[1], v[0]
-        take[rows, cols] = S
-
-    take[:3, 0] = p
-    skew(slice(0, 3), slice(1, 4), m, neg_m)
-    take[3:, 0] = pd
-    skew(slice(3, 6), slice(1, 4), md, neg_md)
-    take[3:, 4] = p
-    skew(slice(3, 6), slice(5, 8), m, neg_m)
-    take = take.reshape(-1)
+    """(48,): the column of :func:`_sources` of each entry of the row-major 6×8 block, read off the block
+    written out by slices on the 12 unit features (each entry's coefficients match one column's)."""
+    u, ud, v, vd = np.eye(12).reshape(12, 4, 3).transpose(1, 0, 2)
+    C = np.zeros((12, 6, 8))
+    C[:, :3, 0] = C[:, 3:, 4] = u - v
+    C[:, 3:, 0] = ud - vd
+    C[:, :3, 1:4] = C[:, 3:, 5:8] = skew(u + v)
+    C[:, 3:, 1:4] = skew(ud + vd)
+    match = C.reshape(12, 48, 1) == _sources(u, ud, v, vd)[:, None, :]  # (feature, entry, column)
+    take = match.all(axis=0).argmax(axis=1)
     take.flags.writeable = False
     return take
 
