@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .blocks import Blocks
-from .conic import Cones, ConicProblem, ProblemClass, hand_over, vouch
+from .conic import Cones, ConicProblem, ProblemClass, vouch
 
 __all__ = ["Cones", "ConicProblem", "HandEyeProblem", "ProblemClass", "l2_qp", "linf_socp"]
 
@@ -68,10 +68,9 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
     # a shallow copy (copy.copy) of the per-shape template, which scipy's constructor built and checked once,
     # takes the new values through A's documented ``data`` attribute: scipy's constructor would re-check the
     # structure on every call (~10× the cost of the copy). A shares the template's read-only index arrays, so
-    # the problem keeps A without copying it and its structure token is an identity look-up (vouched for)
+    # the problem keeps them without copying and its structure token is an identity look-up (vouched for)
     A = copy.copy(st.template)
     A.data = vals
-    hand_over(A)
     b = np.zeros(k + N * (r + 1))
     b[:k] = btop
     if blocks.d.any():
@@ -175,13 +174,13 @@ def l2_qp(blocks: Blocks) -> HandEyeProblem:
 def _dense_csc(M: np.ndarray) -> sp.csc_matrix:
     """``sp.csc_matrix(M)`` of a dense (k, n) array — the same index arrays and the same values, M's
     non-zeros column by column — with the layout cached per shape and non-zero mask: one gather per call
-    instead of scipy's conversion and checks (handed over to the problem, like :func:`linf_socp`'s A)."""
+    instead of scipy's conversion and checks (read-only arrays the problem keeps, like :func:`linf_socp`'s A)."""
     st = _dense_structure(M.shape, (M != 0).tobytes())
     A = copy.copy(st.template)
     vals = M.reshape(-1).take(st.source)
     vals.flags.writeable = False
     A.data = vals
-    return hand_over(A)
+    return A
 
 
 @lru_cache(maxsize=64)

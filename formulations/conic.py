@@ -123,17 +123,6 @@ def _readonly(arr: np.ndarray, dtype=None) -> np.ndarray:
     return a
 
 
-#: Attribute that :func:`hand_over` sets on a CSC matrix whose builder gives it up to one problem.
-_HANDED_OVER = "_conic_problem_owns"
-
-
-def hand_over(M: sp.csc_matrix) -> sp.csc_matrix:
-    """Give a freshly built CSC matrix with read-only, self-owned arrays to the problem it is passed to:
-    the problem keeps that very object instead of a shallow copy (its builder must not rebind its arrays)."""
-    setattr(M, _HANDED_OVER, True)
-    return M
-
-
 def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
     if type(M) is not sp.csc_matrix and not sp.issparse(M):  # (issparse's ABC check costs ~1 µs)
         raise HandEyeError(f"conic problem: {what} must be a scipy sparse matrix, got {type(M).__name__}")
@@ -142,8 +131,6 @@ def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
     if M.format != "csc":
         M = sp.csc_matrix(M)
     if _frozen(M.data) and _frozen(M.indices) and _frozen(M.indptr) and M.has_sorted_indices:
-        if getattr(M, _HANDED_OVER, False):
-            return M
         return copy.copy(M)  # shares the read-only arrays; the caller's object may be rebound, not ours
     out = copy.copy(M)  # a new object over copied arrays (scipy's constructor would re-check them: ~20 µs)
     out.data, out.indices, out.indptr = M.data.astype(float, copy=True), M.indices.copy(), M.indptr.copy()

@@ -171,7 +171,7 @@ def test_borrow_keeps_only_after_an_optimal_solve_and_drops_on_exception() -> No
 
 
 def test_linf_socp_builds_the_problem_the_checked_constructor_would() -> None:
-    """linf_socp's problem (A handed over, its index arrays vouched for) has every field the validated
+    """linf_socp's problem (A's index arrays vouched for) has every field the validated
     constructor gives over the same arrays, read-only, and non-finite values in the data raise the
     constructor's error."""
     for form in ("dq", "kron", "screw"):
