@@ -25,7 +25,7 @@ import contextlib
 import functools
 import threading
 from collections import OrderedDict
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
@@ -122,31 +122,19 @@ class Loan:
     solver: Any = None
     reused: bool = False
     status: str = "error"
-    keep_state: Any = None  # anything the backend keeps beside its solver (e.g. a split plan)
 
 
-class borrow:  # noqa: N801 — used like a function: ``with borrow(cache, key) as loan``
+@contextlib.contextmanager
+def borrow(cache: BoundedCache, key: Hashable | None) -> Iterator[Loan]:
     """Borrow the solver kept under ``key`` (``key`` None: reuse not allowed, nothing is kept).
 
     The entry is taken out of the cache for the duration, so a failure cannot leave it behind: on a
     normal exit with ``loan.status == "optimal"`` the solver (the reused one, or the new one the caller
     assigned to ``loan.solver``) is kept again as the most recent entry; on an exception or any other
-    status it is dropped (as it is when the caller sets ``loan.solver = None``). A class rather than a
-    ``contextlib.contextmanager`` generator: it runs on every solve, and this is ~3 µs cheaper.
+    status it is dropped (as it is when the caller sets ``loan.solver = None``).
     """
-
-    __slots__ = ("cache", "key", "loan")
-
-    def __init__(self, cache: BoundedCache, key: Hashable | None) -> None:
-        self.cache, self.key = cache, key
-
-    def __enter__(self) -> Loan:
-        entry = self.cache.pop(self.key) if self.key is not None else None
-        self.loan = Loan(entry[0], True, keep_state=entry[1]) if entry is not None else Loan()
-        return self.loan
-
-    def __exit__(self, exc_type, exc, tb) -> bool:
-        loan = self.loan
-        if exc_type is None and self.key is not None and loan.status == "optimal" and loan.solver is not None:
-            self.cache.put(self.key, (loan.solver, loan.keep_state))
-        return False  # an exception propagates: the entry stays out of the cache
+    solver = cache.pop(key) if key is not None else None
+    loan = Loan(solver, solver is not None)
+    yield loan  # an exception propagates from here: the entry stays out of the cache
+    if key is not None and loan.status == "optimal" and loan.solver is not None:
+        cache.put(key, loan.solver)

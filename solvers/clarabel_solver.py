@@ -98,7 +98,7 @@ def _empty(n: int) -> sp.csc_matrix:
 
 
 #: Solvers kept per thread for ``Settings.reuse`` (only with equilibration off; see :data:`REUSE`).
-CACHE: BoundedCache[tuple, tuple] = BoundedCache("solvers", per_thread=True)
+CACHE: BoundedCache[tuple, object] = BoundedCache("solvers", per_thread=True)
 
 
 def solve(problem: ConicProblem, settings: Settings) -> Solution:
