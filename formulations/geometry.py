@@ -80,15 +80,14 @@ def qconj(q: np.ndarray) -> np.ndarray:
     return q
 
 
-def quat_from_matrix(R: np.ndarray, valid: bool = False) -> np.ndarray:
+def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     """Unit quaternions (scalar first, sign chosen with ``w ≥ 0``) of rotation matrices (..., 3, 3).
 
     Stacks whose matrices are all rotations to 1e-9 (max |R Rᵀ − I| ≤ 1e-9, det > 0) skip scipy's
     orthogonalisation where scipy offers that (``assume_valid``, scipy ≥ 1.17); anything else goes through
     scipy's full path, which orthogonalises first (on a scipy whose ``from_matrix`` does not, e.g. 1.14, the
     stack is projected onto SO(3) by :func:`project_so3` first: Markley's method alone is ~1e-7 off the nearest
-    rotation for matrices 3e-7 off orthonormal). ``valid``: the caller has measured that bound already
-    (e.g. calibrate's pose check, on RᵀR), so it is not measured again.
+    rotation for matrices 3e-7 off orthonormal).
     """
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
@@ -98,9 +97,9 @@ def quat_from_matrix(R: np.ndarray, valid: bool = False) -> np.ndarray:
     if len(flat) > CHUNK:
         q = np.empty((len(flat), 4))
         for lo in range(0, len(flat), CHUNK):
-            q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK], valid)
+            q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
         return q.reshape(*shape, 4)
-    valid = valid or _rotation_error(flat) <= VALID_ROTATION_TOL  # (NaN: scipy's full path)
+    valid = _rotation_error(flat) <= VALID_ROTATION_TOL  # (NaN: scipy's full path)
     if not valid and not _SCIPY_ORTHOGONALISES:
         flat = project_so3(flat)
     q = Rotation.from_matrix(flat, **(_ASSUME_VALID if valid else {})).as_quat()[:, _WXYZ]
@@ -184,9 +183,9 @@ def matrix_from_quat(q: np.ndarray) -> np.ndarray:
 CHUNK = 8192
 
 
-def dq_from_rt(R: np.ndarray, t: np.ndarray, valid: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit dual quaternion ``q + ε q'`` of (R, t): ``q = quat(R)`` (w ≥ 0), ``q' = ½ (0, t) q``
-    (docs/mathematics.md §1.3); ``valid`` as in :func:`quat_from_matrix`.
+    (docs/mathematics.md §1.3).
 
     Large stacks run in row blocks of :data:`CHUNK` (temporaries stay in cache).
     """
@@ -195,9 +194,9 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray, valid: bool = False) -> tuple[np.nd
     if R.ndim == 3 and t.shape == R.shape[:2] and len(R) > CHUNK:
         q, qd = np.empty((len(R), 4)), np.empty((len(R), 4))
         for lo in range(0, len(R), CHUNK):
-            q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK], valid)
+            q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK])
         return q, qd
-    q = quat_from_matrix(R, valid)
+    q = quat_from_matrix(R)
     if q.ndim == 2 and t.shape == (len(q), 3) and len(q) <= 256:
         # few motions: q' = ½ (0, t) q as one product with the fixed bilinear tensor (3× fewer numpy calls)
         return q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ HALF_T_Q

@@ -127,7 +127,7 @@ def test_pose_quaternions_are_scipys_and_their_dual_parts_dq_from_rts():
     R = np.concatenate([R, special, Rotation.from_rotvec([[np.pi - 1e-9, 0, 0], [0, 0, 1e-12]]).as_matrix()])
     T = make_transform(R, np.random.default_rng(1).normal(size=(len(R), 3)))
     x = pose_dq_stacked(T)
-    q, qd = dq_from_rt(R, T[:, :3, 3], True)
+    q, qd = dq_from_rt(R, T[:, :3, 3])
     assert (x[:, 0] >= 0).all()
     np.testing.assert_allclose(x[:, :4], q, rtol=0, atol=1e-15)
     np.testing.assert_allclose(x[:, 4:], qd, rtol=0, atol=1e-14)
