@@ -70,14 +70,6 @@ def _codes() -> tuple[str, ...]:
     return tuple(qoco.QOCO().solvecodes)
 
 
-@memo("backends")
-def _soc_sizes(soc: tuple[int, ...]) -> np.ndarray:
-    """The SOC sizes as QOCO's int32 array (read-only; one per cone structure)."""
-    q = np.asarray(soc, dtype=np.int32)
-    q.flags.writeable = False
-    return q
-
-
 def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -> Solution:
     """``fast`` None: the extension fast path where :func:`solvers.fast_paths.enabled` says so; True/False
     force one path (tests)."""
@@ -88,7 +80,7 @@ def solve(problem: ConicProblem, settings: Settings, fast: bool | None = None) -
     c, b = problem.c, problem.b
     opts, notes = native_options(NAME, OPTIONS, settings)
     Pu = sp.triu(problem.P, format="csc") if problem.P is not None else None
-    q = _soc_sizes(problem.cones.soc)
+    q = np.asarray(problem.cones.soc, dtype=np.int32)  # the SOC sizes, as QOCO takes them
     (order, n_top), (Ap, Ai), (Gp, Gi) = split_plan(problem, k, np.int32)
     vals = problem.A.data.take(order)
     nonneg = int(problem.cones.nonneg)
