@@ -13,15 +13,12 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib.metadata import PackageNotFoundError, version
-from typing import Literal
 
 import numpy as np
 from handeye_bench.formulations.status import OK_STATUSES, STATUSES, Status, usable
 
 __all__ = ["DEFAULT_CHECK_TOL", "Check", "PROFILES", "STATUSES", "FrozenOptions", "Settings", "Solution", "Status",
            "Tolerance", "dist_version", "failure", "guarded"]
-
-ProfileName = Literal["default", "high", "low"]
 
 
 @dataclass(frozen=True)
