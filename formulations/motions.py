@@ -61,6 +61,17 @@ class Motions:
             if not np.isfinite(np.asarray(arr, dtype=float)).all():
                 raise HandEyeError(f"motion array {name} contains NaN or Inf")
 
+    @classmethod
+    def _built(cls, RA: np.ndarray, tA: np.ndarray, RB: np.ndarray, tB: np.ndarray, pairs: np.ndarray | None,
+               poses: tuple[np.ndarray, np.ndarray] | None) -> Motions:
+        """Motions over arrays this module has just built and checked (float, the shapes of the fields, finite):
+        the constructor without ``__post_init__``'s checks, which would test the same arrays again."""
+        self = object.__new__(cls)
+        for name, value in (("RA", RA), ("tA", tA), ("RB", RB), ("tB", tB), ("pairs", pairs), ("notes", ()),
+                            ("poses", poses)):
+            object.__setattr__(self, name, value)
+        return self
+
     @property
     def n(self) -> int:
         return len(self.RA)
@@ -299,4 +310,7 @@ def motions_from_poses(hand: np.ndarray, eye: np.ndarray, setup: Setup = "eye-in
     pool = np.concatenate([S, invert_transform(S)])
     AB = pool[left] @ pool[right]
     n = len(ij)
-    return Motions(AB[:n, :3, :3], AB[:n, :3, 3], AB[n:, :3, :3], AB[n:, :3, 3], ij, poses=(eye, b_abs))
+    arrays = (AB[:n, :3, :3], AB[:n, :3, 3], AB[n:, :3, :3], AB[n:, :3, 3])
+    if not np.isfinite(AB).all():  # the constructor's checks name the array that is not finite
+        return Motions(*arrays, ij, poses=(eye, b_abs))
+    return Motions._built(*arrays, ij, (eye, b_abs))

@@ -136,12 +136,21 @@ def test_a_pose_last_row_off_zero_keeps_the_rotation_test() -> None:
     assert np.abs(geometry.matrix_from_unit_quat(q) - geometry.project_so3(R)).max() < 1e-9
 
 
-def test_motions_from_poses_refuse_products_that_are_not_finite() -> None:
-    """A product that is not finite (a translation that overflows) raises the Motions constructor's error
-    naming the array."""
+def test_motions_from_poses_build_the_motions_the_checked_constructor_would() -> None:
+    """motions_from_poses skips the Motions constructor's checks on products it has checked itself
+    (Motions._built): every field is the one the constructor gives, and a product that is not finite (a
+    translation that overflows) still raises the constructor's error naming the array."""
     from handeye_bench.formulations.errors import HandEyeError
+    from handeye_bench.formulations.motions import Motions
 
     hand, eye = noisy_poses(6, 1)
+    for setup in ("eye-in-hand", "eye-to-hand"):
+        m = motions_from_poses(hand, eye, setup, "all")
+        ref = Motions(m.RA, m.tA, m.RB, m.tB, m.pairs, poses=m.poses)
+        for f in dataclasses.fields(Motions):
+            a, b = getattr(m, f.name), getattr(ref, f.name)
+            assert (a is b) or (a == b), f.name
+        assert m.kappa == ref.kappa
     big = eye.copy()
     big[:, :3, 3] = 1e308  # finite poses whose relative motions overflow
     with pytest.raises(HandEyeError, match="motion array tA contains NaN or Inf"):
