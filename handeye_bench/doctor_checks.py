@@ -42,10 +42,9 @@ _EYE3 = np.eye(3)
 MIN_PITCH_ANGLE = 0.1
 
 
-def pose_dq(T: np.ndarray, valid: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q') of (P, 4, 4) poses: (P, 4) each, scalar first, w ≥ 0; ``valid``: every rotation is known to be
-    orthonormal to 1e-9 (see :func:`~handeye_bench.formulations.geometry.quat_from_matrix`)."""
-    x = pose_dq_valid(T, valid)
+def pose_dq(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q') of (P, 4, 4) poses: (P, 4) each, scalar first, w ≥ 0."""
+    x = pose_dq_valid(T)
     return (x[:, :4], x[:, 4:]) if x is not None else dq_from_rt(T[:, :3, :3], T[:, :3, 3])
 
 
