@@ -20,6 +20,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -242,30 +243,31 @@ class Request:
 def request(*, setup: str = "eye-in-hand", method: str = "linf-dq", solver: str | None = None,
             profile: str = "default", check: bool = True, pairs: str = "consecutive",
             min_kappa: float = DEFAULT_MIN_KAPPA, **options: Any) -> Request:
-    """Validate everything but the poses (the arguments of :func:`calibrate`); raises HandEyeError."""
-    if setup not in SETUPS:
-        raise HandEyeError(f"setup (--setup): unknown setup {setup!r}: use 'eye-in-hand' or 'eye-to-hand'")
-    if pairs not in PAIRS:
-        raise HandEyeError(f"pairs (--pairs): unknown pairing {pairs!r}: use 'consecutive' or 'all'")
-    try:  # the same arguments give the same validated Request: parse them once (~12 µs a call)
-        # with the types beside the values, so that 1 is not taken for True (nor 0.05 for a str subclass)
-        key = (type(setup), setup, type(method), method, type(solver), solver, type(profile), profile,
-               type(check), check, type(pairs), pairs, type(min_kappa), min_kappa,
-               tuple([(k, type(v), v) for k, v in sorted(options.items())]) if options else (), _registries())
-        hash(key)
-    except TypeError:  # an unhashable option value (e.g. an array prior): parse afresh
-        return _request(setup, method, solver, profile, check, pairs, min_kappa, options)
-    cached = _REQUESTS.get(key)
-    if cached is None:
-        cached = _request(setup, method, solver, profile, check, pairs, min_kappa, options)
-        if len(_REQUESTS) >= _REQUESTS_MAX:
-            _REQUESTS.pop(next(iter(_REQUESTS)))
-        _REQUESTS[key] = cached
-    return cached
+    """Validate everything but the poses (the arguments of :func:`calibrate`); raises HandEyeError. The same
+    arguments give the same validated Request, parsed once (:func:`_parsed`; ~50 µs a parse)."""
+    items = tuple([(k, type(v), v) for k, v in sorted(options.items())])  # with the types: 1 is not True
+    args = (setup, method, solver, profile, check, pairs, min_kappa)
+    try:
+        hash((args, items))
+    except TypeError:  # an unhashable value (e.g. an array prior): parse afresh
+        return _request(*args, options)
+    return _parsed(*args, items, _registries())
+
+
+@lru_cache(maxsize=64, typed=True)
+def _parsed(setup: str, method: str, solver: str | None, profile: str, check: bool, pairs: str, min_kappa: float,
+            items: tuple, registries: tuple) -> Request:
+    """:func:`_request`, cached per arguments (typed: 1 is not True, nor 0.05 a str subclass) and registries
+    (the oldest dropped first beyond the bound); a bad request raises and is never stored."""
+    return _request(setup, method, solver, profile, check, pairs, min_kappa, {k: v for k, _, v in items})
 
 
 def _request(setup: str, method: str, solver: str | None, profile: str, check: bool, pairs: str,
              min_kappa: float, options: dict[str, Any]) -> Request:
+    if setup not in SETUPS:
+        raise HandEyeError(f"setup (--setup): unknown setup {setup!r}: use 'eye-in-hand' or 'eye-to-hand'")
+    if pairs not in PAIRS:
+        raise HandEyeError(f"pairs (--pairs): unknown pairing {pairs!r}: use 'consecutive' or 'all'")
     kappa_min = check_min_kappa(min_kappa)
     options = dict(options)
     resamples = _count("bootstrap (--bootstrap)", options.pop("bootstrap", DEFAULT_BOOTSTRAP))
@@ -291,12 +293,6 @@ def _registries() -> tuple:
     """What a parsed request depends on besides its arguments: the registered formulations and backends
     (either may change at run time)."""
     return tuple(map(id, FORMULATIONS)), tuple(map(id, solvers.BACKENDS))
-
-
-#: Parsed requests by their arguments (with their types, so that 1 is not taken for True) and the
-#: registries; oldest dropped first beyond the bound. A bad request raises and is never stored.
-_REQUESTS: dict[tuple, Request] = {}
-_REQUESTS_MAX = 64
 
 
 def run(req: Request, hand: Any, eye: Any, doctor: bool = True, quaternions: bool = True) -> Calibration:
