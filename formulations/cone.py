@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .blocks import Blocks
-from .conic import Cones, ConicProblem, ProblemClass, Structure, hand_over, vouch
+from .conic import Cones, ConicProblem, ProblemClass, vouch
 
 __all__ = ["Cones", "ConicProblem", "HandEyeProblem", "ProblemClass", "l2_qp", "linf_socp"]
 
@@ -68,18 +68,14 @@ def linf_socp(blocks: Blocks) -> HandEyeProblem:
     # a shallow copy (copy.copy) of the per-shape template, which scipy's constructor built and checked once,
     # takes the new values through A's documented ``data`` attribute: scipy's constructor would re-check the
     # structure on every call (~10× the cost of the copy). A shares the template's read-only index arrays, so
-    # the problem keeps A without copying it and its structure token is an identity look-up (vouched for)
+    # the problem keeps them without copying and its structure token is an identity look-up (vouched for)
     A = copy.copy(st.template)
     A.data = vals
-    hand_over(A)
     b = np.zeros(k + N * (r + 1))
     b[:k] = btop
     if blocks.d.any():
         b[k:].reshape(N, r + 1)[:, 1:] = blocks.d
-    # built here to the problem's invariants (c cached and read-only, b and A owned, A's index arrays the
-    # vouched layout of this shape): only the values' finiteness is left to check
-    conic = ConicProblem._built(_delta_objective(n), A, _owned(b), _linf_cones(blocks.eq.k, blocks.ineq.k, r, N),
-                                st.token)
+    conic = ConicProblem(_delta_objective(n), A, _owned(b), _linf_cones(blocks.eq.k, blocks.ineq.k, r, N))
     return HandEyeProblem(conic, n, blocks.recover, blocks.residuals, label=f"linf-{blocks.name}")
 
 
@@ -111,7 +107,6 @@ class _Structure:
     indptr: np.ndarray
     source: np.ndarray  # A.data = concatenate([top.ravel(), C.ravel(), [-1]]).take(source)
     template: sp.csc_matrix  # A with this structure (values zero), built and checked by scipy once
-    token: Structure  # the structure token of every A built on ``indices``/``indptr`` (vouched for)
 
     @property
     def nnz(self) -> int:
@@ -154,7 +149,8 @@ def _linf_structure(N: int, r: int, n: int, k: int, pattern: bytes, top_mask: by
     template = sp.csc_matrix((np.zeros(len(indices)), indices, indptr), shape=shape)
     template.indices, template.indptr = indices, indptr  # the constructor may have made views: the originals
     template.has_sorted_indices = True
-    return _Structure(indices, indptr, source, template, vouch(indptr, indices, shape))
+    vouch(indptr, indices, shape)  # every A built on these index arrays gets its token by identity
+    return _Structure(indices, indptr, source, template)
 
 
 def l2_qp(blocks: Blocks) -> HandEyeProblem:
@@ -178,13 +174,13 @@ def l2_qp(blocks: Blocks) -> HandEyeProblem:
 def _dense_csc(M: np.ndarray) -> sp.csc_matrix:
     """``sp.csc_matrix(M)`` of a dense (k, n) array — the same index arrays and the same values, M's
     non-zeros column by column — with the layout cached per shape and non-zero mask: one gather per call
-    instead of scipy's conversion and checks (handed over to the problem, like :func:`linf_socp`'s A)."""
+    instead of scipy's conversion and checks (read-only arrays the problem keeps, like :func:`linf_socp`'s A)."""
     st = _dense_structure(M.shape, (M != 0).tobytes())
     A = copy.copy(st.template)
     vals = M.reshape(-1).take(st.source)
     vals.flags.writeable = False
     A.data = vals
-    return hand_over(A)
+    return A
 
 
 @lru_cache(maxsize=64)
@@ -202,4 +198,5 @@ def _dense_structure(shape: tuple[int, int], mask: bytes) -> _Structure:
     template = sp.csc_matrix((np.zeros(len(indices)), indices, indptr), shape=shape)
     template.indices, template.indptr = indices, indptr
     template.has_sorted_indices = True
-    return _Structure(indices, indptr, source, template, vouch(indptr, indices, shape))
+    vouch(indptr, indices, shape)  # every A built on these index arrays gets its token by identity
+    return _Structure(indices, indptr, source, template)

@@ -14,9 +14,6 @@ problem is built, never passed in. ``dataclasses.replace(problem, A=A2)`` theref
 ``A2``: no stale token can reach a cache. The token is a digest of A's shape and CSC index arrays; for
 index arrays vouched for by :func:`vouch` (the per-shape layout of :func:`formulations.cone.linf_socp`,
 read-only and shared by every problem of that shape) it is looked up by identity instead of re-hashed.
-:func:`formulations.cone.linf_socp` builds its problems to every one of these invariants from its own
-arrays and the per-shape layout, so only the finiteness of their values is checked (``ConicProblem._built``,
-whose fields are those of the validating constructor: ``tests/formulations/test_conic.py``).
 It knows nothing of hand-eye calibration: :class:`formulations.cone.HandEyeProblem` adds the meaning.
 """
 
@@ -126,17 +123,6 @@ def _readonly(arr: np.ndarray, dtype=None) -> np.ndarray:
     return a
 
 
-#: Attribute that :func:`hand_over` sets on a CSC matrix whose builder gives it up to one problem.
-_HANDED_OVER = "_conic_problem_owns"
-
-
-def hand_over(M: sp.csc_matrix) -> sp.csc_matrix:
-    """Give a freshly built CSC matrix with read-only, self-owned arrays to the problem it is passed to:
-    the problem keeps that very object instead of a shallow copy (its builder must not rebind its arrays)."""
-    setattr(M, _HANDED_OVER, True)
-    return M
-
-
 def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
     if type(M) is not sp.csc_matrix and not sp.issparse(M):  # (issparse's ABC check costs ~1 µs)
         raise HandEyeError(f"conic problem: {what} must be a scipy sparse matrix, got {type(M).__name__}")
@@ -145,8 +131,6 @@ def _readonly_csc(M, rows: int, cols: int, what: str) -> sp.csc_matrix:
     if M.format != "csc":
         M = sp.csc_matrix(M)
     if _frozen(M.data) and _frozen(M.indices) and _frozen(M.indptr) and M.has_sorted_indices:
-        if getattr(M, _HANDED_OVER, False):
-            return M
         return copy.copy(M)  # shares the read-only arrays; the caller's object may be rebound, not ours
     out = copy.copy(M)  # a new object over copied arrays (scipy's constructor would re-check them: ~20 µs)
     out.data, out.indices, out.indptr = M.data.astype(float, copy=True), M.indices.copy(), M.indptr.copy()
@@ -220,23 +204,6 @@ class ConicProblem:
         put(self, "P", P)
         put(self, "offset", float(self.offset))
         put(self, "structure", structure_of(A))
-
-    @classmethod
-    def _built(cls, c: np.ndarray, A: sp.csc_matrix, b: np.ndarray, cones: Cones, structure: Structure
-               ) -> ConicProblem:
-        """An LP/SOCP over arrays a builder of this package has just made, consistent by construction: ``c``
-        and ``b`` read-only and self-owned, of the lengths of A's columns and of the rows of ``cones``; A
-        handed over (:func:`hand_over`) with read-only, self-owned, sorted arrays over the index arrays whose
-        token ``structure`` is (:func:`vouch`). Only what the data can still get wrong is checked — the
-        values must be finite (the same errors as the constructor) — instead of re-checking the shapes, the
-        cones and the ownership of arrays the builder has just made."""
-        _finite(b, "b")
-        _finite(A.data, "A")
-        self = object.__new__(cls)
-        for name, value in (("c", c), ("A", A), ("b", b), ("cones", cones), ("P", None), ("offset", 0.0),
-                            ("structure", structure)):
-            object.__setattr__(self, name, value)
-        return self
 
     @cached_property
     def b_norm_inf(self) -> float:

@@ -13,15 +13,12 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib.metadata import PackageNotFoundError, version
-from typing import Literal
 
 import numpy as np
 from handeye_bench.formulations.status import OK_STATUSES, STATUSES, Status, usable
 
 __all__ = ["DEFAULT_CHECK_TOL", "Check", "PROFILES", "STATUSES", "FrozenOptions", "Settings", "Solution", "Status",
            "Tolerance", "dist_version", "failure", "guarded"]
-
-ProfileName = Literal["default", "high", "low"]
 
 
 @dataclass(frozen=True)
@@ -98,8 +95,8 @@ class Settings:
     def cache_key(self) -> tuple | None:
         """A hashable key of everything that decides a solver's options (profile, limits, verbosity,
         options; not ``reuse``), or None when an option value is unhashable. Keys the per-settings caches
-        of the backends (option tables, Clarabel settings objects, kept solvers); computed once per
-        Settings (they are frozen, and so are their options)."""
+        of the backends (option tables, kept solvers); computed once per Settings (they are frozen, and so
+        are their options)."""
         key = (self.profile, self.time_limit, self.max_iter, self.verbose, tuple(self.options.items()))
         try:
             hash(key)

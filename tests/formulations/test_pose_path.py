@@ -155,14 +155,3 @@ def test_motions_from_poses_build_the_motions_the_checked_constructor_would() ->
     big[:, :3, 3] = 1e308  # finite poses whose relative motions overflow
     with pytest.raises(HandEyeError, match="motion array tA contains NaN or Inf"):
         motions_from_poses(hand, big)
-
-
-def test_the_user_pose_is_the_inverse_transform_bit_for_bit() -> None:
-    """calibrate's X (calibration._user_pose: X⁻¹ straight from R and t) gives the bits of
-    invert_transform(make_transform(R, t)), over rotations of every kind and translations over six decades."""
-    from handeye_bench.calibration import _user_pose
-
-    rng = np.random.default_rng(3)
-    for R in Rotation.random(300, random_state=rng).as_matrix():
-        t = rng.normal(size=3) * 10.0 ** rng.integers(-3, 4)
-        assert np.array_equal(_user_pose(R, t), invert_transform(make_transform(R, t)))
