@@ -92,22 +92,23 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     shape = R.shape[:-2]
     flat = R.reshape(-1, 3, 3)
-    if not len(flat):
-        return np.empty(shape + (4,))
-    if len(flat) > CHUNK:
-        q = np.empty((len(flat), 4))
-        for lo in range(0, len(flat), CHUNK):
-            q[lo:lo + CHUNK] = quat_from_matrix(flat[lo:lo + CHUNK])
-        return q.reshape(*shape, 4)
-    valid = _rotation_error(flat) <= VALID_ROTATION_TOL  # (NaN: scipy's full path)
+    q = np.empty((len(flat), 4))
+    for lo in range(0, len(flat), CHUNK):
+        q[lo:lo + CHUNK] = _quat_block(flat[lo:lo + CHUNK])
+    return q.reshape(*shape, 4)
+
+
+def _quat_block(R: np.ndarray) -> np.ndarray:
+    """:func:`quat_from_matrix` of one row block (M, 3, 3), M ≥ 1."""
+    valid = _rotation_error(R) <= VALID_ROTATION_TOL  # (NaN: scipy's full path)
     if not valid and not _SCIPY_ORTHOGONALISES:
-        flat = project_so3(flat)
-    q = Rotation.from_matrix(flat, **(_ASSUME_VALID if valid else {})).as_quat()[:, _WXYZ]
+        R = project_so3(R)
+    q = Rotation.from_matrix(R, **(_ASSUME_VALID if valid else {})).as_quat()[:, _WXYZ]
     # the sign with w ≥ 0, in place (q is this function's own array): negating the rows with w < 0 gives the
     # bits of q * (±1)
     neg = q[:, 0] < 0.0
     q[neg] *= -1.0
-    return q.reshape(*shape, 4)
+    return q
 
 
 def _assume_valid_keyword() -> dict[str, bool]:
@@ -131,8 +132,12 @@ _WXYZ = np.array([3, 0, 1, 2])
 
 
 def _rotation_error(R: np.ndarray) -> float:
-    """max |R Rᵀ − I| over a stack (N, 3, 3), or ∞ when some det ≤ 0 (small stacks: batched matmul; large
-    ones: on contiguous component rows, which is 2× faster there)."""
+    """max |R Rᵀ − I| over a stack (N, 3, 3), or ∞ when some det ≤ 0.
+
+    Two paths, each measured to earn its lines (thread CPU, load ~2.5): below 2048 rows a batched matmul and
+    ``det`` (20 rows: 40 µs, against 122 µs for the component rows, 2.7 % of a calibrate); above, the
+    component rows (a block of 8192: 0.43 ms, against 6.3 ms for the batched form, whose 3×3 products and
+    determinants numpy runs one matrix at a time)."""
     if len(R) < 2048:
         err = float(np.abs(R @ R.swapaxes(1, 2) - _EYE3).max())
         return err if float(np.linalg.det(R).min()) > 0 else float("inf")
@@ -184,30 +189,29 @@ CHUNK = 8192
 
 
 def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit dual quaternion ``q + ε q'`` of (R, t): ``q = quat(R)`` (w ≥ 0), ``q' = ½ (0, t) q``
-    (docs/mathematics.md §1.3).
+    """Unit dual quaternion ``q + ε q'`` of (R, t) (..., 3, 3), (..., 3): ``q = quat(R)`` (w ≥ 0),
+    ``q' = ½ (0, t) q`` (docs/mathematics.md §1.3), each (..., 4).
 
-    Large stacks run in row blocks of :data:`CHUNK` (temporaries stay in cache).
+    One path for every stack: row blocks of :data:`CHUNK` (one block for a calibration's few motions; on
+    10⁶ motions the temporaries stay in cache), q' written out element-wise.
     """
     R = np.asarray(R, dtype=float)
     t = np.asarray(t, dtype=float)
-    if R.ndim == 3 and t.shape == R.shape[:2] and len(R) > CHUNK:
-        q, qd = np.empty((len(R), 4)), np.empty((len(R), 4))
-        for lo in range(0, len(R), CHUNK):
-            q[lo:lo + CHUNK], qd[lo:lo + CHUNK] = dq_from_rt(R[lo:lo + CHUNK], t[lo:lo + CHUNK])
-        return q, qd
-    q = quat_from_matrix(R)
-    if q.ndim == 2 and t.shape == (len(q), 3) and len(q) <= 256:
-        # few motions: q' = ½ (0, t) q as one product with the fixed bilinear tensor (3× fewer numpy calls)
-        return q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ HALF_T_Q
-    tx, ty, tz = t[..., 0], t[..., 1], t[..., 2]
-    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    qd = np.empty(np.broadcast_shapes(q.shape, t.shape[:-1] + (4,)))
-    qd[..., 0] = -0.5 * (tx * qx + ty * qy + tz * qz)
-    qd[..., 1] = 0.5 * (qw * tx + ty * qz - tz * qy)
-    qd[..., 2] = 0.5 * (qw * ty + tz * qx - tx * qz)
-    qd[..., 3] = 0.5 * (qw * tz + tx * qy - ty * qx)
-    return q, qd
+    shape = R.shape[:-2]
+    if t.shape != shape + (3,):
+        raise ValueError(f"dq_from_rt: R {R.shape} and t {t.shape} do not pair up")
+    R, t = R.reshape(-1, 3, 3), t.reshape(-1, 3)
+    q, qd = np.empty((len(R), 4)), np.empty((len(R), 4))
+    for lo in range(0, len(R), CHUNK):
+        sl = slice(lo, lo + CHUNK)
+        qb = q[sl] = _quat_block(R[sl])
+        tx, ty, tz = t[sl, 0], t[sl, 1], t[sl, 2]
+        qw, qx, qy, qz = qb[:, 0], qb[:, 1], qb[:, 2], qb[:, 3]
+        qd[sl, 0] = -0.5 * (tx * qx + ty * qy + tz * qz)
+        qd[sl, 1] = 0.5 * (qw * tx + ty * qz - tz * qy)
+        qd[sl, 2] = 0.5 * (qw * ty + tz * qx - tx * qz)
+        qd[sl, 3] = 0.5 * (qw * tz + tx * qy - ty * qx)
+    return q.reshape(*shape, 4), qd.reshape(*shape, 4)
 
 
 def _half_t_q_tensor() -> np.ndarray:

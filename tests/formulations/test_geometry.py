@@ -1,6 +1,7 @@
 """Geometry facts of docs/mathematics.md §1 and §4, checked on the project's own functions."""
 
 import numpy as np
+import pytest
 from handeye_bench.formulations.geometry import (
     cross3,
     dq_from_rt,
@@ -111,3 +112,18 @@ def test_cross3_gives_np_cross_floats_row_wise_and_broadcast():
         v = rng.standard_normal(shape)
         assert np.array_equal(cross3(u, v), np.cross(u, v))
     assert cross3(rng.standard_normal((6, 3)), np.array([0.0, 0.0, 1.0])).shape == (6, 3)
+
+
+def test_dq_from_rt_is_one_path_for_any_stack_shape():
+    """A single (R, t), a stack and a (2, n) stack give the same floats per motion (one element-wise path),
+    equal to ½ (0, t) q by the Hamilton product; R and t that do not pair up are refused."""
+    R, t = _rand(11, 6)
+    q, qd = dq_from_rt(R, t)
+    tq = np.concatenate([np.zeros((6, 1)), t], axis=1)
+    np.testing.assert_allclose(qd, 0.5 * hamilton(tq, q), atol=1e-15)
+    q0, qd0 = dq_from_rt(R[0], t[0])
+    assert q0.shape == qd0.shape == (4,) and np.array_equal(q0, q[0]) and np.array_equal(qd0, qd[0])
+    q2, qd2 = dq_from_rt(R.reshape(2, 3, 3, 3), t.reshape(2, 3, 3))
+    assert np.array_equal(q2.reshape(6, 4), q) and np.array_equal(qd2.reshape(6, 4), qd)
+    with pytest.raises(ValueError, match="do not pair up"):
+        dq_from_rt(R, t[:5])

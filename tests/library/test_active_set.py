@@ -129,17 +129,17 @@ def test_quaternions_match_scipy_on_every_path():
     from scipy.spatial.transform import Rotation
 
     rng = np.random.default_rng(3)
-    R = Rotation.random(2 * CHUNK + 5, random_state=4).as_matrix()  # chunked path
+    R = Rotation.random(2 * CHUNK + 5, random_state=4).as_matrix()  # three row blocks, the last of 5 rows
     ref = Rotation.from_matrix(R).as_quat(scalar_first=True)
     ref *= np.where(ref[:, :1] < 0, -1.0, 1.0)
     np.testing.assert_allclose(quat_from_matrix(R), ref, atol=1e-13)
-    np.testing.assert_allclose(quat_from_matrix(R[:7]), ref[:7], atol=1e-13)  # small path
+    np.testing.assert_allclose(quat_from_matrix(R[:7]), ref[:7], atol=1e-13)  # one block
     noisy = R[:7] + 1e-6 * rng.normal(size=(7, 3, 3))  # not a rotation: the nearest rotation's quaternion
     ref_noisy = Rotation.from_matrix(project_so3(noisy)).as_quat(scalar_first=True)  # (scipy < 1.17 does not project)
     ref_noisy *= np.where(ref_noisy[:, :1] < 0, -1.0, 1.0)
     np.testing.assert_allclose(quat_from_matrix(noisy), ref_noisy, atol=1e-13)
     t = rng.normal(size=(len(R), 3))
-    for sl in (slice(0, 7), slice(0, 300), slice(None)):  # bilinear-tensor, component and chunked paths
+    for sl in (slice(0, 7), slice(0, 300), slice(None)):  # one path: one block, one block, three blocks
         q, qd = dq_from_rt(R[sl], t[sl])
         tq = np.concatenate([np.zeros((len(q), 1)), t[sl]], axis=1)
         np.testing.assert_allclose(qd, 0.5 * hamilton(tq, q), atol=1e-14)
