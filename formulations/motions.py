@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import DegenerateMotionError, HandEyeError, warn_user
-from .geometry import dq_from_rt, invert_transform, make_transform, project_so3, rotation_angle
+from .geometry import CHUNK, dq_from_rt, invert_transform, make_transform, project_so3, rotation_angle
 
 Setup = Literal["eye-in-hand", "eye-to-hand"]
 Pairs = Literal["consecutive", "all"]
@@ -31,6 +31,8 @@ WARN_KAPPA = 0.1
 #: Motions whose rotation angle exceeds π − NEAR_PI_MARGIN get the robust sign rule and a warning.
 NEAR_PI_MARGIN = 0.1
 _EYE3 = np.eye(3)
+#: Motions per :func:`dq_from_rt` call in :attr:`Motions.dual_quaternions`: both sets' rows make one CHUNK.
+_PAIR_BLOCK = CHUNK // 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,20 +120,27 @@ class Motions:
 
     @cached_property
     def dual_quaternions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(a, a', b, b') as (N, 4) arrays, signs paired consistently (docs/mathematics.md §3.2)."""
+        """(a, a', b, b') as (N, 4) arrays, signs paired consistently (docs/mathematics.md §3.2).
+
+        One path for every N: one :func:`dq_from_rt` call per block of :data:`_PAIR_BLOCK` motions over both
+        sets (A rows, then B rows). A calibration's few motions are one call (two calls, one per set, cost
+        +235 µs of a 2.9 ms ``calibrate`` at N = 10, load 2.7); 10⁶ motions are never concatenated whole.
+        """
         n = self.n
-        if n <= 1024:  # one call over both sets: the per-call overhead dominates at this size
-            R, t = np.concatenate([self.RA, self.RB]), np.concatenate([self.tA, self.tB])
-            q, qd = dq_from_rt(R, t)
-            a, ad, b, bd = q[:n], qd[:n], q[n:], qd[n:]
-            # one screen over both sets (the usual case: nothing to pair). These q are unit to rounding,
-            # so w ≥ _W_CUT_UNIT rules out every angle may_be_near_pi would flag; where it does not, the
-            # exact rule of pairing_signs decides (and pairs nothing when no angle is near π)
-            if not n or float(q[:, 0].min()) >= _W_CUT_UNIT:
-                return a, ad, b, bd
-        else:
-            a, ad = dq_from_rt(self.RA, self.tA)
-            b, bd = dq_from_rt(self.RB, self.tB)
+        a, ad, b, bd = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
+        w_min = math.inf
+        for lo in range(0, n, _PAIR_BLOCK):
+            sl = slice(lo, lo + _PAIR_BLOCK)
+            m = len(self.RA[sl])
+            q, qd = dq_from_rt(np.concatenate([self.RA[sl], self.RB[sl]]),
+                               np.concatenate([self.tA[sl], self.tB[sl]]))
+            a[sl], ad[sl], b[sl], bd[sl] = q[:m], qd[:m], q[m:], qd[m:]
+            w_min = min(w_min, float(q[:, 0].min()))
+        # one screen over both sets (the usual case: nothing to pair). These q are unit to rounding, so
+        # w ≥ _W_CUT_UNIT rules out every angle may_be_near_pi would flag; where it does not, the exact rule
+        # of pairing_signs decides (and pairs nothing when no angle is near π)
+        if w_min >= _W_CUT_UNIT:
+            return a, ad, b, bd
         s = pairing_signs(a, ad, b, bd)
         if np.all(s == 1.0):  # the usual case: no copies of 10⁶-row arrays
             return a, ad, b, bd
@@ -140,6 +149,9 @@ class Motions:
     @cached_property
     def kappa(self) -> float:
         """min(κ_t(A), κ_t(B)) of docs/mathematics.md §9: 0 iff all axes are parallel or all rotations vanish."""
+        # two paths, each measured to earn its lines: above 1024 motions kappa_t's 9×9 Gram per set (10⁶
+        # motions: 71 ms, against 130 ms for the stacked products below); up to 1024, one batched product
+        # over both sets (N = 10: 62 µs less of a 2.7 ms calibrate than kappa_t per set, paired, load 2.4)
         if self.n > 1024:
             return float(min(kappa_t(self.RA), kappa_t(self.RB)))
         # (concatenating and reshaping lays the values out as np.stack does, for less)

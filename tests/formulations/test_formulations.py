@@ -7,8 +7,8 @@ import pytest
 from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
 from handeye_bench.formulations import REGISTRY, formulation, l2_qp, linf_socp, motions_from_poses
 from handeye_bench.formulations.errors import DegenerateMotionError
-from handeye_bench.formulations.geometry import invert_transform, make_transform, skew
-from handeye_bench.formulations.motions import _W_CUT, Motions, kappa_t, may_be_near_pi
+from handeye_bench.formulations.geometry import dq_from_rt, invert_transform, make_transform, skew
+from handeye_bench.formulations.motions import _PAIR_BLOCK, _W_CUT, Motions, kappa_t, may_be_near_pi
 from handeye_bench.solvers import Settings
 from scipy.spatial.transform import Rotation
 
@@ -253,3 +253,13 @@ def test_may_be_near_pi_screen_agrees_with_the_exact_rule():
     q = np.array([[0.06, 0.5, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])  # not cleared by the screen, exact says no
     assert _W_CUT * 2.0 * 1.0 > 0.06 and not may_be_near_pi(q) and not exact(q)
     assert not may_be_near_pi(np.empty((0, 4)))
+
+
+def test_dual_quaternions_of_both_sets_in_blocks_are_those_of_each_set_alone():
+    """Motions.dual_quaternions converts A and B rows together in blocks of _PAIR_BLOCK motions: across a
+    block boundary every row is the one dq_from_rt gives each set on its own (the same floats)."""
+    m = synthetic_motions(_PAIR_BLOCK + 3, 0.01, 0.001, seed=4).motions
+    a, ad, b, bd = m.dual_quaternions
+    for (q, qd), (R, t) in zip(((a, ad), (b, bd)), ((m.RA, m.tA), (m.RB, m.tB)), strict=True):
+        q0, qd0 = dq_from_rt(R, t)
+        assert np.array_equal(q, q0) and np.array_equal(qd, qd0)
