@@ -194,6 +194,8 @@ class ConicProblem:
         if P is not None:
             P = _readonly_csc(P, n, n, "P")
             _finite(P.data, "P")
+            # two paths, measured (thread CPU, load ~2.5): dense up to 64 columns (26–30 µs per check, against
+            # 360–650 µs for the sparse P − Pᵀ at n = 9–64), sparse above (memory O(nnz), not O(n²))
             D = P.toarray() if n <= 64 else P
             asym = abs(D - D.T).max() if n else 0.0
             if asym > 1e-12 * max(1.0, float(abs(P.data).max(initial=0.0))):

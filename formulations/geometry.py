@@ -192,8 +192,12 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit dual quaternion ``q + ε q'`` of (R, t) (..., 3, 3), (..., 3): ``q = quat(R)`` (w ≥ 0),
     ``q' = ½ (0, t) q`` (docs/mathematics.md §1.3), each (..., 4).
 
-    One path for every stack: row blocks of :data:`CHUNK` (one block for a calibration's few motions; on
-    10⁶ motions the temporaries stay in cache), q' written out element-wise.
+    In row blocks of :data:`CHUNK` (one block for a calibration's few motions; on 10⁶ motions the
+    temporaries stay in cache). q' of a stack of ≤ 256 rows is one product with the bilinear tensor
+    :data:`HALF_T_Q`, of a larger stack written out element-wise (3× faster there: 208 against 624 µs per
+    8192 rows). The small-block product stays although it saves only ~35 µs of a 2.9 ms calibrate (N = 10,
+    paired, load 2.7): its floats differ in the last bits from the element-wise ones, and that moved X by up
+    to 1.6e-5 relative (ill-conditioned L∞ problems of 4 motions) on the x_harness motions grid.
     """
     R = np.asarray(R, dtype=float)
     t = np.asarray(t, dtype=float)
@@ -202,10 +206,15 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"dq_from_rt: R {R.shape} and t {t.shape} do not pair up")
     R, t = R.reshape(-1, 3, 3), t.reshape(-1, 3)
     q, qd = np.empty((len(R), 4)), np.empty((len(R), 4))
+    small = len(R) <= 256  # (then one block)
     for lo in range(0, len(R), CHUNK):
         sl = slice(lo, lo + CHUNK)
         qb = q[sl] = _quat_block(R[sl])
-        tx, ty, tz = t[sl, 0], t[sl, 1], t[sl, 2]
+        tb = t[sl]
+        if small:
+            qd[sl] = (tb[:, :, None] * qb[:, None, :]).reshape(len(qb), 12) @ HALF_T_Q
+            continue
+        tx, ty, tz = tb[:, 0], tb[:, 1], tb[:, 2]
         qw, qx, qy, qz = qb[:, 0], qb[:, 1], qb[:, 2], qb[:, 3]
         qd[sl, 0] = -0.5 * (tx * qx + ty * qy + tz * qz)
         qd[sl, 1] = 0.5 * (qw * tx + ty * qz - tz * qy)

@@ -122,15 +122,18 @@ class Motions:
     def dual_quaternions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(a, a', b, b') as (N, 4) arrays, signs paired consistently (docs/mathematics.md §3.2).
 
-        One path for every N: one :func:`dq_from_rt` call per block of :data:`_PAIR_BLOCK` motions over both
-        sets (A rows, then B rows). A calibration's few motions are one call (two calls, one per set, cost
+        One path for every N: one :func:`dq_from_rt` call per block of at most :data:`_PAIR_BLOCK` motions
+        over both sets (A rows, then B rows). A calibration's few motions are one call (two calls, one per set, cost
         +235 µs of a 2.9 ms ``calibrate`` at N = 10, load 2.7); 10⁶ motions are never concatenated whole.
         """
         n = self.n
         a, ad, b, bd = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
         w_min = math.inf
-        for lo in range(0, n, _PAIR_BLOCK):
-            sl = slice(lo, lo + _PAIR_BLOCK)
+        # equal blocks of at most _PAIR_BLOCK motions: none is left small enough (≤ 128 motions) for
+        # dq_from_rt's small-stack q' unless all are, so every row has the floats of its set converted alone
+        step = max(1, -(-n // max(1, -(-n // _PAIR_BLOCK))))
+        for lo in range(0, n, step):
+            sl = slice(lo, lo + step)
             m = len(self.RA[sl])
             q, qd = dq_from_rt(np.concatenate([self.RA[sl], self.RB[sl]]),
                                np.concatenate([self.tA[sl], self.tB[sl]]))

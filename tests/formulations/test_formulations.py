@@ -258,8 +258,9 @@ def test_may_be_near_pi_screen_agrees_with_the_exact_rule():
 def test_dual_quaternions_of_both_sets_in_blocks_are_those_of_each_set_alone():
     """Motions.dual_quaternions converts A and B rows together in blocks of _PAIR_BLOCK motions: across a
     block boundary every row is the one dq_from_rt gives each set on its own (the same floats)."""
-    m = synthetic_motions(_PAIR_BLOCK + 3, 0.01, 0.001, seed=4).motions
-    a, ad, b, bd = m.dual_quaternions
-    for (q, qd), (R, t) in zip(((a, ad), (b, bd)), ((m.RA, m.tA), (m.RB, m.tB)), strict=True):
-        q0, qd0 = dq_from_rt(R, t)
-        assert np.array_equal(q, q0) and np.array_equal(qd, qd0)
+    big = synthetic_motions(_PAIR_BLOCK + 3, 0.01, 0.001, seed=4).motions  # two blocks of ~2050 motions
+    for m in (big, big.subset(np.arange(1000))):  # two blocks; one
+        a, ad, b, bd = m.dual_quaternions
+        for (q, qd), (R, t) in zip(((a, ad), (b, bd)), ((m.RA, m.tA), (m.RB, m.tB)), strict=True):
+            q0, qd0 = dq_from_rt(R, t)
+            assert np.array_equal(q, q0) and np.array_equal(qd, qd0)
