@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 
 from .errors import DegenerateMotionError, HandEyeError, warn_user
-from .geometry import CHUNK, dq_from_rt, invert_transform, make_transform, project_so3, rotation_angle
+from .geometry import dq_from_rt, invert_transform, make_transform, project_so3, rotation_angle
 
 Setup = Literal["eye-in-hand", "eye-to-hand"]
 Pairs = Literal["consecutive", "all"]
@@ -31,8 +31,6 @@ WARN_KAPPA = 0.1
 #: Motions whose rotation angle exceeds π − NEAR_PI_MARGIN get the robust sign rule and a warning.
 NEAR_PI_MARGIN = 0.1
 _EYE3 = np.eye(3)
-#: Motions per :func:`dq_from_rt` call in :attr:`Motions.dual_quaternions`: both sets' rows make one CHUNK.
-_PAIR_BLOCK = CHUNK // 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,30 +118,24 @@ class Motions:
 
     @cached_property
     def dual_quaternions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(a, a', b, b') as (N, 4) arrays, signs paired consistently (docs/mathematics.md §3.2).
-
-        One path for every N: one :func:`dq_from_rt` call per block of at most :data:`_PAIR_BLOCK` motions
-        over both sets (A rows, then B rows). A calibration's few motions are one call (two calls, one per set, cost
-        +235 µs of a 2.9 ms ``calibrate`` at N = 10, load 2.7); 10⁶ motions are never concatenated whole.
-        """
+        """(a, a', b, b') as (N, 4) arrays, signs paired consistently (docs/mathematics.md §3.2)."""
         n = self.n
-        a, ad, b, bd = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
-        w_min = math.inf
-        # equal blocks of at most _PAIR_BLOCK motions: none is left small enough (≤ 128 motions) for
-        # dq_from_rt's small-stack q' unless all are, so every row has the floats of its set converted alone
-        step = max(1, -(-n // max(1, -(-n // _PAIR_BLOCK))))
-        for lo in range(0, n, step):
-            sl = slice(lo, lo + step)
-            m = len(self.RA[sl])
-            q, qd = dq_from_rt(np.concatenate([self.RA[sl], self.RB[sl]]),
-                               np.concatenate([self.tA[sl], self.tB[sl]]))
-            a[sl], ad[sl], b[sl], bd[sl] = q[:m], qd[:m], q[m:], qd[m:]
-            w_min = min(w_min, float(q[:, 0].min()))
-        # one screen over both sets (the usual case: nothing to pair). These q are unit to rounding, so
-        # w ≥ _W_CUT_UNIT rules out every angle may_be_near_pi would flag; where it does not, the exact rule
-        # of pairing_signs decides (and pairs nothing when no angle is near π)
-        if w_min >= _W_CUT_UNIT:
-            return a, ad, b, bd
+        # two paths, each measured to earn its lines (thread CPU, paired, load 2–2.7): up to 1024 motions one
+        # call over both sets (N = 10: a call per set costs +235 µs of a 2.9 ms calibrate); above, a call per
+        # set (10⁶ motions: one call over both sets per block of 4096 costs +20 ms here, +59 ms of the ~1.1 s
+        # exact L∞ active set, for the copies of the concatenated blocks)
+        if n <= 1024:
+            R, t = np.concatenate([self.RA, self.RB]), np.concatenate([self.tA, self.tB])
+            q, qd = dq_from_rt(R, t)
+            a, ad, b, bd = q[:n], qd[:n], q[n:], qd[n:]
+            # one screen over both sets (the usual case: nothing to pair). These q are unit to rounding,
+            # so w ≥ _W_CUT_UNIT rules out every angle may_be_near_pi would flag; where it does not, the
+            # exact rule of pairing_signs decides (and pairs nothing when no angle is near π)
+            if not n or float(q[:, 0].min()) >= _W_CUT_UNIT:
+                return a, ad, b, bd
+        else:
+            a, ad = dq_from_rt(self.RA, self.tA)
+            b, bd = dq_from_rt(self.RB, self.tB)
         s = pairing_signs(a, ad, b, bd)
         if np.all(s == 1.0):  # the usual case: no copies of 10⁶-row arrays
             return a, ad, b, bd

@@ -7,8 +7,8 @@ import pytest
 from handeye_bench.bench.synthetic import synthetic_motions, synthetic_poses
 from handeye_bench.formulations import REGISTRY, formulation, l2_qp, linf_socp, motions_from_poses
 from handeye_bench.formulations.errors import DegenerateMotionError
-from handeye_bench.formulations.geometry import dq_from_rt, invert_transform, make_transform, skew
-from handeye_bench.formulations.motions import _PAIR_BLOCK, _W_CUT, Motions, kappa_t, may_be_near_pi
+from handeye_bench.formulations.geometry import hamilton, invert_transform, make_transform, skew
+from handeye_bench.formulations.motions import _W_CUT, Motions, kappa_t, may_be_near_pi
 from handeye_bench.solvers import Settings
 from scipy.spatial.transform import Rotation
 
@@ -255,12 +255,15 @@ def test_may_be_near_pi_screen_agrees_with_the_exact_rule():
     assert not may_be_near_pi(np.empty((0, 4)))
 
 
-def test_dual_quaternions_of_both_sets_in_blocks_are_those_of_each_set_alone():
-    """Motions.dual_quaternions converts A and B rows together in blocks of _PAIR_BLOCK motions: across a
-    block boundary every row is the one dq_from_rt gives each set on its own (the same floats)."""
-    big = synthetic_motions(_PAIR_BLOCK + 3, 0.01, 0.001, seed=4).motions  # two blocks of ~2050 motions
-    for m in (big, big.subset(np.arange(1000))):  # two blocks; one
+def test_dual_quaternions_on_both_sides_of_the_one_call_size_match_scipy_and_hamilton():
+    """Motions.dual_quaternions converts both sets in one call up to 1024 motions and each set alone above:
+    on both sides a, b are scipy's quaternions (w ≥ 0) and a', b' the Hamilton product ½ (0, t) q."""
+    big = synthetic_motions(1025, 0.01, 0.001, seed=4).motions
+    for m in (big, big.subset(np.arange(1024))):
         a, ad, b, bd = m.dual_quaternions
         for (q, qd), (R, t) in zip(((a, ad), (b, bd)), ((m.RA, m.tA), (m.RB, m.tB)), strict=True):
-            q0, qd0 = dq_from_rt(R, t)
-            assert np.array_equal(q, q0) and np.array_equal(qd, qd0)
+            ref = Rotation.from_matrix(R).as_quat(scalar_first=True)
+            ref *= np.where(ref[:, :1] < 0, -1.0, 1.0)
+            np.testing.assert_allclose(q, ref, atol=1e-13)
+            tq = np.concatenate([np.zeros((m.n, 1)), t], axis=1)
+            np.testing.assert_allclose(qd, 0.5 * hamilton(tq, q), atol=1e-14)
