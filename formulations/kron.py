@@ -70,6 +70,8 @@ def kron_model(motions: Motions, refit_t: bool = False) -> ResidualModel:
         x = np.asarray(x, dtype=float)
         Xt, t = x[:9].reshape(3, 3), x[9:12]
         out = np.empty(motions.n)
+        # row blocks (one for a few motions): at 10⁶ motions 405 ms and 9.6 MiB peak per evaluation, against
+        # 917 ms and 145 MiB for whole-array temporaries (thread CPU, load 3)
         for lo in range(0, motions.n, CHUNK):
             sl = slice(lo, lo + CHUNK)
             ra = RA[sl]
