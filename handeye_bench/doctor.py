@@ -41,28 +41,25 @@ from scipy.spatial.transform import Rotation
 
 from handeye_bench.doctor_checks import (
     CHAINS,
-    angles,
     best_next_axis,
-    chain_fits,
     finite_pitch_ratio,
     fit_chains,
     median,
     nan_median_rows,
-    pair_invariants,
     pair_values,
     pairs_of_both,
     partners,
     pitch_ratio,
     pose_dq,
-    pose_dq_valid,
     reorder,
     unit_axes_gram,
     unordered_partners,
     vectors_by_chain,
+    with_dual,
 )
 from handeye_bench.doctor_fixes import UNITS, PoseFixes
 from handeye_bench.formulations.errors import HandEyeError
-from handeye_bench.formulations.geometry import VALID_ROTATION_TOL, hamilton
+from handeye_bench.formulations.geometry import VALID_ROTATION_TOL
 from handeye_bench.formulations.motions import (
     DEFAULT_MIN_KAPPA,
     WARN_KAPPA,
@@ -292,10 +289,7 @@ class _Doctor:
 
     def run(self) -> Diagnosis:
         T = self._T = np.concatenate([self.hand, self.eye])  # (every pose as given: the working ones are among them)
-        x = pose_dq_valid(T, self.valid)
-        x = self._x = x if x is not None else np.concatenate(pose_dq(T), axis=1)
-        P = self.P
-        self.qh, self.qdh, self.qe, self.qde = x[:P, :4], x[:P, 4:], x[P:, :4], x[P:, 4:]
+        self.x = pose_dq(T, self.valid)  # the working (q, q'): hand rows, then eye rows
         self._set_pairs()
         self._pair_values()
         given_angle = self._global_rotation_fixes()
@@ -340,13 +334,7 @@ class _Doctor:
     def _pair_values(self) -> None:
         """The invariants and chain fits of the working data, over the pairs (once each)."""
         self._all_pairs_ratio = self._given_angle = None
-        n = len(self.iu)
-        if self._x is None:  # (the working quaternions changed: a reordering or a time shift)
-            self._x = np.concatenate([np.concatenate([self.qh, self.qdh], axis=1),
-                                      np.concatenate([self.qe, self.qde], axis=1)])
-        th, d, V = pair_values(self._x, *pairs_of_both(self.P))
-        self.th, self.dh, self.te, self.de = th[:n], d[:n], th[n:], d[n:]
-        self._vectors = vectors_by_chain(V, n)
+        self.th, self.dh, self.te, self.de, self._vectors = _pairs_of(self.x)
         self.scores, self.chain_res = fit_chains(*self._vectors)
 
     # --- quaternion order and time offset --------------------------------------------------------------------
@@ -362,46 +350,39 @@ class _Doctor:
             # (at their unit ratio), which a wrong quaternion order (of one side: the axes; of both: the
             # pitches) or a time offset (both) would not leave; skip those hypotheses
             return given
+        P = self.P
+        xh, xe = self.x[:P], self.x[P:]
         if self.quaternions:
             # A fixed permutation of the quaternion components keeps every relative angle (|<Pq_i, Pq_j>| =
             # |<q_i, q_j>|), and on both sides at once it even keeps the chain of the rotations (P is q ↦ a q* b):
             # the order shows in the axes (one side) and in the pitches (both), so both judge these.
-            given_h, given_e = (self.qh, self.qdh), (self.qe, self.qde)
-            given_q = self._rotation_cost(*given_h, *given_e, given=True)
+            given_q = float(np.min(self.scores)) + self._pitch_at_nearest_ratio()
         if self.quaternions and given_q >= QUAT_GATE:  # (below it, no order can be wrong: skip the 6 fits)
             for shift, what in ((1, "x, y, z, w read as w, x, y, z"), (-1, "w, x, y, z read as x, y, z, w")):
-                qh2, qe2 = reorder(self.qh, shift), reorder(self.qe, shift)
-                qdh2, qde2 = _dual_part(self.hand[:, :3, 3], qh2), _dual_part(self.eye[:, :3, 3], qe2)
-                for sides, a, b in (("eye", given_h, (qe2, qde2)), ("hand", (qh2, qdh2), given_e),
-                                    ("hand and eye", (qh2, qdh2), (qe2, qde2))):
-                    cost = self._rotation_cost(*a, *b)
-                    tries.append((Hypothesis("quaternion-order", f"{sides} quaternions {what}", given_q, cost),
-                                  ("quat", shift, sides)))
-        P = self.P
+                # the dual parts follow the rotation: q' = ½ (0, t) q with the poses' own translations
+                xh2 = with_dual(reorder(xh[:, :4], shift), self.hand[:, :3, 3])
+                xe2 = with_dual(reorder(xe[:, :4], shift), self.eye[:, :3, 3])
+                for sides, x in (("eye", (xh, xe2)), ("hand", (xh2, xe)), ("hand and eye", (xh2, xe2))):
+                    x = np.concatenate(x)
+                    tries.append((Hypothesis("quaternion-order", f"{sides} quaternions {what}", given_q,
+                                             _rotation_cost(x)), ("quat", shift, sides, x)))
         if P >= 4:
-            i1, j1, _ = unordered_partners(P - 1)
             for shift in (1, -1):
-                qe, qh = (self.qe[1:], self.qh[:-1]) if shift == 1 else (self.qe[:-1], self.qh[1:])
-                cost = float(median(np.abs(angles(qe, i1, j1) - angles(qh, i1, j1))))
+                x = np.concatenate((xh[:-1], xe[1:]) if shift == 1 else (xh[1:], xe[:-1]))
+                th, _, te, _, _ = _pairs_of(x)
+                cost = float(median(np.abs(te - th)))
                 what = ("eye sample k+1 belongs to hand sample k" if shift == 1
                         else "eye sample k belongs to hand sample k+1")
-                tries.append((Hypothesis("time-offset", what, given, cost), ("shift", shift, None)))
+                tries.append((Hypothesis("time-offset", what, given, cost), ("shift", shift, None, None)))
         self.hypotheses += [h for h, _ in tries]
         tries = [t for t in tries if t[0].given >= (AXIS_FLOOR if t[0].code == "quaternion-order" else ANGLE_FLOOR)]
         if not tries:
             return given
-        h, (kind, shift, sides) = max(tries, key=lambda t: t[0].ratio)
+        h, (kind, shift, sides, x) = max(tries, key=lambda t: t[0].ratio)
         if h.ratio < MIN_RATIO:
             return given
         if kind == "quat":
-            if "eye" in sides:
-                self.qe = reorder(self.qe, shift)
-            if "hand" in sides:
-                self.qh = reorder(self.qh, shift)
-            # the dual parts follow the rotation: q' = ½ (0, t) q with the poses' own translations
-            self.qdh = _dual_part(self.hand[:, :3, 3], self.qh)
-            self.qde = _dual_part(self.eye[:, :3, 3], self.qe)
-            self._x = None
+            self.x = x
             if shift == 1:
                 flags = PoseFixes(hand_quat="xyzw" if "hand" in sides else "wxyz",
                                   eye_quat="xyzw" if "eye" in sides else "wxyz")
@@ -441,24 +422,10 @@ class _Doctor:
             return float(med[1] / max(med[2], 1e-300))
         return _rel_pitch(de, dh, k)
 
-    def _rotation_cost(self, qh, qdh, qe, qde, given: bool = False) -> float:
-        """The residual that judges a quaternion order: the better chain's axis residual plus the pitch
-        disagreement at the unit ratio nearest the pitches' own (both dimensionless). ``given``: of the working
-        data (whose values :meth:`_pair_values` has)."""
-        if given:
-            return float(np.min(self.scores)) + self._pitch_at_nearest_ratio()
-        axis = float(np.min(chain_fits(qh, qe, self.iu, self.ju)[0]))
-        _, dh = pair_invariants(qh, qdh, self.iu, self.ju)
-        _, de = pair_invariants(qe, qde, self.iu, self.ju)
-        ok = np.isfinite(de) & np.isfinite(dh)
-        if ok.sum() < 3:
-            return axis
-        return axis + _rel_pitch(de[ok], dh[ok], _nearest_ratio(pitch_ratio(de[ok], dh[ok])))
-
     def _apply_order(self) -> None:
-        self.qh, self.qdh, self.hand = self.qh[self.hand_order], self.qdh[self.hand_order], self.hand[self.hand_order]
-        self.qe, self.qde, self.eye = self.qe[self.eye_order], self.qde[self.eye_order], self.eye[self.eye_order]
-        self._x = None
+        P = self.P
+        self.x = np.concatenate([self.x[:P][self.hand_order], self.x[P:][self.eye_order]])
+        self.hand, self.eye = self.hand[self.hand_order], self.eye[self.eye_order]
         self.P = len(self.hand_order)
         self._set_pairs()
 
@@ -691,11 +658,24 @@ def _row_median(v: np.ndarray, P: int) -> np.ndarray:
     return nan_median_rows(v.reshape(P, -1))
 
 
-def _dual_part(t: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """q' = ½ (0, t) q."""
-    tq = np.zeros((len(t), 4))
-    tq[:, 1:] = t
-    return 0.5 * hamilton(tq, q)
+def _pairs_of(x: np.ndarray):
+    """(θ_hand, d_hand, θ_eye, d_eye, the chain vectors) over the pairs once each of the working (q, q') ``x``
+    (hand rows, then eye rows; :func:`~handeye_bench.doctor_checks.pair_values`)."""
+    n = len(unordered_partners(len(x) // 2)[0])
+    th, d, V = pair_values(x, *pairs_of_both(len(x) // 2))
+    return th[:n], d[:n], th[n:], d[n:], vectors_by_chain(V, n)
+
+
+def _rotation_cost(x: np.ndarray) -> float:
+    """The residual that judges a quaternion order of the (q, q') ``x`` (hand rows, then eye rows): the better
+    chain's axis residual plus the pitch disagreement at the unit ratio nearest the pitches' own (both
+    dimensionless; of the working data, :meth:`_Doctor._pitch_at_nearest_ratio` adds it)."""
+    _, dh, _, de, vectors = _pairs_of(x)
+    axis = float(np.min(fit_chains(*vectors)[0]))
+    ok = np.isfinite(de) & np.isfinite(dh)
+    if ok.sum() < 3:
+        return axis
+    return axis + _rel_pitch(de[ok], dh[ok], _nearest_ratio(pitch_ratio(de[ok], dh[ok])))
 
 
 def _rotvec(R: np.ndarray) -> np.ndarray:

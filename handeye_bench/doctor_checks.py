@@ -42,21 +42,16 @@ _EYE3 = np.eye(3)
 MIN_PITCH_ANGLE = 0.1
 
 
-def pose_dq(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q') of (P, 4, 4) poses: (P, 4) each, scalar first, w ≥ 0."""
-    x = pose_dq_valid(T)
-    return (x[:, :4], x[:, 4:]) if x is not None else dq_from_rt(T[:, :3, :3], T[:, :3, 3])
+def pose_dq(T: np.ndarray, valid: bool = False) -> np.ndarray:
+    """(q, q') of (P, 4, 4) poses side by side (P, 8): q scalar first with w ≥ 0, q' = ½ (0, t) q.
 
-
-def pose_dq_valid(T: np.ndarray, valid: bool = False) -> np.ndarray | None:
-    """:func:`pose_dq_stacked` of poses whose rotations are orthonormal to
-    :data:`~handeye_bench.formulations.geometry.VALID_ROTATION_TOL` (``valid``: the caller measured it; else it is
-    measured here, as ``quat_from_matrix`` does), else None (those take scipy's orthogonalising path)."""
-    if not valid:
-        R = T[:, :3, :3]
-        if not (np.abs(R @ R.swapaxes(1, 2) - _EYE3).max() <= VALID_ROTATION_TOL and np.linalg.det(R).min() > 0):
-            return None
-    return pose_dq_stacked(T)
+    Rotations orthonormal to :data:`~handeye_bench.formulations.geometry.VALID_ROTATION_TOL` (``valid``: the
+    caller measured it; else it is measured here, as ``quat_from_matrix`` does) take :func:`pose_dq_stacked`;
+    any other goes through scipy's orthogonalising path (``dq_from_rt``)."""
+    R = T[:, :3, :3]
+    if valid or (np.abs(R @ R.swapaxes(1, 2) - _EYE3).max() <= VALID_ROTATION_TOL and np.linalg.det(R).min() > 0):
+        return pose_dq_stacked(T)
+    return np.concatenate(dq_from_rt(R, T[:, :3, 3]), axis=1)
 
 
 def pose_dq_stacked(T: np.ndarray) -> np.ndarray:
@@ -74,8 +69,13 @@ def pose_dq_stacked(T: np.ndarray) -> np.ndarray:
     q = A[:, 4:].reshape(n, 4, 4)[np.arange(n), k]
     # normalised, with w ≥ 0 (−|q| as the divisor where w < 0: the same floats as dividing, then negating)
     q /= (np.sqrt(np.add.reduce(q * q, axis=1)) * np.where(q[:, 0] < 0.0, -1.0, 1.0))[:, None]
-    # q' = ½ (0, t) q as one product with the fixed bilinear tensor (as dq_from_rt forms it)
-    return np.concatenate([q, (T[:, :3, 3, None] * q[:, None, :]).reshape(n, 12) @ HALF_T_Q], axis=1)
+    return with_dual(q, T[:, :3, 3])
+
+
+def with_dual(q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(q, q') side by side (P, 8) of rotation quaternions q (P, 4) and translations t (P, 3): q' = ½ (0, t) q as
+    one product with the fixed bilinear tensor (as dq_from_rt forms it)."""
+    return np.concatenate([q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ HALF_T_Q], axis=1)
 
 
 def _shepperd_tensor() -> tuple[np.ndarray, np.ndarray]:
@@ -108,16 +108,12 @@ def _shepperd_tensor() -> tuple[np.ndarray, np.ndarray]:
 _SHEPPERD, _SHEPPERD_CONST = _shepperd_tensor()
 
 
-def both_sides(i: np.ndarray, j: np.ndarray, P: int) -> tuple[np.ndarray, np.ndarray]:
-    """The pairs (i, j) of the hand (rows 0..P−1) and of the eye (rows P..2P−1) of a stack [hand; eye]: one call
-    of the pair functions below serves both sides."""
-    return np.concatenate([i, i + P]), np.concatenate([j, j + P])
-
-
 @lru_cache(maxsize=64)
 def pairs_of_both(P: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`both_sides` of :func:`unordered_partners` (P) (cached: shared by every call, read-only)."""
-    i, j = both_sides(*unordered_partners(P)[:2], P)
+    """The pairs of :func:`unordered_partners` (P) of the hand (rows 0..P−1) and of the eye (rows P..2P−1) of a
+    stack [hand; eye] (one :func:`pair_values` call serves both sides; cached: shared by every call, read-only)."""
+    iu, ju, _ = unordered_partners(P)
+    i, j = np.concatenate([iu, iu + P]), np.concatenate([ju, ju + P])
     i.flags.writeable = j.flags.writeable = False
     return i, j
 
@@ -186,25 +182,6 @@ def partners(P: int, width: int = PARTNERS) -> tuple[np.ndarray, np.ndarray]:
     return i, j
 
 
-def pair_invariants(q: np.ndarray, qd: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(θ, d) of the relative motion of each pair (i, j): rotation angle (rad, in [0, π]) and pitch (length unit);
-    d is NaN where θ < :data:`MIN_PITCH_ANGLE`."""
-    c = np.einsum("ni,ni->n", q[i], q[j])
-    cd = np.einsum("ni,ni->n", qd[i], q[j]) + np.einsum("ni,ni->n", q[i], qd[j])
-    s = np.where(c < 0.0, -1.0, 1.0)  # the sign of Q_j Q_i* that gives cos(θ/2) ≥ 0
-    c = np.minimum(np.abs(c), 1.0)
-    theta = 2.0 * np.arccos(c)
-    sin_half = np.sqrt(1.0 - c * c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        d = np.where(theta >= MIN_PITCH_ANGLE, -2.0 * cd * s / sin_half, np.nan)
-    return theta, d
-
-
-def angles(q: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """θ of each pair (i, j) from the rotation quaternions alone (the cheap half of :func:`pair_invariants`)."""
-    return 2.0 * np.arccos(np.minimum(np.abs(np.einsum("ni,ni->n", q[i], q[j])), 1.0))
-
-
 def reorder(q: np.ndarray, shift: int) -> np.ndarray:
     """Quaternions read with their components rotated: ``shift=1`` turns (x, y, z, w) read as (w, x, y, z) back
     into (w, x, y, z) (a CSV written scalar last); ``shift=-1`` undoes (w, x, y, z) read as (x, y, z, w)."""
@@ -221,16 +198,6 @@ def _product_tensor() -> np.ndarray:
 
 
 _PRODUCTS = _product_tensor()
-
-
-def relative_vectors(q: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vector parts (n, 3), scalar part made ≥ 0, of ``q_j q_i*`` (the motion ``T_j T_i⁻¹``, axis in the frame
-    the poses are expressed in) and of ``q_j* q_i`` (``T_j⁻¹ T_i``, axis in the poses' own frame), and that
-    scalar part (n,) (both products share it, so one sign serves both)."""
-    n = len(i)
-    out = (q[j][:, :, None] * q[i][:, None, :]).reshape(n, 16) @ _PRODUCTS
-    out *= np.where(out[:, :1] < 0.0, -1.0, 1.0)
-    return out[:, 1:4], out[:, 5:8], out[:, 0]
 
 
 def kabsch(M: np.ndarray) -> np.ndarray:
@@ -256,10 +223,12 @@ def _det3(r: list[list[float]]) -> float:
 
 
 def pair_values(x: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Everything the doctor needs of the pairs (i, j) of poses ``x`` = (q, q') side by side (P, 8): (θ, d, V)
-    with θ, d as in :func:`pair_invariants` and V (7, n) = (w, right, left) component by component, as in
-    :func:`relative_vectors` (w the scalar part, made ≥ 0; right the vector part of ``q_j* q_i``, left that of
-    ``q_j q_i*``, with the same sign).
+    """Everything the doctor needs of the pairs (i, j) of poses ``x`` = (q, q') side by side (P, 8) (the one place
+    the pairs' values are computed): (θ, d, V) with θ (n,) the rotation angle (rad, in [0, π]) and d (n,) the pitch
+    (length unit; NaN where θ < :data:`MIN_PITCH_ANGLE`) of each pair's relative motion, and V (7, n) =
+    (w, right, left) component by component: w the scalar part of ``q_j q_i*``, made ≥ 0; left its vector part
+    (the motion ``T_j T_i⁻¹``, axis in the frame the poses are expressed in) and right that of ``q_j* q_i``
+    (``T_j⁻¹ T_i``, axis in the poses' own frame), with the same sign (both products share the scalar part).
 
     Each of these, and the dual part ⟨q'_i, q_j⟩ + ⟨q_i, q'_j⟩ that gives d, is a bilinear form x_jᵀ B_k x_i of
     the two poses, so all of them for every two poses are the Gram matrices X B_k Xᵀ (two small matmuls over the
@@ -300,18 +269,10 @@ def vectors_by_chain(V: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray, np.
     return V[1:7, :m].reshape(2, 3, m), V[0, :m], V[4:7, m:], V[0, m:]
 
 
-def chain_fits(q_hand: np.ndarray, q_eye: np.ndarray, i: np.ndarray, j: np.ndarray,
-               weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Kabsch fits of R_X under each of the two :data:`CHAINS` over the pairs (i, j) (see :func:`fit_chains`)."""
-    n = len(i)
-    left, right, w = relative_vectors(np.concatenate([q_hand, q_eye]), *both_sides(i, j, len(q_hand)))
-    return fit_chains(np.stack([right[:n].T, left[:n].T]), w[:n], left[n:].T, w[n:], weights)
-
-
 def fit_chains(vB: np.ndarray, w_hand: np.ndarray, eye_left: np.ndarray, w_eye: np.ndarray,
                weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Kabsch fits of R_X under each of the two :data:`CHAINS`, from the pairs' relative vector parts and scalar
-    parts (:func:`relative_vectors`), component by component as :func:`vectors_by_chain` gives them: ``vB``
+    parts (:func:`pair_values`' V), component by component as :func:`vectors_by_chain` gives them: ``vB``
     (2, 3, n) the hand's per chain, ``eye_left`` (3, n).
 
     Returns (score (2,), residuals (2, n)): ``residuals[c, k] = |v_A − R_c v_B|`` of pair k (units of a

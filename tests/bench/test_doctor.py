@@ -17,18 +17,15 @@ import handeye_bench
 from handeye_bench import DataMistakeError, PoseFixes, calibration, diagnose
 from handeye_bench.doctor import refuse_mistakes
 from handeye_bench.doctor_checks import (
+    NEAR_PI_W,
     best_next_axis,
-    chain_fits,
     fit_chains,
     median,
-    pair_invariants,
     pair_values,
     pairs_of_both,
     partners,
     pose_dq,
     pose_dq_stacked,
-    pose_dq_valid,
-    relative_vectors,
     unit_axes_gram,
     unordered_partners,
     vectors_by_chain,
@@ -100,9 +97,10 @@ def test_degenerate_motions_and_the_next_motion():
 
 def test_invariants_agree_for_any_x():
     s = synthetic_poses(6, 0.0, 0.0, SEED)
-    i, j = partners(6)
-    th, dh = pair_invariants(*pose_dq(s.hand), i, j)
-    te, de = pair_invariants(*pose_dq(s.eye), i, j)
+    th, d, _ = pair_values(pose_dq(np.concatenate([s.hand, s.eye])), *pairs_of_both(6))
+    n = len(th) // 2
+    (th, te), (dh, de) = (th[:n], th[n:]), (d[:n], d[n:])
+    assert np.isfinite(dh).sum() > n // 2 and np.array_equal(np.isfinite(dh), np.isfinite(de))
     assert np.allclose(th, te, atol=1e-6) and np.allclose(dh[np.isfinite(dh)], de[np.isfinite(dh)], atol=1e-6)
 
 
@@ -131,26 +129,54 @@ def test_pose_quaternions_are_scipys_and_their_dual_parts_dq_from_rts():
     assert (x[:, 0] >= 0).all()
     np.testing.assert_allclose(x[:, :4], q, rtol=0, atol=1e-15)
     np.testing.assert_allclose(x[:, 4:], qd, rtol=0, atol=1e-14)
-    assert pose_dq_valid(T) is not None  # measured: rotations to 1e-9
-    T[5, :3, :3] *= 1.0 + 1e-7  # not a rotation to 1e-9: scipy's orthogonalising path (pose_dq), not this one
-    assert pose_dq_valid(T) is None and np.allclose(pose_dq(T)[0][5], q[5], atol=1e-6)
+    assert np.array_equal(pose_dq(T), x)  # measured: rotations to 1e-9
+    T[5, :3, :3] *= 1.0 + 1e-7  # not a rotation to 1e-9: scipy's orthogonalising path, not Shepperd's formula
+    q2, qd2 = dq_from_rt(T[:, :3, :3], T[:, :3, 3])
+    assert np.array_equal(pose_dq(T), np.concatenate([q2, qd2], axis=1))
+    assert np.allclose(q2[5], q[5], atol=1e-6) and not np.array_equal(pose_dq(T, valid=True), pose_dq(T))
 
 
-def test_pair_values_agree_with_the_per_pair_formulas():
-    s = synthetic_poses(11, 0.02, 0.002, SEED)
-    x = pose_dq_valid(np.concatenate([s.hand, s.eye]))
+@pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
+def test_pair_values_and_chain_fits_agree_with_a_plain_loop_over_the_pairs(setup):
+    # the one pair layer (Gram matrices of the dual quaternions) against each pair's relative motion formed as
+    # matrices and read by scipy's Rotation: θ, the pitch along the axis, and the motion quaternions' vector parts
+    s = synthetic_poses(11, 0.02, 0.002, SEED, setup=setup)
+    T = np.concatenate([s.hand, s.eye])
     i, j = pairs_of_both(11)
-    th, d, V = pair_values(x, i, j)
-    th2, d2 = pair_invariants(x[:, :4], x[:, 4:], i, j)
-    left, right, w = relative_vectors(x[:, :4], i, j)
-    np.testing.assert_allclose(th, th2, rtol=0, atol=1e-7)  # (arccos near 1: θ's own rounding, ~1e-8 at θ ~ 0)
-    np.testing.assert_allclose(d, d2, rtol=1e-12, atol=1e-12)  # (NaN where θ < 0.1 in both)
-    np.testing.assert_allclose(V, np.concatenate([w[None], right.T, left.T]), rtol=0, atol=1e-15)
-    # the chain fits from these views are those from the per-pair products; eye-in-hand data fit eye-in-hand
-    scores, res = fit_chains(*vectors_by_chain(V, len(i) // 2))
-    scores2, res2 = chain_fits(x[:11, :4], x[11:, :4], *unordered_partners(11)[:2])
-    np.testing.assert_allclose(res, res2, rtol=0, atol=1e-14)
-    assert 10 * scores[0] < scores[1]
+    th, d, V = pair_values(pose_dq(T), i, j)
+    for k, (a, b) in enumerate(zip(i.tolist(), j.tolist(), strict=True)):
+        left = T[b] @ invert_transform(T[a])  # T_j T_i⁻¹: axis in the frame the poses are expressed in
+        right = invert_transform(T[b]) @ T[a]  # T_j⁻¹ T_i: axis in the poses' own frame
+        rl, rr = Rotation.from_matrix(left[:3, :3]), Rotation.from_matrix(right[:3, :3])
+        assert abs(th[k] - rl.magnitude()) < 1e-7  # (arccos near 1: θ's own rounding, ~1e-8 at θ ~ 0)
+        ql, qr = rl.as_quat(canonical=True), rr.as_quat(canonical=True)  # scalar last, w ≥ 0
+        assert abs(V[0, k] - ql[3]) < 1e-14
+        np.testing.assert_allclose(V[4:7, k], ql[:3], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(V[1:4, k], qr[:3], rtol=0, atol=1e-14)
+        if th[k] >= 0.1:
+            axis = rl.as_rotvec() / rl.magnitude()
+            assert abs(d[k] - axis @ left[:3, 3]) < 1e-12 * max(1.0, abs(d[k]))
+        else:
+            assert np.isnan(d[k])
+    # the chain fits: Kabsch of R_X per chain by an explicit SVD over the pairs, one refit without gross outliers
+    n = len(i) // 2
+    vA, w_eye = V[4:7, n:], V[0, n:]
+    ref = []
+    for vB in (V[1:4, :n], V[4:7, :n]):  # eye-in-hand: right; eye-to-hand: left
+        use = np.minimum(w_eye, V[0, :n]) > NEAR_PI_W
+        for _ in range(2):
+            U, _, Vt = np.linalg.svd(vA[:, use] @ vB[:, use].T)
+            R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+            res = np.minimum(np.linalg.norm(vA - R @ vB, axis=0), np.linalg.norm(vA + R @ vB, axis=0))
+            if res.max() <= 6 * np.median(res) + 1e-12:
+                break
+            use &= res <= 3 * np.median(res) + 1e-12
+        ref.append(res)
+    scores, res = fit_chains(*vectors_by_chain(V, n))
+    np.testing.assert_allclose(res, ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(scores, np.median(ref, axis=1), rtol=0, atol=1e-12)
+    declared = 0 if setup == "eye-in-hand" else 1
+    assert 10 * scores[declared] < scores[1 - declared]
 
 
 def test_implausible_translations_are_refused_and_plausible_ones_are_not():
