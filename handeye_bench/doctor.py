@@ -287,7 +287,8 @@ class _Doctor:
         self.eye_order = np.arange(self.P)
 
     def run(self) -> Diagnosis:
-        self.x = pose_dq(np.concatenate([self.hand, self.eye]), self.valid)  # the working (q, q'): hand, then eye
+        T = self._T = np.concatenate([self.hand, self.eye])  # (every pose as given: the working ones are among them)
+        self.x = pose_dq(T, self.valid)  # the working (q, q'): hand rows, then eye rows
         self._set_pairs()
         self._pair_values()
         given_angle = self._global_rotation_fixes()
@@ -310,6 +311,8 @@ class _Doctor:
 
     def _plausible_translations(self) -> None:
         """An error per side whose longest pose translation exceeds :data:`MAX_PLAUSIBLE_TRANSLATION_M`."""
+        if np.maximum.reduce(np.abs(self._T[:, :3, 3]), axis=None) <= MAX_PLAUSIBLE_TRANSLATION_M / 2:
+            return  # (the usual case: every pose, given or working, is within 1000/2·√3 < 1000 m of its origin)
         t = np.concatenate([self.hand[:, :3, 3], self.eye[:, :3, 3]])  # the working hand poses, then eye poses
         both = np.sqrt(np.einsum("nk,nk->n", t, t))
         if not both.max() > MAX_PLAUSIBLE_TRANSLATION_M:  # (the usual case: one test for both sides)
@@ -623,6 +626,8 @@ def _spread(t: np.ndarray) -> float:
 def _nearest_ratio(s: float) -> float:
     """The unit ratio of _UNIT_RATIOS nearest s (in log scale); 1 when s is not a positive number."""
     if not (math.isfinite(s) and s > 0):
+        return 1.0
+    if abs(math.log(s)) < 1.0:  # the usual case: every other ratio r is a power of 10, |log(r / s)| > 2.3 − 1
         return 1.0
     return min(_UNIT_RATIOS, key=lambda r: abs(math.log(r / s)))
 

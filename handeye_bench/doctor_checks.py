@@ -23,8 +23,7 @@ by any data: ``hand X eye = C`` also reads ``hand⁻¹ C eye⁻¹ = X`` (both si
 (eye-to-hand, or eye-in-hand with the hand poses inverted) also reads ``hand C eye⁻¹ = X`` (eye-in-hand with the
 eye poses inverted). Only the consistency of the rotation axes across motions tells the two chains apart: under
 the right one, the vector parts of the motion quaternions satisfy ``v_A = R_X v_B`` for one rotation R_X,
-fitted here by Kabsch (one 3×3 SVD per chain, formulations' ``project_so3``) and judged by the median residual
-over the pairs.
+fitted here by Kabsch (one 3×3 SVD per chain) and judged by the median residual over the pairs.
 """
 
 from __future__ import annotations
@@ -32,15 +31,9 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from scipy.linalg.lapack import dgesdd
 
-from handeye_bench.formulations.geometry import (
-    HALF_T_Q,
-    VALID_ROTATION_TOL,
-    dq_from_rt,
-    hamilton,
-    project_so3,
-    qconj,
-)
+from handeye_bench.formulations.geometry import HALF_T_Q, VALID_ROTATION_TOL, dq_from_rt, hamilton, qconj
 
 #: The two chains: 0 = ``hand X eye = const`` (eye-in-hand), 1 = ``hand⁻¹ X eye = const`` (eye-to-hand).
 CHAINS = ("eye-in-hand", "eye-to-hand")
@@ -207,6 +200,28 @@ def _product_tensor() -> np.ndarray:
 _PRODUCTS = _product_tensor()
 
 
+def kabsch(M: np.ndarray) -> np.ndarray:
+    """The rotations R maximising tr(Rᵀ M) of a stack (c, 3, 3): U diag(1, 1, ±1) Vᵀ (formulations'
+    project_so3, for the doctor's two 3×3 fits: LAPACK's gesdd per matrix through scipy.linalg.lapack, which
+    costs half of np.linalg.svd's call on a stack this small; the sign from det R = ±1 in Python floats)."""
+    R = np.empty(M.shape)
+    for k, m in enumerate(M):
+        U, _, Vt, info = dgesdd(m)
+        if info != 0:  # (no convergence: np.linalg.svd raises its LinAlgError)
+            U, _, Vt = np.linalg.svd(m)
+        np.matmul(U, Vt, out=R[k])
+        if _det3(R[k].tolist()) < 0.0:
+            U[:, 2] *= -1.0
+            np.matmul(U, Vt, out=R[k])
+    return R
+
+
+def _det3(r: list[list[float]]) -> float:
+    """det of a 3×3 matrix given as rows (for an orthogonal one, ±1 to rounding: its sign is unambiguous)."""
+    (a, b, c), (d, e, f), (g, h, i) = r
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
 def pair_values(x: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Everything the doctor needs of the pairs (i, j) of poses ``x`` = (q, q') side by side (P, 8) (the one place
     the pairs' values are computed): (θ, d, V) with θ (n,) the rotation angle (rad, in [0, π]) and d (n,) the pitch
@@ -272,7 +287,7 @@ def fit_chains(vB: np.ndarray, w_hand: np.ndarray, eye_left: np.ndarray, w_eye: 
     if use is not None:
         fit &= use
     vBt = vB.transpose(0, 2, 1)
-    R = project_so3((eye_left * fit) @ vBt)  # Kabsch: Σ_k v_A v_Bᵀ as one matmul per chain
+    R = kabsch((eye_left * fit) @ vBt)  # Σ_k v_A v_Bᵀ as one matmul per chain
     res = _signless_residuals(eye_left, vB, R)
     med, top = _median_and_max(res if use is None else res[:, use])
     # refit without the gross outliers (pairs of a mis-paired sample: 10–100× the median) when there are any;
@@ -280,7 +295,7 @@ def fit_chains(vB: np.ndarray, w_hand: np.ndarray, eye_left: np.ndarray, w_eye: 
     if any(t > 6.0 * m + 1e-12 for t, m in zip(top, med, strict=True)):
         med = np.array(med)
         keep = (res <= 3.0 * med[:, None] + 1e-12) & fit[None, :]
-        R = project_so3((eye_left[None] * keep[:, None, :]) @ vBt)
+        R = kabsch((eye_left[None] * keep[:, None, :]) @ vBt)
         res = _signless_residuals(eye_left, vB, R)
         med, _ = _median_and_max(res if use is None else res[:, use])
     return np.array(med), res
