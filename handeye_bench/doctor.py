@@ -332,14 +332,15 @@ class _Doctor:
 
     def _pair_values(self) -> None:
         """The invariants and chain fits of the working data, over the pairs (once each)."""
-        self._all_pairs_ratio = None
+        self._all_pairs_ratio = self._given_angle = None
         self.th, self.dh, self.te, self.de, self._vectors = _pairs_of(self.x)
         self.scores, self.chain_res = fit_chains(*self._vectors)
 
     # --- quaternion order and time offset --------------------------------------------------------------------
 
     def _global_rotation_fixes(self) -> float:
-        given = float(median(np.abs(self.te - self.th)))
+        self._dtheta = np.abs(self.te - self.th)
+        given = self._given_angle = float(median(self._dtheta))
         tries: list[tuple[Hypothesis, object]] = []
         declared = CHAINS.index(self.setup)
         if (self.screen and self.scores[declared] * MIN_RATIO <= self.scores[1 - declared]
@@ -424,16 +425,21 @@ class _Doctor:
 
     def _mis_paired(self) -> np.ndarray:
         P, i, j, full = self.P, self.i, self.j, self.full
-        # over the pairs once each until some residual stands out
-        dtheta = np.abs(self.te - self.th)
+        # over the pairs once each until some residual stands out (the angle disagreements, as _global_rotation_fixes
+        # measured them unless a correction changed the working data since)
+        dtheta = self._dtheta if self._given_angle is not None else np.abs(self.te - self.th)
         axis = self.chain_res[int(self.scores.argmin())]
         bad = np.zeros(0, dtype=int)
         z = None
         self._quiet = False  # no pair residual above SAMPLE_Z (so none above MOTION_Z either)
         for _ in range(2):  # the second pass measures the noise without the samples the first flagged
             if not len(bad):  # the usual first pass: every sample, every pair
-                s_theta = max(float(median(dtheta)), ANGLE_FLOOR / 2)
-                s_axis = max(float(median(axis)), AXIS_FLOOR / 2)
+                if self._given_angle is not None:  # the medians over all pairs, known already
+                    s_theta = max(self._given_angle, ANGLE_FLOOR / 2)
+                    s_axis = max(min(self.scores.tolist()), AXIS_FLOOR / 2)
+                else:
+                    s_theta = max(float(median(dtheta)), ANGLE_FLOOR / 2)
+                    s_axis = max(float(median(axis)), AXIS_FLOOR / 2)
                 z = np.maximum(dtheta / s_theta, axis / s_axis)
                 if not np.maximum.reduce(z) > SAMPLE_Z:  # a row's median exceeds SAMPLE_Z only if some value does
                     self._quiet = True
