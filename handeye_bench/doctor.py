@@ -42,6 +42,7 @@ from scipy.spatial.transform import Rotation
 from handeye_bench.doctor_checks import (
     CHAINS,
     best_next_axis,
+    finite_pitch_ratio,
     fit_chains,
     median,
     nan_median_rows,
@@ -411,8 +412,15 @@ class _Doctor:
         if np.count_nonzero(ok) < 3:
             return 0.0
         de, dh = self.de[ok], self.dh[ok]
-        self._all_pairs_ratio = pitch_ratio(de, dh)
-        return _rel_pitch(de, dh, _nearest_ratio(self._all_pairs_ratio))
+        # the three medians of the usual case from one sort: |d_hand| (for the ratio) and, at the unit ratio 1,
+        # the two of _rel_pitch (each row sorted on its own: the same floats as their own sorts)
+        a = np.abs(dh)
+        med = median(np.concatenate([a, np.abs(de - dh), np.abs(de) + a]).reshape(3, -1), axis=1)
+        self._all_pairs_ratio = finite_pitch_ratio(de, dh, a, med[0])
+        k = _nearest_ratio(self._all_pairs_ratio)
+        if k == 1.0:  # (_rel_pitch at 1: kd = d_h)
+            return float(med[1] / max(med[2], 1e-300))
+        return _rel_pitch(de, dh, k)
 
     def _apply_order(self) -> None:
         P = self.P
@@ -495,6 +503,9 @@ class _Doctor:
     # --- length unit: the pitches -------------------------------------------------------------------------
 
     def _units(self) -> float:
+        if self.screen and self._all_pairs_ratio is not None and self._all_pairs_ok \
+                and _nearest_ratio(self._all_pairs_ratio) == 1.0:
+            return float("nan")  # (what the screen below returns for these data, without the copies)
         d_e = self.de[self.pair_ok]
         d_h = self.dh[self.pair_ok]
         ok = np.isfinite(d_e) & np.isfinite(d_h)
@@ -619,7 +630,11 @@ _UNIT_RATIOS = sorted({e / h for h in UNITS.values() for e in UNITS.values()})
 def _rel_pitch(d_e: np.ndarray, d_h: np.ndarray, k):
     """Median |d_e − k d_h| / median (|d_e| + |k d_h|): the pitch disagreement at unit ratio k (a float, or an
     array of them: one value each), scale-free."""
-    k = np.atleast_1d(np.asarray(k, dtype=float))[:, None]
+    if isinstance(k, float):  # (calibrate's hook: one ratio; both medians from one sort)
+        kd = d_h if k == 1.0 else k * d_h  # (1.0 x is x)
+        num, den = median(np.concatenate([np.abs(d_e - kd), np.abs(d_e) + np.abs(kd)]).reshape(2, -1), axis=1)
+        return float(num / max(den, 1e-300))
+    k = np.asarray(k, dtype=float)[:, None]
     r = median(np.abs(d_e - k * d_h), axis=1) / np.maximum(median(np.abs(d_e) + np.abs(k * d_h), axis=1), 1e-300)
     return r if r.size > 1 else float(r[0])
 

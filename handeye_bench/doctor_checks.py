@@ -328,14 +328,22 @@ _SIGNS = np.array([1.0, -1.0])[:, None, None, None]
 
 def pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray) -> float:
     """The scale s of ``d_eye ≈ s · d_hand``: the median of d_eye / d_hand over the pairs whose |d_hand| is at least
-    its median (the better-conditioned half; robust to a few bad pairs), or NaN when fewer than 3 pairs have a pitch
-    on both sides."""
+    its median (the better-conditioned half; robust to a few bad pairs), or NaN when no pair has a pitch on both
+    sides."""
     ok = np.isfinite(d_eye) & np.isfinite(d_hand)
-    if np.count_nonzero(ok) < 3:
+    return finite_pitch_ratio(d_eye[ok], d_hand[ok])
+
+
+def finite_pitch_ratio(d_eye: np.ndarray, d_hand: np.ndarray, abs_hand: np.ndarray | None = None,
+                       abs_hand_median: float | None = None) -> float:
+    """:func:`pitch_ratio` of pitches that are all finite already (the caller filtered them); ``abs_hand`` and
+    ``abs_hand_median``: |d_hand| and its median when the caller has them."""
+    if len(d_eye) < 3:
         return float("nan")
-    d_eye, d_hand = d_eye[ok], d_hand[ok]
-    abs_hand = np.abs(d_hand)
-    big = abs_hand >= median(abs_hand)
+    if abs_hand is None:
+        abs_hand = np.abs(d_hand)
+        abs_hand_median = median(abs_hand)
+    big = abs_hand >= abs_hand_median
     b = d_hand[big]
     if not np.count_nonzero(b):
         return float("nan")
