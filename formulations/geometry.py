@@ -19,6 +19,8 @@ __all__ = [
     "matrix_from_quat",
     "matrix_from_unit_quat",
     "dq_from_rt",
+    "dual_part",
+    "rotation_error",
     "rt_from_dq",
     "project_so3",
     "make_transform",
@@ -100,7 +102,7 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
 
 def _quat_block(R: np.ndarray) -> np.ndarray:
     """:func:`quat_from_matrix` of one row block (M, 3, 3), M ≥ 1."""
-    valid = _rotation_error(R) <= VALID_ROTATION_TOL  # (NaN: scipy's full path)
+    valid = rotation_error(R) <= VALID_ROTATION_TOL  # (NaN: scipy's full path)
     if not valid and not _SCIPY_ORTHOGONALISES:
         R = project_so3(R)
     q = Rotation.from_matrix(R, **(_ASSUME_VALID if valid else {})).as_quat()[:, _WXYZ]
@@ -131,7 +133,7 @@ _EYE3 = np.eye(3)
 _WXYZ = np.array([3, 0, 1, 2])
 
 
-def _rotation_error(R: np.ndarray) -> float:
+def rotation_error(R: np.ndarray) -> float:
     """max |R Rᵀ − I| over a stack (N, 3, 3), or ∞ when some det ≤ 0.
 
     Two paths, each measured to earn its lines (thread CPU, load ~2.5): below 2048 rows a batched matmul and
@@ -194,7 +196,7 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     In row blocks of :data:`CHUNK` (one block for a calibration's few motions; on 10⁶ motions the
     temporaries stay in cache). q' of a stack of ≤ 256 rows is one product with the bilinear tensor
-    :data:`HALF_T_Q`, of a larger stack written out element-wise (3× faster there: 208 against 624 µs per
+    :func:`dual_part`, of a larger stack written out element-wise (3× faster there: 208 against 624 µs per
     8192 rows). The small-block product stays although it saves only ~35 µs of a 2.9 ms calibrate (N = 10,
     paired, load 2.7): its floats differ in the last bits from the element-wise ones, and that moved X by up
     to 1.6e-5 relative (ill-conditioned L∞ problems of 4 motions) on the x_harness motions grid.
@@ -212,7 +214,7 @@ def dq_from_rt(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         qb = q[sl] = _quat_block(R[sl])
         tb = t[sl]
         if small:
-            qd[sl] = (tb[:, :, None] * qb[:, None, :]).reshape(len(qb), 12) @ HALF_T_Q
+            qd[sl] = dual_part(qb, tb)
             continue
         tx, ty, tz = tb[:, 0], tb[:, 1], tb[:, 2]
         qw, qx, qy, qz = qb[:, 0], qb[:, 1], qb[:, 2], qb[:, 3]
@@ -231,8 +233,13 @@ def _half_t_q_tensor() -> np.ndarray:
     return np.stack([0.5 * hamilton(E[1 + j], E[k]) for j in range(3) for k in range(4)])
 
 
-#: The bilinear tensor of q' = ½ (0, t) q (:func:`dq_from_rt`; the data doctor's pose dual quaternions too).
-HALF_T_Q = _half_t_q_tensor()
+_HALF_T_Q = _half_t_q_tensor()
+
+
+def dual_part(q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """q' = ½ (0, t) q of rows q (M, 4) and t (M, 3), as one product with the fixed bilinear tensor (the form
+    :func:`dq_from_rt` uses for small stacks, and the data doctor for its pose dual quaternions)."""
+    return (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ _HALF_T_Q
 
 
 def t_from_dq(q: np.ndarray, qd: np.ndarray) -> np.ndarray:

@@ -33,11 +33,17 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg.lapack import dgesdd
 
-from handeye_bench.formulations.geometry import HALF_T_Q, VALID_ROTATION_TOL, dq_from_rt, hamilton, qconj
+from handeye_bench.formulations.geometry import (
+    VALID_ROTATION_TOL,
+    dq_from_rt,
+    dual_part,
+    hamilton,
+    qconj,
+    rotation_error,
+)
 
 #: The two chains: 0 = ``hand X eye = const`` (eye-in-hand), 1 = ``hand⁻¹ X eye = const`` (eye-to-hand).
 CHAINS = ("eye-in-hand", "eye-to-hand")
-_EYE3 = np.eye(3)
 #: Pairs whose rotation angle is below this (rad) carry no usable pitch (the axis is noise).
 MIN_PITCH_ANGLE = 0.1
 
@@ -49,7 +55,7 @@ def pose_dq(T: np.ndarray, valid: bool = False) -> np.ndarray:
     caller measured it; else it is measured here, as ``quat_from_matrix`` does) take :func:`pose_dq_stacked`;
     any other goes through scipy's orthogonalising path (``dq_from_rt``)."""
     R = T[:, :3, :3]
-    if valid or (np.abs(R @ R.swapaxes(1, 2) - _EYE3).max() <= VALID_ROTATION_TOL and np.linalg.det(R).min() > 0):
+    if valid or rotation_error(R) <= VALID_ROTATION_TOL:
         return pose_dq_stacked(T)
     return np.concatenate(dq_from_rt(R, T[:, :3, 3]), axis=1)
 
@@ -74,8 +80,8 @@ def pose_dq_stacked(T: np.ndarray) -> np.ndarray:
 
 def with_dual(q: np.ndarray, t: np.ndarray) -> np.ndarray:
     """(q, q') side by side (P, 8) of rotation quaternions q (P, 4) and translations t (P, 3): q' = ½ (0, t) q as
-    one product with the fixed bilinear tensor (as dq_from_rt forms it)."""
-    return np.concatenate([q, (t[:, :, None] * q[:, None, :]).reshape(len(q), 12) @ HALF_T_Q], axis=1)
+    :func:`~handeye_bench.formulations.geometry.dual_part` (as dq_from_rt forms it)."""
+    return np.concatenate([q, dual_part(q, t)], axis=1)
 
 
 def _shepperd_tensor() -> tuple[np.ndarray, np.ndarray]:

@@ -129,7 +129,7 @@ def test_a_pose_last_row_off_zero_keeps_the_rotation_test() -> None:
     check_poses(hand, eye)  # accepted
     m = motions_from_poses(hand, eye, "eye-in-hand", "all")
     R = np.concatenate([m.RA, m.RB])
-    assert geometry._rotation_error(R) > 1e-8  # the case the shortcut got wrong
+    assert geometry.rotation_error(R) > 1e-8  # the case the shortcut got wrong
     a, _, b, _ = m.dual_quaternions
     q = np.concatenate([a, b])
     assert np.abs(np.linalg.norm(q, axis=1) - 1.0).max() < 1e-12
